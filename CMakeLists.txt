@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.22)
+project(anatomirror VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(ANATOMIRROR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ANATOMIRROR_BUILD_TESTS "Build the tests" ON)
+option(ANATOMIRROR_BUILD_BENCH "Build the benchmarks" ON)
+
+if(ANATOMIRROR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Shared data (../shared/data) for tests on real files; tests skip when it is absent.
+set(ANATOMIRROR_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real test data")
+get_filename_component(ANATOMIRROR_SHARED_DATA "${ANATOMIRROR_SHARED_DATA}" ABSOLUTE)
+
+include(cmake/modules.cmake)
+
+# The library, one target per module, following the data (see docs/architecture.md).
+anatomirror_module(core    PUBLIC Eigen3::Eigen)
+anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohmann_json)
+anatomirror_module(synth   PUBLIC anatomirror_core)
+anatomirror_module(track   PUBLIC anatomirror_core)
+anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track)
+
+add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp)
+target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track
+                      anatomirror_metrics CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(anatomirror PRIVATE ANATOMIRROR_VERSION="${PROJECT_VERSION}")
+
+if(ANATOMIRROR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(ANATOMIRROR_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

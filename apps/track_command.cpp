@@ -1,0 +1,1 @@
+// track command: written in the tracking step

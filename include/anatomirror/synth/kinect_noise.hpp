@@ -1,0 +1,37 @@
+#pragma once
+/// \file
+/// Kinect-v2-like tracking noise added to a ground-truth stream (anchors.md §2, the
+/// proposed synthetic noise model): per-subject systematic joint offsets, white jitter that
+/// depends on the joint and grows with distance, outliers, inferred-joint bursts biased
+/// toward the parent, and short left/right swaps. Seeded: the same seed gives the same noise.
+
+#include <cstdint>
+#include <vector>
+
+#include "anatomirror/core/body.hpp"
+#include "anatomirror/core/result.hpp"
+
+namespace anatomirror::synth {
+
+struct NoiseOptions {
+  std::uint64_t seed = 1;
+  double offset_scale = 1.0;          ///< × systematic per-subject offsets (20–60 mm, hips 40–80 mm)
+  double jitter_scale = 1.0;          ///< × per-joint white jitter σ at 2 m (spine 3 mm … hand tips 15 mm)
+  double outlier_rate = 0.02;         ///< fraction of joint-frames replaced by an outlier (±0.1–0.3 m)
+  double inferred_burst_rate = 0.01;  ///< per limb-frame chance that a 2–10 frame inferred burst starts
+  double swap_rate = 0.003;           ///< per-frame chance that a 1–7 frame left/right swap starts
+  Status validate() const;
+};
+
+/// What the noise did, for checking detectors against truth.
+struct NoiseLog {
+  std::vector<bool> swapped;  ///< per frame (main body): left and right were exchanged
+  int outliers = 0;
+  int inferred = 0;
+};
+
+/// `truth` with noise added to every body. Frames, ids and timestamps are kept.
+core::BodyStream add_kinect_noise(const core::BodyStream& truth, const NoiseOptions& options,
+                                  NoiseLog* log = nullptr);
+
+}  // namespace anatomirror::synth

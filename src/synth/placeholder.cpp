@@ -1,0 +1,1 @@
+// placeholder so the module target has a source; replaced by real code

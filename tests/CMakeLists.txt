@@ -1,0 +1,25 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary per module: tests/<module>/*_test.cpp.
+function(anatomirror_module_tests module)
+  file(GLOB sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp")
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${module}_tests ${sources})
+  target_link_libraries(${module}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(${module}_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  target_compile_definitions(${module}_tests PRIVATE
+    ANATOMIRROR_SHARED_DATA="${ANATOMIRROR_SHARED_DATA}"
+    ANATOMIRROR_BINARY="$<TARGET_FILE:anatomirror>"
+    ANATOMIRROR_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  gtest_discover_tests(${module}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
+endfunction()
+
+anatomirror_module_tests(core anatomirror_core)
+anatomirror_module_tests(io anatomirror_io nlohmann_json::nlohmann_json)
+anatomirror_module_tests(synth anatomirror_synth anatomirror_io)
+anatomirror_module_tests(track anatomirror_track anatomirror_synth anatomirror_io)
+anatomirror_module_tests(metrics anatomirror_metrics anatomirror_synth anatomirror_io)
+anatomirror_module_tests(apps anatomirror_core nlohmann_json::nlohmann_json)

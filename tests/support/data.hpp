@@ -1,0 +1,24 @@
+#pragma once
+/// Paths to the shared real data, injected by CMake; tests skip when it is absent.
+#include <filesystem>
+#include <string>
+
+namespace anatomirror::test {
+
+inline std::filesystem::path shared_data() { return ANATOMIRROR_SHARED_DATA; }
+
+/// A fresh, empty scratch folder under the build tree, named after the caller.
+inline std::filesystem::path scratch_dir(const std::string& name) {
+  std::filesystem::path p = std::filesystem::path(ANATOMIRROR_TEST_TMP) / name;
+  std::filesystem::remove_all(p);
+  std::filesystem::create_directories(p);
+  return p;
+}
+
+}  // namespace anatomirror::test
+
+/// Skips the current test when a shared-data path is missing.
+#define ANATOMIRROR_REQUIRE_DATA(path)                                            \
+  do {                                                                            \
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << "no shared data at " << (path); \
+  } while (0)
