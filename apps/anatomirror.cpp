@@ -2,9 +2,18 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "commands.hpp"
+
 int main(int argc, char** argv) {
-  CLI::App app{"anatomirror: anatomical augmented reality (Bauer et al. 2017)"};
+  CLI::App app{"anatomirror: anatomical augmented reality after Bauer et al. 2017"};
+  app.set_version_flag("--version", std::string("anatomirror ") + ANATOMIRROR_VERSION);
   app.require_subcommand(1);
-  CLI11_PARSE(app, argc, argv);
-  return 0;
+  int exit_code = 0;
+  anatomirror::apps::register_track(app, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  return exit_code;
 }

@@ -1,1 +1,271 @@
-// track command: written in the tracking step
+// `anatomirror track`: the enhanced body tracking of paper §3 on a recorded stream, with the
+// quality report of docs/formats.md (raw and filtered side by side).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "anatomirror/io/readers.hpp"
+#include "anatomirror/metrics/stream_metrics.hpp"
+#include "anatomirror/synth/kinect_noise.hpp"
+#include "anatomirror/synth/scripted_motion.hpp"
+#include "anatomirror/track/tracker.hpp"
+#include "commands.hpp"
+
+namespace anatomirror::apps {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct TrackArgs {
+  std::string input;
+  std::string out = "tracked.json";
+  std::string report = "report.json";
+  std::string filter = "kalman";
+  std::string holt_preset = "default";
+  bool no_constraints = false;
+  bool no_fixed_lengths = false;
+  bool no_swap_repair = false;
+  bool add_noise = false;
+  std::uint64_t noise_seed = 1;
+  bool quiet = false;
+};
+
+// Writes `text` to `path` through a temporary file, so a failure leaves any old file intact.
+Status write_file_atomic(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return make_error(path.string(), ": cannot open for writing");
+    out << text;
+    out.flush();
+    if (!out) return make_error(path.string(), ": write failed (disk full?)");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) return make_error(path.string(), ": cannot replace: ", ec.message());
+  return {};
+}
+
+json quality_json(const metrics::StreamQuality& q) {
+  return json{{"frames", q.frames},
+              {"bone_length_cv_max", q.bone_length_cv_max},
+              {"bone_length_cv_max_bone", q.bone_length_cv_max_bone},
+              {"jitter_mm_median", q.jitter_mm_median},
+              {"limit_violations", q.limit_violations},
+              {"joint_frames_checked", q.joint_frames_checked}};
+}
+
+json truth_json(const metrics::TruthComparison& c) {
+  return json{{"position_error_mm_mean", c.position_error_mm_mean},
+              {"position_error_mm_median", c.position_error_mm_median},
+              {"position_error_mm_p95", c.position_error_mm_p95},
+              {"lag_ms", c.lag_ms},
+              {"samples", c.samples}};
+}
+
+json vec3(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+void progress(std::size_t i, std::size_t n, bool show) {
+  if (!show) return;
+  const int width = 30;
+  const int filled = n ? static_cast<int>(width * (i + 1) / n) : width;
+  std::fprintf(stderr, "\rtracking [%.*s%*s] %zu/%zu frames", filled, "==============================",
+               width - filled, "", i + 1, n);
+  if (i + 1 == n) std::fprintf(stderr, "\n");
+}
+
+int run_track(const TrackArgs& a) {
+  auto fail = [](const std::string& msg) {
+    std::cerr << "anatomirror track: error: " << msg << "\n";
+    return 1;
+  };
+  // Input: a file or folder, or "builtin" (the project's scripted motion, anchors §5 body).
+  Result<core::BodyStream> loaded = Error{};
+  if (a.input == "builtin") {
+    loaded = synth::scripted_motion();
+  } else {
+    loaded = io::read_any(a.input);
+  }
+  if (!loaded) return fail(loaded.error().message);
+  core::BodyStream truth = std::move(*loaded);
+  const bool has_truth = a.add_noise;
+  core::BodyStream input = truth;
+  synth::NoiseLog noise_log;
+  if (a.add_noise) {
+    synth::NoiseOptions no;
+    no.seed = a.noise_seed;
+    if (auto s = no.validate(); !s) return fail(s.error().message);
+    input = synth::add_kinect_noise(truth, no, &noise_log);
+    input.source = truth.source + " + Kinect noise (seed " + std::to_string(a.noise_seed) + ")";
+  }
+
+  track::TrackerOptions options;
+  auto kind = track::filter_from_name(a.filter);
+  if (!kind) return fail(kind.error().message);
+  options.filter.kind = *kind;
+  auto holt = track::HoltOptions::preset(a.holt_preset);
+  if (!holt) return fail(holt.error().message);
+  options.filter.holt = *holt;
+  options.fixed_lengths = !a.no_fixed_lengths;
+  options.joint_limits = !a.no_constraints && !a.no_fixed_lengths;
+  options.swaps.enabled = !a.no_swap_repair;
+  if (auto s = options.validate(); !s) return fail(s.error().message);
+
+  track::Tracker tracker(options);
+  if (auto s = tracker.prepare(input); !s) return fail(s.error().message);
+
+  // Track, keeping the output as a stream of the same shape.
+  core::BodyStream output;
+  output.source = input.source;
+  output.nominal_fps = input.nominal_fps;
+  output.frames.reserve(input.frames.size());
+  const bool show = !a.quiet && (isatty(STDERR_FILENO) || input.frames.size() > 300);
+  int body_frames = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < input.frames.size(); ++i) {
+    const track::TrackedFrame tf = tracker.update(input.frames[i]);
+    core::BodyFrame f;
+    f.timestamp_us = tf.timestamp_us;
+    for (const auto& b : tf.bodies) f.bodies.push_back(b.body);
+    body_frames += static_cast<int>(f.bodies.size());
+    output.frames.push_back(std::move(f));
+    if (i % 50 == 0 || i + 1 == input.frames.size()) progress(i, input.frames.size(), show);
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto main_id = tracker.main_body();
+  if (!main_id) return fail(input.source + ": no body could be tracked");
+
+  // Report: every body, raw vs filtered; the main body's figures also at the top level.
+  json report;
+  report["source"] = input.source;
+  report["software_version"] = ANATOMIRROR_VERSION;
+  report["frames"] = input.frames.size();
+  report["filter"] = a.filter;
+  report["constraints"] = options.joint_limits;
+  report["fixed_lengths"] = options.fixed_lengths;
+  report["main_body"] = std::to_string(*main_id);
+  report["body_frames"] = body_frames;
+  report["us_per_frame"] = body_frames ? seconds * 1e6 / body_frames : 0.0;
+  report["bodies"] = json::array();
+  for (const auto& [id, bt] : tracker.bodies()) {
+    const auto raw = metrics::series_of(input, id);
+    const auto out = metrics::series_of(output, id);
+    json b;
+    b["id"] = std::to_string(id);
+    b["main"] = id == *main_id;
+    b["frames"] = tracker.frames_seen().at(id);
+    b["raw"] = quality_json(metrics::measure_quality(raw, bt.model()));
+    b["filtered"] = quality_json(metrics::measure_quality(out, bt.model()));
+    b["swaps_detected"] = bt.swap_events();
+    b["flips_detected"] = bt.flip_events();
+    b["swapped_frames"] = bt.swapped_frames();
+    b["outliers_rejected"] = bt.rejected_measurements();
+    json lengths;
+    for (const core::Bone& bone : core::bones()) {
+      lengths[std::string(core::joint_name(bone.child))] = bt.model().length_m[core::index(bone.child)];
+    }
+    b["bone_lengths_m"] = lengths;
+    if (has_truth) {
+      const auto gt = metrics::series_of(truth, id);
+      const double period = 1.0 / input.nominal_fps;
+      b["truth"] = {{"raw", truth_json(metrics::compare_to_truth(raw, gt, period))},
+                    {"filtered", truth_json(metrics::compare_to_truth(out, gt, period))}};
+      int injected = 0;
+      for (size_t i = 0; i < noise_log.swapped.size(); ++i) {
+        injected += noise_log.swapped[i] && (i == 0 || !noise_log.swapped[i - 1]);
+      }
+      b["truth"]["swaps_injected"] = injected;
+    }
+    if (id == *main_id) {
+      for (const char* key : {"raw", "filtered", "swaps_detected", "flips_detected", "swapped_frames",
+                              "outliers_rejected"}) {
+        report[key] = b[key];
+      }
+      if (has_truth) report["truth"] = b["truth"];
+    }
+    report["bodies"].push_back(b);
+  }
+
+  // Tracked stream.
+  json tracked;
+  tracked["format"] = "anatomirror-tracked";
+  tracked["version"] = 1;
+  tracked["software_version"] = ANATOMIRROR_VERSION;
+  tracked["source"] = input.source;
+  tracked["filter"] = a.filter;
+  tracked["constraints"] = options.joint_limits;
+  tracked["main_body"] = std::to_string(*main_id);
+  tracked["units"] = {{"position", "m"}, {"time", "us"},
+                      {"frame", "Kinect v2 camera space: +x toward a facing person's right, +y up, +z away from the sensor"},
+                      {"orientation", "segment frame in camera space, quaternion w x y z; identity = rest pose facing the sensor"}};
+  tracked["joints"] = json::array();
+  for (int i = 0; i < core::kJointCount; ++i) tracked["joints"].push_back(core::joint_name(core::joint_at(i)));
+  tracked["frames"] = json::array();
+  for (const auto& f : output.frames) {
+    json jf{{"timestamp_us", f.timestamp_us}, {"bodies", json::array()}};
+    for (const auto& b : f.bodies) {
+      json pos = json::array(), rot = json::array(), st = json::array();
+      for (const auto& j : b.joints) {
+        pos.push_back(vec3(j.p_D));
+        rot.push_back(json::array({j.q_DJ.w(), j.q_DJ.x(), j.q_DJ.y(), j.q_DJ.z()}));
+        st.push_back(static_cast<int>(j.state));
+      }
+      jf["bodies"].push_back({{"id", std::to_string(b.id)}, {"positions", pos}, {"orientations_wxyz", rot}, {"states", st}});
+    }
+    tracked["frames"].push_back(jf);
+  }
+  if (auto s = write_file_atomic(a.out, tracked.dump()); !s) return fail(s.error().message);
+  if (auto s = write_file_atomic(a.report, report.dump(2) + "\n"); !s) return fail(s.error().message);
+
+  const json& r = report;
+  std::cout << "tracked " << input.frames.size() << " frames of " << input.source << " (" << tracker.bodies().size()
+            << " bod" << (tracker.bodies().size() == 1 ? "y" : "ies") << ", main " << *main_id << ")\n"
+            << "  bone length CV max: raw " << r["raw"]["bone_length_cv_max"].get<double>() << ", filtered "
+            << r["filtered"]["bone_length_cv_max"].get<double>() << "\n"
+            << "  jitter median (mm): raw " << r["raw"]["jitter_mm_median"].get<double>() << ", filtered "
+            << r["filtered"]["jitter_mm_median"].get<double>() << "\n"
+            << "  limit violations:   raw " << r["raw"]["limit_violations"].get<int>() << ", filtered "
+            << r["filtered"]["limit_violations"].get<int>() << "\n"
+            << "  swaps repaired: " << r["swaps_detected"].get<int>() << ", " << r["us_per_frame"].get<double>()
+            << " us per body-frame\n";
+  if (has_truth) {
+    std::cout << "  position error vs truth (mm, mean): raw " << r["truth"]["raw"]["position_error_mm_mean"].get<double>()
+              << ", filtered " << r["truth"]["filtered"]["position_error_mm_mean"].get<double>() << "; lag (ms) "
+              << r["truth"]["filtered"]["lag_ms"].get<double>() << "\n";
+  }
+  std::cout << "wrote " << a.out << " and " << a.report << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void register_track(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<TrackArgs>();
+  CLI::App* cmd = app.add_subcommand("track", "Track a body stream with fixed bone lengths, Kalman filtering and "
+                                              "anatomical joint limits (paper §3)");
+  cmd->add_option("input", args->input,
+                  "NTU .skeleton, .bvh, Azure Kinect .csv, a recording folder, or 'builtin' (scripted motion)")
+      ->required();
+  cmd->add_option("--out", args->out, "tracked stream (JSON)");
+  cmd->add_option("--report", args->report, "quality report (JSON, docs/formats.md)");
+  cmd->add_option("--filter", args->filter, "position filter: kalman, holt, oneeuro or none");
+  cmd->add_option("--holt-preset", args->holt_preset, "Holt preset: default, smoothed, very-smooth, v2-port");
+  cmd->add_flag("--no-constraints", args->no_constraints, "skip the anatomical joint limits (§3.2)");
+  cmd->add_flag("--no-fixed-lengths", args->no_fixed_lengths, "filter positions only (no hierarchical skeleton)");
+  cmd->add_flag("--no-swap-repair", args->no_swap_repair, "keep left/right as measured");
+  cmd->add_flag("--add-noise", args->add_noise,
+                "treat the input as ground truth, add Kinect v2 noise (anchors §2), track and compare");
+  cmd->add_option("--noise-seed", args->noise_seed, "seed of --add-noise");
+  cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
+  cmd->callback([args, exit_code]() { *exit_code = run_track(*args); });
+}
+
+}  // namespace anatomirror::apps

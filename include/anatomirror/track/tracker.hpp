@@ -1,0 +1,120 @@
+#pragma once
+/// \file
+/// The enhanced body-tracking pipeline of paper §3, Fig. 9, per body:
+///   measured Body → repair left/right swaps → filter joint positions (Kalman)
+///   → hierarchical skeleton with fixed bone lengths, orientations recomputed from the filtered
+///     positions (§3.1) → anatomical joint constraints (§3.2) → tracked Body + Pose.
+/// `Tracker` runs one `BodyTracker` per body id and says which body is the main one.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+
+#include "anatomirror/core/body.hpp"
+#include "anatomirror/core/result.hpp"
+#include "anatomirror/track/filters.hpp"
+#include "anatomirror/track/joint_limits.hpp"
+#include "anatomirror/track/pose.hpp"
+#include "anatomirror/track/skeleton_model.hpp"
+
+namespace anatomirror::track {
+
+/// Left/right swap repair: a limb's left and right joints are exchanged when that explains
+/// the measurement much better than keeping them, judged against the filter's prediction.
+struct SwapRepairOptions {
+  bool enabled = true;
+  double max_cost_ratio = 0.25;  ///< swap when cost(swapped) < ratio · cost(kept)
+  double min_error_m = 0.06;     ///< … and the kept assignment is off by more than this (RMS)
+  Status validate() const;
+};
+
+/// What swap repair did to one measurement.
+struct SwapRepair {
+  bool arms = false;  ///< arm joints exchanged
+  bool legs = false;  ///< leg joints exchanged
+  bool flip() const { return arms && legs; }  ///< the whole body was mirrored
+};
+
+/// Exchanges left and right joints of `measured` in place where that fits `predicted`
+/// (m, camera space) much better; returns what was exchanged.
+SwapRepair repair_swaps(core::Body& measured, const core::JointPositions& predicted,
+                        const SwapRepairOptions& options);
+
+struct TrackerOptions {
+  FilterOptions filter;
+  bool fixed_lengths = true;  ///< hierarchical skeleton with fixed bone lengths (§3.1)
+  bool joint_limits = true;   ///< anatomical constraints (§3.2); needs fixed_lengths
+  SwapRepairOptions swaps;
+  PoseSolveOptions pose;
+  double max_gap_s = 0.5;     ///< a body unseen for longer restarts its filter
+  Status validate() const;
+};
+
+/// One body's tracked state for one frame.
+struct TrackedBody {
+  core::Body body;          ///< tracked joints: positions (m, D), segment orientations q_DJ
+  Pose pose;                ///< the constrained pose (when fixed_lengths)
+  int violations_in = 0;    ///< joints outside their limits before the constraint
+  SwapRepair swap;
+};
+
+/// The §3 pipeline for one body with a fixed skeleton model.
+class BodyTracker {
+ public:
+  BodyTracker(const TrackerOptions& options, const SkeletonModel& model,
+              const JointLimits& limits = default_joint_limits());
+  /// Tracks one measurement taken at `timestamp_us`.
+  TrackedBody update(const core::Body& measured, std::int64_t timestamp_us);
+  void reset();
+
+  const SkeletonModel& model() const { return model_; }
+  int swap_events() const { return swap_events_; }
+  int flip_events() const { return flip_events_; }
+  int swapped_frames() const { return swapped_frames_; }
+  int rejected_measurements() const { return filter_->rejected() + rejected_before_reset_; }
+
+ private:
+  TrackerOptions options_;
+  SkeletonModel model_;
+  const JointLimits& limits_;
+  std::unique_ptr<PositionFilter> filter_;
+  std::optional<std::int64_t> last_us_;
+  bool was_swapped_ = false;
+  int swap_events_ = 0, flip_events_ = 0, swapped_frames_ = 0, rejected_before_reset_ = 0;
+};
+
+/// One frame of tracked bodies.
+struct TrackedFrame {
+  std::int64_t timestamp_us = 0;
+  std::vector<TrackedBody> bodies;
+};
+
+/// Tracks every body of a stream. Each body id gets its own skeleton model: given, or
+/// estimated from the stream before tracking (estimate_skeleton_model).
+class Tracker {
+ public:
+  explicit Tracker(const TrackerOptions& options, const JointLimits& limits = default_joint_limits());
+  /// Uses `model` for body `id` instead of an estimate.
+  void set_model(std::uint64_t id, const SkeletonModel& model);
+  /// Estimates a model for every body id in `stream` that has none yet. Bodies with too few
+  /// frames are left out (their frames are passed through untracked) and listed in the error
+  /// only if no body at all can be tracked.
+  Status prepare(const core::BodyStream& stream);
+  /// Tracks one frame; bodies without a model are dropped from the output.
+  TrackedFrame update(const core::BodyFrame& frame);
+
+  /// The body seen in most frames (ties: the lower id); nullopt before any.
+  std::optional<std::uint64_t> main_body() const;
+  const std::map<std::uint64_t, BodyTracker>& bodies() const { return trackers_; }
+  const std::map<std::uint64_t, int>& frames_seen() const { return frames_seen_; }
+
+ private:
+  TrackerOptions options_;
+  const JointLimits& limits_;
+  std::map<std::uint64_t, SkeletonModel> models_;
+  std::map<std::uint64_t, BodyTracker> trackers_;
+  std::map<std::uint64_t, int> frames_seen_;
+};
+
+}  // namespace anatomirror::track

@@ -1,0 +1,183 @@
+#include "anatomirror/track/tracker.hpp"
+
+#include <cmath>
+#include <set>
+
+namespace anatomirror::track {
+namespace {
+
+using core::JointId;
+using core::TrackingState;
+
+constexpr JointId kArmLeft[] = {JointId::ShoulderLeft, JointId::ElbowLeft, JointId::WristLeft,
+                                JointId::HandLeft, JointId::HandTipLeft, JointId::ThumbLeft};
+constexpr JointId kLegLeft[] = {JointId::HipLeft, JointId::KneeLeft, JointId::AnkleLeft, JointId::FootLeft};
+
+template <size_t N>
+bool repair_group(core::Body& b, const core::JointPositions& pred, const JointId (&left)[N],
+                  const SwapRepairOptions& o) {
+  double keep = 0, swap = 0;
+  int n = 0;
+  for (JointId l : left) {
+    const JointId r = core::mirror(l);
+    const core::Joint &ml = b[l], &mr = b[r];
+    if (ml.state == TrackingState::NotTracked || mr.state == TrackingState::NotTracked) continue;
+    const Eigen::Vector3d &pl = pred[core::index(l)], &pr = pred[core::index(r)];
+    keep += (ml.p_D - pl).squaredNorm() + (mr.p_D - pr).squaredNorm();
+    swap += (ml.p_D - pr).squaredNorm() + (mr.p_D - pl).squaredNorm();
+    n += 2;
+  }
+  if (n == 0 || !std::isfinite(keep) || !std::isfinite(swap)) return false;
+  const bool swapped = swap < o.max_cost_ratio * keep && keep / n > o.min_error_m * o.min_error_m;
+  if (swapped) {
+    for (JointId l : left) std::swap(b[l], b[core::mirror(l)]);
+  }
+  return swapped;
+}
+
+Eigen::Quaterniond orientation_output(const Eigen::Quaterniond& q) {
+  Eigen::Quaterniond out = q.normalized();
+  if (out.w() < 0) out.coeffs() = -out.coeffs();  // canonical sign for files
+  return out;
+}
+
+}  // namespace
+
+Status SwapRepairOptions::validate() const {
+  if (!(max_cost_ratio > 0 && max_cost_ratio <= 1)) {
+    return make_error("SwapRepairOptions::max_cost_ratio = ", max_cost_ratio,
+                      ". Violated constraint: 0 < max_cost_ratio <= 1");
+  }
+  if (!(min_error_m >= 0 && std::isfinite(min_error_m))) {
+    return make_error("SwapRepairOptions::min_error_m = ", min_error_m, ". Violated constraint: min_error_m >= 0");
+  }
+  return {};
+}
+
+SwapRepair repair_swaps(core::Body& measured, const core::JointPositions& predicted, const SwapRepairOptions& o) {
+  SwapRepair r;
+  if (!o.enabled) return r;
+  r.arms = repair_group(measured, predicted, kArmLeft, o);
+  r.legs = repair_group(measured, predicted, kLegLeft, o);
+  return r;
+}
+
+Status TrackerOptions::validate() const {
+  if (auto s = filter.validate(); !s) return s;
+  if (auto s = swaps.validate(); !s) return s;
+  if (joint_limits && !fixed_lengths) {
+    return make_error("TrackerOptions::joint_limits = true with fixed_lengths = false. Violated constraint: "
+                      "joint limits act on the hierarchical skeleton");
+  }
+  if (!(max_gap_s > 0 && std::isfinite(max_gap_s))) {
+    return make_error("TrackerOptions::max_gap_s = ", max_gap_s, ". Violated constraint: max_gap_s > 0");
+  }
+  return {};
+}
+
+BodyTracker::BodyTracker(const TrackerOptions& options, const SkeletonModel& model, const JointLimits& limits)
+    : options_(options), model_(model), limits_(limits), filter_(make_filter(options.filter)) {}
+
+void BodyTracker::reset() {
+  rejected_before_reset_ += filter_->rejected();
+  filter_ = make_filter(options_.filter);
+  last_us_.reset();
+  was_swapped_ = false;
+}
+
+TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us) {
+  double dt = 1.0 / 30.0;
+  if (last_us_) {
+    dt = (t_us - *last_us_) * 1e-6;
+    if (!(dt > 0) || dt > options_.max_gap_s) {
+      reset();
+      dt = 1.0 / 30.0;
+    }
+  }
+  TrackedBody out;
+  core::Body measured = measured_in;
+  // Swaps are judged against the prediction, so never on a fresh track.
+  if (last_us_) {
+    out.swap = repair_swaps(measured, filter_->predict(dt), options_.swaps);
+    const bool swapped = out.swap.arms || out.swap.legs;
+    if (swapped) ++swapped_frames_;
+    if (swapped && !was_swapped_) {
+      ++swap_events_;
+      if (out.swap.flip()) ++flip_events_;
+    }
+    was_swapped_ = swapped;
+  }
+  last_us_ = t_us;
+
+  core::Body filtered = filter_->update(measured, dt);
+  out.body = filtered;
+  if (!options_.fixed_lengths) return out;
+
+  // §3.1 + §3.2: orientations from the filtered positions, constrained, then positions from
+  // the fixed bone lengths (exact by construction).
+  PoseSolveOptions po = options_.pose;
+  core::JointPositions p;
+  Pose pose;
+  if (options_.joint_limits) {
+    pose = constrain_pose(core::positions_of(filtered), model_, limits_, po, &p);
+  } else {
+    po.constrain = false;
+    pose = solve_pose(core::positions_of(filtered), model_, limits_, po);
+    p = forward_kinematics(pose, model_);
+  }
+  out.violations_in = pose.violations;
+  for (int i = 0; i < core::kJointCount; ++i) {
+    out.body.joints[i].p_D = p[i];
+    out.body.joints[i].q_DJ = orientation_output(pose.q_world[i]);
+  }
+  out.pose = pose;
+  return out;
+}
+
+Tracker::Tracker(const TrackerOptions& options, const JointLimits& limits) : options_(options), limits_(limits) {}
+
+void Tracker::set_model(std::uint64_t id, const SkeletonModel& model) { models_[id] = model; }
+
+Status Tracker::prepare(const core::BodyStream& stream) {
+  std::set<std::uint64_t> ids;
+  for (const auto& f : stream.frames)
+    for (const auto& b : f.bodies) ids.insert(b.id);
+  if (ids.empty()) return make_error(stream.source, ": no body in any of its ", stream.frames.size(), " frames");
+  std::string last_error;
+  for (std::uint64_t id : ids) {
+    if (models_.count(id)) continue;
+    auto m = estimate_skeleton_model(stream, id);
+    if (m) models_[id] = *m;
+    else last_error = m.error().message;
+  }
+  if (models_.empty()) return Error{last_error};
+  return {};
+}
+
+TrackedFrame Tracker::update(const core::BodyFrame& frame) {
+  TrackedFrame out;
+  out.timestamp_us = frame.timestamp_us;
+  for (const core::Body& b : frame.bodies) {
+    auto m = models_.find(b.id);
+    if (m == models_.end()) continue;
+    auto it = trackers_.find(b.id);
+    if (it == trackers_.end()) it = trackers_.emplace(b.id, BodyTracker(options_, m->second, limits_)).first;
+    ++frames_seen_[b.id];
+    out.bodies.push_back(it->second.update(b, frame.timestamp_us));
+  }
+  return out;
+}
+
+std::optional<std::uint64_t> Tracker::main_body() const {
+  std::optional<std::uint64_t> best;
+  int best_n = -1;
+  for (const auto& [id, n] : frames_seen_) {
+    if (n > best_n) {
+      best = id;
+      best_n = n;
+    }
+  }
+  return best;
+}
+
+}  // namespace anatomirror::track
