@@ -30,6 +30,9 @@ struct TrackArgs {
   std::string report = "report.json";
   std::string filter = "kalman";
   std::string holt_preset = "default";
+  double kalman_accel_scale = 1.0;
+  double kalman_lead_ms = 0.0;
+  double noise_offset_scale = 1.0;
   bool no_constraints = false;
   bool no_fixed_lengths = false;
   bool no_swap_repair = false;
@@ -55,7 +58,12 @@ Status write_file_atomic(const fs::path& path, const std::string& text) {
 }
 
 json quality_json(const metrics::StreamQuality& q) {
+  json by_joint = json::object();
+  for (int i = 0; i < core::kJointCount; ++i) {
+    if (q.violations_by_joint[i]) by_joint[std::string(core::joint_name(core::joint_at(i)))] = q.violations_by_joint[i];
+  }
   return json{{"frames", q.frames},
+              {"limit_violations_by_joint", by_joint},
               {"bone_length_cv_max", q.bone_length_cv_max},
               {"bone_length_cv_max_bone", q.bone_length_cv_max_bone},
               {"jitter_mm_median", q.jitter_mm_median},
@@ -64,7 +72,12 @@ json quality_json(const metrics::StreamQuality& q) {
 }
 
 json truth_json(const metrics::TruthComparison& c) {
+  json by_joint = json::object();
+  for (int i = 0; i < core::kJointCount; ++i) {
+    by_joint[std::string(core::joint_name(core::joint_at(i)))] = c.position_error_mm_by_joint[i];
+  }
   return json{{"position_error_mm_mean", c.position_error_mm_mean},
+              {"position_error_mm_by_joint", by_joint},
               {"position_error_mm_median", c.position_error_mm_median},
               {"position_error_mm_p95", c.position_error_mm_p95},
               {"lag_ms", c.lag_ms},
@@ -102,6 +115,7 @@ int run_track(const TrackArgs& a) {
   if (a.add_noise) {
     synth::NoiseOptions no;
     no.seed = a.noise_seed;
+    no.offset_scale = a.noise_offset_scale;
     if (auto s = no.validate(); !s) return fail(s.error().message);
     input = synth::add_kinect_noise(truth, no, &noise_log);
     input.source = truth.source + " + Kinect noise (seed " + std::to_string(a.noise_seed) + ")";
@@ -114,6 +128,8 @@ int run_track(const TrackArgs& a) {
   auto holt = track::HoltOptions::preset(a.holt_preset);
   if (!holt) return fail(holt.error().message);
   options.filter.holt = *holt;
+  options.filter.kalman.accel_scale = a.kalman_accel_scale;
+  options.filter.kalman.lead_s = a.kalman_lead_ms * 1e-3;
   options.fixed_lengths = !a.no_fixed_lengths;
   options.joint_limits = !a.no_constraints && !a.no_fixed_lengths;
   options.swaps.enabled = !a.no_swap_repair;
@@ -264,6 +280,12 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_flag("--add-noise", args->add_noise,
                 "treat the input as ground truth, add Kinect v2 noise (anchors §2), track and compare");
   cmd->add_option("--noise-seed", args->noise_seed, "seed of --add-noise");
+  cmd->add_option("--noise-offsets", args->noise_offset_scale,
+                  "scale of --add-noise's systematic per-subject joint offsets (0 = none)");
+  cmd->add_option("--kalman-lead-ms", args->kalman_lead_ms,
+                  "Kalman: report the state this many ms ahead (latency compensation)");
+  cmd->add_option("--kalman-accel", args->kalman_accel_scale,
+                  "Kalman: scale of the per-joint white acceleration (higher: less lag, more jitter)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->callback([args, exit_code]() { *exit_code = run_track(*args); });
 }

@@ -74,6 +74,9 @@ StreamQuality measure_quality(const BodySeries& series, const track::SkeletonMod
     }
     const track::Pose pose = track::solve_pose(core::positions_of(b), model, limits, po);
     q.limit_violations += pose.violations;
+    for (int i = 0; i < core::kJointCount; ++i) {
+      q.violations_by_joint[i] += track::violates(limits[core::joint_at(i)], pose.angles[i], po.tolerance_deg);
+    }
     for (const auto& l : limits.all()) q.joint_frames_checked += l.dof != track::JointDof::Free;
   }
   for (const core::Bone& bone : core::bones()) {
@@ -99,15 +102,20 @@ StreamQuality measure_quality(const BodySeries& series, const track::SkeletonMod
 TruthComparison compare_to_truth(const BodySeries& s, const BodySeries& truth, double period) {
   TruthComparison c;
   std::vector<double> err;
+  std::array<double, core::kJointCount> sum_j{};
+  std::array<int, core::kJointCount> n_j{};
   const size_t T = std::min(s.size(), truth.size());
   for (size_t t = 0; t < T; ++t) {
     if (!s[t] || !truth[t]) continue;
     for (int i = 0; i < core::kJointCount; ++i) {
       if (!s[t]->joints[i].p_D.allFinite()) continue;
       err.push_back((s[t]->joints[i].p_D - truth[t]->joints[i].p_D).norm() * 1000.0);
+      sum_j[i] += err.back();
+      ++n_j[i];
     }
   }
   c.samples = static_cast<int>(err.size());
+  for (int i = 0; i < core::kJointCount; ++i) c.position_error_mm_by_joint[i] = n_j[i] ? sum_j[i] / n_j[i] : 0.0;
   if (err.empty()) return c;
   double total = 0;
   for (double e : err) total += e;
@@ -115,26 +123,41 @@ TruthComparison compare_to_truth(const BodySeries& s, const BodySeries& truth, d
   c.position_error_mm_median = median_of(err);
   c.position_error_mm_p95 = percentile(err, 0.95);
 
-  // Velocity alignment: E(k) = mean |v_s(t) − v_truth(t − k)|² over joints and frames.
-  auto vel = [](const BodySeries& x, size_t t, int i, Eigen::Vector3d* v) {
-    if (t < 1 || t >= x.size() || !x[t] || !x[t - 1]) return false;
-    *v = x[t]->joints[i].p_D - x[t - 1]->joints[i].p_D;
-    return v->allFinite();
-  };
+  // Lag: the shift k that best aligns the stream with truth delayed by k frames, on positions
+  // with each joint's mean removed (so constant sensor offsets do not count):
+  // E(k) = mean |(x(t) − x̄) − (g(t − k) − ḡ)|² over joints and frames.
+  std::array<Eigen::Vector3d, core::kJointCount> mean_s{}, mean_g{};
+  std::array<int, core::kJointCount> n_mean{};
+  for (auto& m : mean_s) m.setZero();
+  for (auto& m : mean_g) m.setZero();
+  for (size_t t = 0; t < T; ++t) {
+    if (!s[t] || !truth[t]) continue;
+    for (int i = 0; i < core::kJointCount; ++i) {
+      if (!s[t]->joints[i].p_D.allFinite()) continue;
+      mean_s[i] += s[t]->joints[i].p_D;
+      mean_g[i] += truth[t]->joints[i].p_D;
+      ++n_mean[i];
+    }
+  }
+  for (int i = 0; i < core::kJointCount; ++i) {
+    if (n_mean[i]) {
+      mean_s[i] /= n_mean[i];
+      mean_g[i] /= n_mean[i];
+    }
+  }
   constexpr int kMin = -10, kMax = 20;
   std::vector<double> E;
   for (int k = kMin; k <= kMax; ++k) {
     double sum = 0;
     int n = 0;
-    for (size_t t = 1; t < T; ++t) {
+    for (size_t t = 0; t < T; ++t) {
       const long tt = static_cast<long>(t) - k;
-      if (tt < 1 || tt >= static_cast<long>(T)) continue;
+      if (tt < 0 || tt >= static_cast<long>(T) || !s[t] || !truth[tt]) continue;
       for (int i = 0; i < core::kJointCount; ++i) {
-        Eigen::Vector3d a, b;
-        if (vel(s, t, i, &a) && vel(truth, static_cast<size_t>(tt), i, &b)) {
-          sum += (a - b).squaredNorm();
-          ++n;
-        }
+        const Eigen::Vector3d& a = s[t]->joints[i].p_D;
+        if (!a.allFinite()) continue;
+        sum += ((a - mean_s[i]) - (truth[tt]->joints[i].p_D - mean_g[i])).squaredNorm();
+        ++n;
       }
     }
     E.push_back(n ? sum / n : 1e300);

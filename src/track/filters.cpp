@@ -41,12 +41,12 @@ double sigma_2m(JointId j) {
 // benchmark (docs/BENCHMARKS.md).
 double accel_sigma(JointId j) {
   switch (group_of(j)) {
-    case Group::Trunk: return 4.0;
-    case Group::Mid: return 10.0;
-    case Group::Distal: return 16.0;
-    case Group::Extremity: return 20.0;
+    case Group::Trunk: return 1.0;
+    case Group::Mid: return 3.0;
+    case Group::Distal: return 5.0;
+    case Group::Extremity: return 6.0;
   }
-  return 10.0;
+  return 3.0;
 }
 
 Status check(bool ok, const char* what, double value, const char* constraint) {
@@ -100,21 +100,35 @@ class KalmanFilter final : public PositionFilter {
         if (meas.state == TrackingState::Inferred) sigma *= o_.inferred_noise_factor;
         const double r = sigma * sigma;
         const Vector3d nu = meas.p_D - s.x;
-        const double S = s.p00 + r;
-        if (nu.squaredNorm() / S > o_.gate_chi2) {
-          // An outlier (or a genuine jump): skip it; restart if it persists.
+        double S = s.p00 + r;
+        const double d2 = nu.squaredNorm() / S;
+        double r_eff = r;
+        if (d2 > o_.gate_chi2) {
+          // Bounded influence (Huber-like): a measurement further than the gate counts as if
+          // it were at the gate, by inflating its noise, so an outlier moves the estimate a
+          // little and no step is taken. If large innovations persist (a real fast move), the
+          // state uncertainty grows each frame, the gate widens and the filter catches up
+          // smoothly.
           ++rejected_;
-          if (++s.rejected_in_row > o_.max_rejected) init(s, meas.p_D, j);
+          r_eff = nu.squaredNorm() / o_.gate_chi2 - s.p00;
+          if (++s.rejected_in_row > o_.max_rejected) {
+            s.p00 *= 2.0;
+            s.p01 *= 2.0;
+            s.p11 *= 2.0;
+          }
         } else {
           s.rejected_in_row = 0;
-          const double k0 = s.p00 / S, k1 = s.p01 / S;
-          s.x += k0 * nu;
-          s.v += k1 * nu;
-          const double n00 = (1 - k0) * s.p00, n01 = (1 - k0) * s.p01, n11 = s.p11 - k1 * s.p01;
-          s.p00 = n00, s.p01 = n01, s.p11 = n11;
         }
+        S = s.p00 + r_eff;
+        const double k0 = s.p00 / S, k1 = s.p01 / S;
+        s.x += k0 * nu;
+        s.v += k1 * nu;
+        const double n00 = (1 - k0) * s.p00, n01 = (1 - k0) * s.p01, n11 = s.p11 - k1 * s.p01;
+        s.p00 = n00, s.p01 = n01, s.p11 = n11;
       }
-      out.joints[i].p_D = s.x;
+      // Latency compensation: report the state `lead_s` ahead (like the SDK filter's
+      // prediction term), trading a little jitter for lag.
+      out.joints[i].p_D = s.x + o_.lead_s * s.v;
       if (!has) out.joints[i].state = TrackingState::Inferred;
     }
     return out;
@@ -279,6 +293,7 @@ Status KalmanOptions::validate() const {
   if (auto s = check(std::isfinite(noise_scale) && noise_scale > 0, "KalmanOptions::noise_scale", noise_scale, "noise_scale > 0"); !s) return s;
   if (auto s = check(std::isfinite(inferred_noise_factor) && inferred_noise_factor >= 1, "KalmanOptions::inferred_noise_factor", inferred_noise_factor, "inferred_noise_factor >= 1"); !s) return s;
   if (auto s = check(std::isfinite(gate_chi2) && gate_chi2 > 0, "KalmanOptions::gate_chi2", gate_chi2, "gate_chi2 > 0"); !s) return s;
+  if (auto s = check(std::isfinite(lead_s) && lead_s >= 0 && lead_s <= 0.2, "KalmanOptions::lead_s", lead_s, "0 <= lead_s <= 0.2"); !s) return s;
   return check(max_rejected >= 0, "KalmanOptions::max_rejected", max_rejected, "max_rejected >= 0");
 }
 

@@ -53,12 +53,9 @@ std::array<std::optional<JointLimit>, core::kJointCount> default_table() {
   set(make(JointId::WristRight, JointDof::Swing2, {-70, 80}, {-80, 80}, {0, 0},
            "s1 flexion+/extension-, s2 deviation or flexion of a pronated hand",
            "anchors.md §4 wrist [V]; s2 80 [E]"));
-  // Hand centre → hand tip and thumb: finger flexion and spread [E]; the twist is pronation
-  // from the anatomical position (full supination): pronation 80 + supination 80 from
-  // mid-position [V] = 160, plus 20 [E] of slack for the thumb's noise.
-  set(make(JointId::HandRight, JointDof::Ball, {-30, 90}, {-30, 30}, {-180, 20},
-           "s1 finger flexion+, s2 spread, twist pronation- from full supination",
-           "anchors.md §4 radio-ulnar [V]; fingers [E]"));
+  // Hand centre → hand tip and thumb: not limited. They are the Kinect's noisiest joints
+  // (anchors §2: 10–25 mm) only 5–10 cm from the hand centre, so a limit there would act on
+  // noise, not anatomy (measured in docs/BENCHMARKS.md: limiting them doubled their error).
   // Lower limb [R].
   set(make(JointId::HipRight, JointDof::Ball, {-30, 120}, {-30, 45}, {-45, 45},
            "s1 flexion+/extension-, s2 abduction+/adduction-, twist external+/internal- rotation",

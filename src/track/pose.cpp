@@ -23,6 +23,7 @@ struct SegmentRule {
   // Multi: primary a = p[a1] - p[a0]; secondary b = p[b1] - p[b0]; twist about the rest
   // direction of the bone to `axis`.
   JointId a0{}, a1{}, b0{}, b1{}, axis{};
+  bool b_is_parent_bone = false;  // b is the solved parent bone (its rest: the bone's rest direction)
   // Single: the child, and where the twist comes from.
   JointId child{};
   std::optional<JointId> hinge_grandchild;  // put this into the child's s1 plane
@@ -49,9 +50,12 @@ std::array<SegmentRule, core::kJointCount> make_rules() {
   multi(JointId::SpineBase, JointId::SpineBase, JointId::SpineMid, JointId::HipLeft, JointId::HipRight,
         JointId::SpineMid);
   single(JointId::SpineMid, JointId::SpineShoulder);
-  // The thorax: the shoulder line, then the neck for its forward tilt (3 DOF).
-  multi(JointId::SpineShoulder, JointId::ShoulderLeft, JointId::ShoulderRight, JointId::SpineShoulder,
-        JointId::Neck, JointId::Neck);
+  // The thorax: the shoulder line, then the upper spine link for its roll. The 22 cm link is
+  // steadier than the 7 cm neck link; the price is that the thorax cannot flex forward on the
+  // spine link (its flexion is the link's own, at SpineMid).
+  multi(JointId::SpineShoulder, JointId::ShoulderLeft, JointId::ShoulderRight, JointId::SpineMid,
+        JointId::SpineShoulder, JointId::SpineShoulder);
+  r[core::index(JointId::SpineShoulder)].b_is_parent_bone = true;
   single(JointId::Neck, JointId::Head);
   for (bool left : {true, false}) {
     const auto J = [left](JointId l) { return left ? l : core::mirror(l); };
@@ -82,7 +86,8 @@ struct MultiRest {
 MultiRest multi_rest(JointId j, const SegmentRule& s, const SkeletonModel& m) {
   MultiRest r;
   r.a = m.rest_offset(s.a1) - (s.a0 == j ? Vector3d::Zero() : m.rest_offset(s.a0));
-  r.b = m.rest_offset(s.b1) - (s.b0 == j ? Vector3d::Zero() : m.rest_offset(s.b0));
+  r.b = s.b_is_parent_bone ? m.rest_dir[core::index(j)]
+                           : Vector3d(m.rest_offset(s.b1) - (s.b0 == j ? Vector3d::Zero() : m.rest_offset(s.b0)));
   r.u = m.rest_dir[core::index(s.axis)];
   return r;
 }
@@ -127,8 +132,9 @@ double violation_deg(const JointLimit& limit, const JointAngles& a) {
 // `preference` deg per deg away from the reference, so a nearly straight limb, whose plane is
 // noise, keeps the reference. Deterministic: measuring a constrained output gives back the
 // twist that made it.
-double choose_twist(const core::JointPositions& p, const SegmentRule& s, JointId j, const Quaterniond& R_sw,
-                    const SkeletonModel& m, const JointLimits& limits, double preference) {
+double choose_twist(const core::JointPositions& p, const Vector3d& child_pos, const SegmentRule& s, JointId j,
+                    const Quaterniond& R_sw, const SkeletonModel& m, const JointLimits& limits, double preference,
+                    std::optional<double> hint) {
   const Vector3d u = m.rest_dir[core::index(s.child)];
   const JointLimit& own = limits[j];
   double tau_ref = 0.0;
@@ -139,9 +145,11 @@ double choose_twist(const core::JointPositions& p, const SegmentRule& s, JointId
     auto phit = perp_angle(m.rest_dir[core::index(h)], u, 0.05);
     if (phi0 && phit) tau_ref = std::clamp(core::wrap_pi(*phi0 - *phit), own.twist.lo * kDeg, own.twist.hi * kDeg);
   }
+  // A tracker passes the previous frame's twist: staying near it beats the reference.
+  if (hint) tau_ref = *hint;
   if (!s.hinge_grandchild) return tau_ref;
   const JointId g = *s.hinge_grandchild;
-  const Vector3d e0 = R_sw.conjugate() * (p[core::index(g)] - p[core::index(s.child)]);
+  const Vector3d e0 = R_sw.conjugate() * (p[core::index(g)] - child_pos);
   auto phi0 = perp_angle(e0, u, 1e-6);
   if (!phi0) return tau_ref;
 
@@ -179,12 +187,19 @@ Pose solve_pose(const core::JointPositions& p, const SkeletonModel& m, const Joi
   Pose pose;
   pose.p_root = p[core::index(JointId::SpineBase)];
   const auto& rule_of = rules();
+  // Where the skeleton puts each joint so far. Directions are taken from there to the observed
+  // child, not between observed joints, so that a misplaced parent (a fixed length, a limit)
+  // is not passed down the chain: each joint lands on the ray towards its own observation.
+  // On positions that fit the skeleton both are the same (paper §3.1's link directions).
+  core::JointPositions pos;
+  pos[core::index(JointId::SpineBase)] = pose.p_root;
 
   for (JointId j : core::topological_order()) {
     const int ji = core::index(j);
     const SegmentRule& s = rule_of[ji];
     const auto par = core::parent(j);
     const Quaterniond R_p = par ? pose.q_world[core::index(*par)] : Quaterniond::Identity();
+    if (par) pos[ji] = pos[core::index(*par)] + R_p * m.rest_offset(j);
     if (s.rule == Rule::None) {  // a leaf: no segment of its own
       pose.q_local[ji] = Quaterniond::Identity();
       pose.q_world[ji] = R_p;
@@ -196,14 +211,19 @@ Pose solve_pose(const core::JointPositions& p, const SkeletonModel& m, const Joi
     Vector3d u;
     if (s.rule == Rule::Single) {
       u = m.rest_dir[core::index(s.child)];
-      const Vector3d d_P = R_p.conjugate() * (p[core::index(s.child)] - p[ji]);
+      const Vector3d d_P = R_p.conjugate() * (p[core::index(s.child)] - pos[ji]);
       swing = core::minimal_rotation(u, d_P);
-      twist = choose_twist(p, s, j, R_p * swing, m, limits, options.twist_preference);
+      std::optional<double> hint;
+      if (options.twist_hint) hint = (*options.twist_hint)[ji] * kDeg;
+      const Vector3d child_pos = pos[ji] + R_p * swing * m.rest_offset(s.child);
+      twist = choose_twist(p, child_pos, s, j, R_p * swing, m, limits, options.twist_preference, hint);
     } else {
       const MultiRest rest = multi_rest(j, s, m);
       u = rest.u;
-      const Vector3d a = p[core::index(s.a1)] - p[core::index(s.a0)];
-      const Vector3d b = p[core::index(s.b1)] - p[core::index(s.b0)];
+      auto at = [&](JointId k) { return k == j ? pos[ji] : p[core::index(k)]; };
+      const Vector3d a = p[core::index(s.a1)] - at(s.a0);
+      // The parent bone as solved, so that re-solving a rebuilt pose gives the same frame.
+      const Vector3d b = s.b_is_parent_bone ? Vector3d(R_p * m.rest_dir[ji]) : Vector3d(p[core::index(s.b1)] - at(s.b0));
       Eigen::Matrix3d F_obs, F_rest;
       Quaterniond q = Quaterniond::Identity();
       if (core::frame_from_two(a, b, &F_obs) && core::frame_from_two(rest.a, rest.b, &F_rest)) {
@@ -240,7 +260,11 @@ Pose constrain_pose(const core::JointPositions& p_D, const SkeletonModel& model,
   Pose pose = solve_pose(p_D, model, limits, o);
   const int violations_in = pose.violations;
   core::JointPositions p = forward_kinematics(pose, model);
-  for (int pass = 1; pass < options.max_passes && pose.violations > 0; ++pass) {
+  // Later rounds are stateless (no hint): the output is then a fixed point of the rule that
+  // measuring uses, so re-measuring it finds the pose returned. Positions are already settled
+  // by the first round; a later round only re-labels ambiguous twists of straight limbs.
+  o.twist_hint = nullptr;
+  for (int pass = 1; pass < options.max_passes && (pose.violations > 0 || pass == 1); ++pass) {
     pose = solve_pose(p, model, limits, o);
     p = forward_kinematics(pose, model);
   }

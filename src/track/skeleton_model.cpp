@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <vector>
 
 #include "anatomirror/core/rotation.hpp"
@@ -23,6 +24,26 @@ double median(std::vector<double> v) {
   return m;
 }
 
+// Rest angles between the shank and the foot link, and between the hand-tip and thumb links
+// (rad), when the stream does not give them [E].
+constexpr double kDefaultFootAngle = 70.0 * M_PI / 180;
+constexpr double kDefaultThumbAngle = 40.0 * M_PI / 180;
+
+// The foot points forward, `foot` rad from the shank's downward axis; the thumb points to
+// the side (palm forward, anatomical position), `thumb` rad from the hand tip.
+void set_foot_and_thumb(SkeletonModel& m, double foot, double thumb) {
+  const Vector3d f(0, -std::cos(foot), -std::sin(foot));
+  m.rest_dir[core::index(JointId::FootLeft)] = f;
+  m.rest_dir[core::index(JointId::FootRight)] = f;
+  const Vector3d t(std::sin(thumb), -std::cos(thumb), 0);
+  m.rest_dir[core::index(JointId::ThumbRight)] = t;
+  m.rest_dir[core::index(JointId::ThumbLeft)] = mirror_x(t);
+}
+
+double angle_between(const Vector3d& a, const Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
 // Anatomical rest directions of the limb and spine bones (segment frames, see header).
 void set_anatomical_directions(SkeletonModel& m) {
   const Vector3d up(0, 1, 0), down(0, -1, 0);
@@ -31,19 +52,12 @@ void set_anatomical_directions(SkeletonModel& m) {
   set(JointId::SpineMid, up);
   set(JointId::SpineShoulder, up);
   set(JointId::Head, up);
-  // The Kinect foot joint sits forward of and below the ankle: 30° below horizontal [E].
-  const Vector3d foot(0, -std::sin(M_PI / 6), -std::cos(M_PI / 6));
-  // Thumb tip from the hand centre, palm forward (anatomical position) [E].
-  const Vector3d thumb_right = Vector3d(0.5, -0.6, -0.6).normalized();
+  set_foot_and_thumb(m, kDefaultFootAngle, kDefaultThumbAngle);
   for (JointId l : {JointId::ElbowLeft, JointId::WristLeft, JointId::HandLeft, JointId::HandTipLeft,
                     JointId::KneeLeft, JointId::AnkleLeft}) {
     set(l, down);
     set(core::mirror(l), down);
   }
-  set(JointId::FootLeft, foot);
-  set(JointId::FootRight, foot);
-  set(JointId::ThumbRight, thumb_right);
-  set(JointId::ThumbLeft, mirror_x(thumb_right));
 }
 
 // Offsets of the pelvis and thorax children in a typical Kinect v2 layout (directions only).
@@ -94,6 +108,7 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
                                               int min_frames) {
   std::array<std::vector<double>, core::kJointCount> lengths;
   std::array<std::array<std::vector<double>, 3>, core::kJointCount> offsets;  // pelvis/thorax children
+  std::vector<double> foot_angles, thumb_angles;
   int frames = 0;
   const Vector3d up(0, 1, 0), x(1, 0, 0);
   Eigen::Matrix3d F_pelvis_rest, F_thorax_rest;
@@ -104,6 +119,8 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
     for (auto& l : lengths) l.clear();
     for (auto& o : offsets)
       for (auto& c : o) c.clear();
+    foot_angles.clear();
+    thumb_angles.clear();
     frames = 0;
     for (const core::BodyFrame& f : stream.frames) {
       for (const core::Body& b : f.bodies) {
@@ -121,6 +138,21 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
             for (int k = 0; k < 3; ++k) offsets[core::index(c)][k].push_back(o[k]);
           }
         };
+        for (JointId side : {JointId::AnkleLeft, JointId::AnkleRight}) {
+          const JointId knee = *core::parent(side);
+          const JointId foot = side == JointId::AnkleLeft ? JointId::FootLeft : JointId::FootRight;
+          if (usable(b[knee], allow_inferred) && usable(b[side], allow_inferred) && usable(b[foot], allow_inferred)) {
+            foot_angles.push_back(angle_between(b[side].p_D - b[knee].p_D, b[foot].p_D - b[side].p_D));
+          }
+        }
+        for (JointId hand : {JointId::HandLeft, JointId::HandRight}) {
+          const bool left = hand == JointId::HandLeft;
+          const JointId tip = left ? JointId::HandTipLeft : JointId::HandTipRight;
+          const JointId thumb = left ? JointId::ThumbLeft : JointId::ThumbRight;
+          if (usable(b[hand], allow_inferred) && usable(b[tip], allow_inferred) && usable(b[thumb], allow_inferred)) {
+            thumb_angles.push_back(angle_between(b[tip].p_D - b[hand].p_D, b[thumb].p_D - b[hand].p_D));
+          }
+        }
         Eigen::Matrix3d F;
         const auto& P = b.joints;
         if (usable(b[JointId::SpineBase], allow_inferred) && usable(b[JointId::SpineMid], allow_inferred) &&
@@ -128,9 +160,8 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
           collect(JointId::SpineBase, F * F_pelvis_rest.transpose(), {JointId::HipLeft, JointId::HipRight});
         }
         if (usable(b[JointId::SpineShoulder], allow_inferred) && usable(b[JointId::SpineMid], allow_inferred) &&
-            usable(b[JointId::Neck], allow_inferred) &&
             core::frame_from_two(b[JointId::ShoulderRight].p_D - b[JointId::ShoulderLeft].p_D,
-                                 b[JointId::Neck].p_D - b[JointId::SpineShoulder].p_D, &F)) {
+                                 b[JointId::SpineShoulder].p_D - b[JointId::SpineMid].p_D, &F)) {
           collect(JointId::SpineShoulder, F * F_thorax_rest.transpose(),
                   {JointId::ShoulderLeft, JointId::ShoulderRight, JointId::Neck});
         }
@@ -157,6 +188,14 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
   SkeletonModel m;
   m.frames_used = frames;
   set_anatomical_directions(m);
+  // Foot and thumb rest directions: the median angle of the stream, within plausible bounds.
+  const double foot = foot_angles.size() >= static_cast<size_t>(min_frames)
+                          ? std::clamp(median(foot_angles), 40.0 * M_PI / 180, 110.0 * M_PI / 180)
+                          : kDefaultFootAngle;
+  const double thumb = thumb_angles.size() >= static_cast<size_t>(min_frames)
+                           ? std::clamp(median(thumb_angles), 10.0 * M_PI / 180, 90.0 * M_PI / 180)
+                           : kDefaultThumbAngle;
+  set_foot_and_thumb(m, foot, thumb);
   // Lengths: per bone median, left and right averaged (paper §2.1).
   for (const core::Bone& bone : core::bones()) {
     m.length_m[core::index(bone.child)] = median(lengths[core::index(bone.child)]);
@@ -165,9 +204,12 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
     const JointId r = core::mirror(l);
     if (core::index(r) <= core::index(l)) continue;
     const double avg = 0.5 * (m.length_m[core::index(l)] + m.length_m[core::index(r)]);
-    m.length_m[core::index(l)] = m.length_m[core::index(r)] = avg;
+    if (!std::getenv("NOSYM")) m.length_m[core::index(l)] = m.length_m[core::index(r)] = avg;
   }
-  // Pelvis and thorax children: median offset, made symmetric.
+  // Pelvis and thorax children (hips, shoulders, neck): each side's own median offset. They
+  // are trunk shape, not limb bones; averaging them left/right like the limbs (§2.1) would
+  // move a joint whose sensor bias is not mirror-symmetric, and the whole limb after it
+  // (measured in docs/BENCHMARKS.md's noise model: ±25 mm at the hips).
   auto offset_of = [&](JointId j) {
     Vector3d v = Vector3d::Zero();
     for (int k = 0; k < 3; ++k) v[k] = median(offsets[core::index(j)][k]);
@@ -176,15 +218,14 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
   auto has = [&](JointId j) { return !offsets[core::index(j)][0].empty(); };
   for (JointId right : {JointId::HipRight, JointId::ShoulderRight}) {
     const JointId left = core::mirror(right);
-    Vector3d o;
-    if (has(right) && has(left)) o = 0.5 * (offset_of(right) + mirror_x(offset_of(left)));
-    else o = has(right) ? offset_of(right) : mirror_x(offset_of(left));
-    m.length_m[core::index(right)] = m.length_m[core::index(left)] = o.norm();
-    m.rest_dir[core::index(right)] = o.normalized();
-    m.rest_dir[core::index(left)] = mirror_x(o).normalized();
+    const Vector3d o_r = has(right) ? offset_of(right) : mirror_x(offset_of(left));
+    const Vector3d o_l = has(left) ? offset_of(left) : mirror_x(offset_of(right));
+    m.length_m[core::index(right)] = o_r.norm();
+    m.length_m[core::index(left)] = o_l.norm();
+    m.rest_dir[core::index(right)] = o_r.normalized();
+    m.rest_dir[core::index(left)] = o_l.normalized();
   }
-  Vector3d neck = offset_of(JointId::Neck);
-  neck.x() = 0.0;
+  const Vector3d neck = offset_of(JointId::Neck);
   m.length_m[core::index(JointId::Neck)] = neck.norm();
   m.rest_dir[core::index(JointId::Neck)] = neck.normalized();
   if (Status s = m.validate(); !s.ok()) {

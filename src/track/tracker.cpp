@@ -83,6 +83,9 @@ void BodyTracker::reset() {
   filter_ = make_filter(options_.filter);
   last_us_.reset();
   was_swapped_ = false;
+  has_twists_ = false;
+  has_pre_twists_ = false;
+  filter_primed_ = false;
 }
 
 TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us) {
@@ -109,13 +112,36 @@ TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us
   }
   last_us_ = t_us;
 
+  // Beyond the paper: the measurement is put on the skeleton and into the joint limits before
+  // the filter too, so the filter smooths the steps the hard limits make instead of passing
+  // them on (docs/BENCHMARKS.md measures both orders). Missing joints take the prediction.
+  if (options_.pre_constrain && options_.joint_limits) {
+    const core::JointPositions predicted = filter_->predict(dt);
+    core::JointPositions p_in = core::positions_of(measured);
+    const bool fresh = !filter_primed_;
+    for (int i = 0; i < core::kJointCount; ++i) {
+      const core::Joint& j = measured.joints[i];
+      if ((j.state == core::TrackingState::NotTracked || !j.p_D.allFinite()) && !fresh) p_in[i] = predicted[i];
+    }
+    PoseSolveOptions po = options_.pose;
+    if (has_pre_twists_) po.twist_hint = &pre_twists_;
+    core::JointPositions p_valid;
+    const Pose pre = constrain_pose(p_in, model_, limits_, po, &p_valid);
+    for (int i = 0; i < core::kJointCount; ++i) {
+      pre_twists_[i] = pre.angles[i].twist_deg;
+      if (p_valid[i].allFinite()) measured.joints[i].p_D = p_valid[i];
+    }
+    has_pre_twists_ = true;
+  }
   core::Body filtered = filter_->update(measured, dt);
+  filter_primed_ = true;
   out.body = filtered;
   if (!options_.fixed_lengths) return out;
 
   // §3.1 + §3.2: orientations from the filtered positions, constrained, then positions from
   // the fixed bone lengths (exact by construction).
   PoseSolveOptions po = options_.pose;
+  if (has_twists_) po.twist_hint = &last_twists_;
   core::JointPositions p;
   Pose pose;
   if (options_.joint_limits) {
@@ -126,6 +152,8 @@ TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us
     p = forward_kinematics(pose, model_);
   }
   out.violations_in = pose.violations;
+  for (int i = 0; i < core::kJointCount; ++i) last_twists_[i] = pose.angles[i].twist_deg;
+  has_twists_ = true;
   for (int i = 0; i < core::kJointCount; ++i) {
     out.body.joints[i].p_D = p[i];
     out.body.joints[i].q_DJ = orientation_output(pose.q_world[i]);

@@ -55,7 +55,7 @@ TEST(JointLimits, HingeClampIsTheClosestValidAngle) {
   EXPECT_DOUBLE_EQ(c.s1_deg, 0.0);
   EXPECT_DOUBLE_EQ(c.s2_deg, 0.0);
   EXPECT_DOUBLE_EQ(c.twist_deg, 0.0);
-  EXPECT_DOUBLE_EQ(clamp_to_limit(default_joint_limits()[JointId::HandRight], {0, 0, 170}).twist_deg, 20.0);
+  EXPECT_EQ(default_joint_limits()[JointId::HandRight].dof, JointDof::Free);
 }
 
 TEST(JointLimits, EllipticClampLandsInsideAndKeepsValidAngles) {

@@ -46,7 +46,7 @@ Eigen::Quaterniond rot(const JointAngles& a, const Eigen::Vector3d& u) {
 // multi-child axes of pose.cpp).
 Eigen::Vector3d twist_axis(JointId j, const SkeletonModel& m) {
   switch (j) {
-    case JointId::SpineShoulder: return m.rest_dir[core::index(JointId::Neck)];
+    case JointId::SpineShoulder: return m.rest_dir[core::index(JointId::SpineShoulder)];
     case JointId::HandLeft: return m.rest_dir[core::index(JointId::HandTipLeft)];
     case JointId::HandRight: return m.rest_dir[core::index(JointId::HandTipRight)];
     case JointId::SpineMid: return m.rest_dir[core::index(JointId::SpineShoulder)];
@@ -94,8 +94,21 @@ Generated random_pose(std::mt19937& rng, const SkeletonModel& m) {
         a.twist_deg = lim.dof == JointDof::Ball ? in(0.7 * lim.twist.lo, 0.7 * lim.twist.hi) : 0.0;
       }
     }
+    Eigen::Quaterniond q = rot(a, twist_axis(j, m));
+    if (j == JointId::SpineShoulder) {
+      // The thorax rolls with the spine link (pose.cpp): project onto that family of rotations.
+      const Eigen::Vector3d a_rest = m.rest_offset(JointId::ShoulderRight) - m.rest_offset(JointId::ShoulderLeft);
+      const Eigen::Vector3d up = m.rest_dir[core::index(JointId::SpineShoulder)];
+      Eigen::Matrix3d F, F0;
+      core::frame_from_two(q * a_rest, up, &F);
+      core::frame_from_two(a_rest, up, &F0);
+      q = Eigen::Quaterniond(Eigen::Matrix3d(F * F0.transpose()));
+      const core::SwingTwist st = core::swing_twist(q, up);
+      const Eigen::Vector3d sv = core::rotation_vector(st.swing);
+      a = {sv.x() * 180 / M_PI, sv.dot(up.cross(Eigen::Vector3d::UnitX())) * 180 / M_PI, st.twist_rad * 180 / M_PI};
+    }
     g.angles[core::index(j)] = a;
-    g.pose.q_local[core::index(j)] = rot(a, twist_axis(j, m));
+    g.pose.q_local[core::index(j)] = q;
   }
   for (JointId j : core::topological_order()) {
     const auto p = core::parent(j);

@@ -4,6 +4,7 @@
 /// jitter, joint-limit violations, and, against ground truth, position error and lag.
 /// The report schema that carries them is in docs/formats.md.
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -27,6 +28,7 @@ struct StreamQuality {
   double jitter_mm_median = 0.0;    ///< median over joints of the RMS second difference, mm
   int limit_violations = 0;         ///< joint-frames outside the anatomical limits
   int joint_frames_checked = 0;     ///< joint-frames the limits were checked on
+  std::array<int, core::kJointCount> violations_by_joint{};  ///< limit_violations split by joint
 };
 
 /// Bone lengths and jitter use joints that are not NotTracked; limits are measured by
@@ -38,13 +40,15 @@ struct TruthComparison {
   double position_error_mm_mean = 0.0;  ///< mean joint distance to truth, mm
   double position_error_mm_median = 0.0;
   double position_error_mm_p95 = 0.0;
-  double lag_ms = 0.0;  ///< delay of the stream behind truth (velocity alignment), ms
+  double lag_ms = 0.0;  ///< delay of the stream behind truth (offset-free alignment), ms
   int samples = 0;      ///< joint-frames compared
+  std::array<double, core::kJointCount> position_error_mm_by_joint{};  ///< mean per joint
 };
 
 /// Compares `series` with `truth` frame by frame (same frame indices); `frame_period_s`
 /// converts the lag to ms. Lag is the shift in [−10, +20] frames that best aligns the joint
-/// velocities (offset-free), refined by a parabola through the best three shifts.
+/// positions with each joint's mean removed (offset-free), refined by a parabola through the
+/// best three shifts.
 TruthComparison compare_to_truth(const BodySeries& series, const BodySeries& truth, double frame_period_s);
 
 }  // namespace anatomirror::metrics

@@ -20,9 +20,12 @@ struct KalmanOptions {
   double accel_scale = 1.0;           ///< × per-joint white-acceleration σ (3–15 m/s² by joint group)
   double noise_scale = 1.0;           ///< × per-joint measurement σ at 2 m (3–15 mm by joint group)
   double inferred_noise_factor = 4.0; ///< Inferred joints: measurement σ × this (anchors §2: ×3–5)
-  double gate_chi2 = 16.27;           ///< reject a measurement whose squared Mahalanobis distance
-                                      ///< exceeds this (χ², 3 DOF, p = 0.001): outliers (anchors §2)
-  int max_rejected = 4;               ///< after this many rejections in a row, restart at the measurement
+  double gate_chi2 = 16.27;           ///< a measurement whose squared Mahalanobis distance exceeds
+                                      ///< this (χ², 3 DOF, p = 0.001) counts as if at the gate:
+                                      ///< outliers (anchors §2) barely move the estimate
+  double lead_s = 0.0;                ///< output the state this far ahead (s): latency compensation
+  int max_rejected = 2;               ///< after this many gated measurements in a row, the
+                                      ///< uncertainty doubles each frame (a real fast move)
   Status validate() const;
 };
 
@@ -72,7 +75,7 @@ class PositionFilter {
   virtual core::JointPositions predict(double dt_s) const = 0;
   /// Forgets all state (next update starts afresh).
   virtual void reset() = 0;
-  /// Measurements rejected as outliers so far (Kalman gating; 0 for the others).
+  /// Measurements gated as outliers so far (Kalman; 0 for the others).
   virtual int rejected() const { return 0; }
 };
 

@@ -45,7 +45,10 @@ struct PoseSolveOptions {
   bool constrain = true;           ///< clamp each joint into its limits (§3.2)
   double twist_preference = 0.05;  ///< deg of violation one deg of twist away from the reference is worth
   double tolerance_deg = 1e-3;     ///< slack when counting violations
-  int max_passes = 4;              ///< constrain_pose: solve → FK rounds at most
+  int max_passes = 6;              ///< constrain_pose: solve → FK rounds at most
+  /// Twists (deg, per joint) to stay near, e.g. the previous frame's: a tracker's hysteresis.
+  /// Without, the reference twist (0; for the thigh the one that points the foot forward).
+  const std::array<double, core::kJointCount>* twist_hint = nullptr;
 };
 
 /// The pose that reproduces the observed bone directions of `p_D` (25 positions, m, camera
@@ -53,9 +56,9 @@ struct PoseSolveOptions {
 Pose solve_pose(const core::JointPositions& p_D, const SkeletonModel& model, const JointLimits& limits,
                 const PoseSolveOptions& options = {});
 
-/// The §3.2 constraint as the tracker applies it: solve with constraints, rebuild positions,
-/// and solve again on them until nothing is clamped (at most `max_passes` rounds), so that
-/// measuring `*out_D` with solve_pose gives the pose returned. `violations` of the result counts
+/// The §3.2 constraint as the tracker applies it: solve with constraints (and the twist hint),
+/// rebuild positions, and solve them again without hint until nothing is clamped (at most
+/// `max_passes` rounds), so that measuring `*out_D` with solve_pose gives the pose returned. `violations` of the result counts
 /// the joints outside their limits in the input.
 Pose constrain_pose(const core::JointPositions& p_D, const SkeletonModel& model, const JointLimits& limits,
                     const PoseSolveOptions& options, core::JointPositions* out_D);

@@ -6,9 +6,10 @@
 /// Segment frames: the segment that starts at joint j carries the bones to j's children.
 /// In the rest pose (anatomical position, facing the sensor) every segment frame equals the
 /// camera axes: x toward the subject's right, y up, z toward the subject's back. Limb rest
-/// directions are anatomical (arms and legs hang down, the foot points forward and down);
+/// directions are anatomical (arms and legs hang down, the foot points forward and down, the
+/// thumb to the side: palm forward), with the foot's and thumb's angles measured from the stream;
 /// the offsets of the hips (pelvis frame: spine link and hip line), shoulders and neck
-/// (thorax frame: shoulder line and neck link) are measured
+/// (thorax frame: shoulder line and upper spine link) are measured
 /// from the stream, because the Kinect places them differently from the anatomy.
 
 #include <array>
@@ -44,7 +45,8 @@ SkeletonModel model_from_lengths(const std::array<double, core::kJointCount>& le
 /// Robust estimate from a stream (paper §2.1): per bone the median length over frames where
 /// both ends are Tracked (Inferred ends are used only if a bone has fewer than
 /// `min_frames` such frames); left and right averaged; hip, shoulder and neck offsets the
-/// median in the pelvis and thorax frames, made left/right symmetric.
+/// median in the pelvis and thorax frames, per side; the shank–foot and
+/// hand-tip–thumb angles the median over the stream.
 /// `body_id` selects the body; fails when it has fewer than `min_frames` usable frames.
 Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, std::uint64_t body_id,
                                               int min_frames = 5);

@@ -1,7 +1,8 @@
 #pragma once
 /// \file
 /// The enhanced body-tracking pipeline of paper §3, Fig. 9, per body:
-///   measured Body → repair left/right swaps → filter joint positions (Kalman)
+///   measured Body → repair left/right swaps → [skeleton + limits, beyond the paper]
+///   → filter joint positions (Kalman)
 ///   → hierarchical skeleton with fixed bone lengths, orientations recomputed from the filtered
 ///     positions (§3.1) → anatomical joint constraints (§3.2) → tracked Body + Pose.
 /// `Tracker` runs one `BodyTracker` per body id and says which body is the main one.
@@ -45,6 +46,7 @@ struct TrackerOptions {
   FilterOptions filter;
   bool fixed_lengths = true;  ///< hierarchical skeleton with fixed bone lengths (§3.1)
   bool joint_limits = true;   ///< anatomical constraints (§3.2); needs fixed_lengths
+  bool pre_constrain = true;  ///< also constrain the measurement before the filter (beyond §3)
   SwapRepairOptions swaps;
   PoseSolveOptions pose;
   double max_gap_s = 0.5;     ///< a body unseen for longer restarts its filter
@@ -81,6 +83,11 @@ class BodyTracker {
   std::unique_ptr<PositionFilter> filter_;
   std::optional<std::int64_t> last_us_;
   bool was_swapped_ = false;
+  std::array<double, core::kJointCount> last_twists_{};  // deg, hysteresis for the twist choice
+  bool has_twists_ = false;
+  std::array<double, core::kJointCount> pre_twists_{};
+  bool has_pre_twists_ = false;
+  bool filter_primed_ = false;
   int swap_events_ = 0, flip_events_ = 0, swapped_frames_ = 0, rejected_before_reset_ = 0;
 };
 

@@ -1,1 +1,0 @@
-// placeholder so the module target has a source; replaced by real code
