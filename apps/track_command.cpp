@@ -30,12 +30,17 @@ struct TrackArgs {
   std::string report = "report.json";
   std::string filter = "kalman";
   std::string holt_preset = "default";
-  double kalman_accel_scale = 1.0;
+  double kalman_accel_scale = -1;
   double kalman_lead_ms = 0.0;
+  double kalman_adapt = -1;
+  double oneeuro_min_cutoff = -1, oneeuro_beta = -1;
+  double kalman_gate = -1;
   double noise_offset_scale = 1.0;
   bool no_constraints = false;
   bool no_fixed_lengths = false;
   bool no_swap_repair = false;
+  bool no_pre_constrain = false;
+  std::string kalman_preset = "smooth";
   bool add_noise = false;
   std::uint64_t noise_seed = 1;
   bool quiet = false;
@@ -128,11 +133,20 @@ int run_track(const TrackArgs& a) {
   auto holt = track::HoltOptions::preset(a.holt_preset);
   if (!holt) return fail(holt.error().message);
   options.filter.holt = *holt;
-  options.filter.kalman.accel_scale = a.kalman_accel_scale;
+  if (a.kalman_preset == "smooth") options.filter.kalman.accel_scale = 0.3;
+  else if (a.kalman_preset == "balanced") options.filter.kalman.accel_scale = 1.0;
+  else if (a.kalman_preset == "responsive") options.filter.kalman.accel_scale = 4.0;
+  else return fail("unknown Kalman preset '" + a.kalman_preset + "' (expected smooth, balanced or responsive)");
+  if (a.kalman_accel_scale >= 0) options.filter.kalman.accel_scale = a.kalman_accel_scale;
   options.filter.kalman.lead_s = a.kalman_lead_ms * 1e-3;
+  if (a.kalman_adapt >= 0) options.filter.kalman.adapt_rate = a.kalman_adapt;
+  if (a.oneeuro_min_cutoff >= 0) options.filter.one_euro.min_cutoff_hz = a.oneeuro_min_cutoff;
+  if (a.oneeuro_beta >= 0) options.filter.one_euro.beta = a.oneeuro_beta;
+  if (a.kalman_gate >= 0) options.filter.kalman.gate_chi2 = a.kalman_gate;
   options.fixed_lengths = !a.no_fixed_lengths;
   options.joint_limits = !a.no_constraints && !a.no_fixed_lengths;
   options.swaps.enabled = !a.no_swap_repair;
+  options.pre_constrain = !a.no_pre_constrain;
   if (auto s = options.validate(); !s) return fail(s.error().message);
 
   track::Tracker tracker(options);
@@ -277,15 +291,23 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-constraints", args->no_constraints, "skip the anatomical joint limits (§3.2)");
   cmd->add_flag("--no-fixed-lengths", args->no_fixed_lengths, "filter positions only (no hierarchical skeleton)");
   cmd->add_flag("--no-swap-repair", args->no_swap_repair, "keep left/right as measured");
+  cmd->add_flag("--no-pre-constrain", args->no_pre_constrain,
+                "constrain only after the filter, as the paper does (default: before and after)");
   cmd->add_flag("--add-noise", args->add_noise,
                 "treat the input as ground truth, add Kinect v2 noise (anchors §2), track and compare");
   cmd->add_option("--noise-seed", args->noise_seed, "seed of --add-noise");
   cmd->add_option("--noise-offsets", args->noise_offset_scale,
                   "scale of --add-noise's systematic per-subject joint offsets (0 = none)");
+  cmd->add_option("--kalman-preset", args->kalman_preset,
+                  "Kalman: smooth (default), balanced or responsive (less lag, more jitter)");
   cmd->add_option("--kalman-lead-ms", args->kalman_lead_ms,
                   "Kalman: report the state this many ms ahead (latency compensation)");
+  cmd->add_option("--oneeuro-min-cutoff", args->oneeuro_min_cutoff, "One Euro: minimum cutoff, Hz");
+  cmd->add_option("--oneeuro-beta", args->oneeuro_beta, "One Euro: speed coefficient β, s/m");
+  cmd->add_option("--kalman-adapt", args->kalman_adapt, "Kalman: measurement-noise learning rate (0: off)");
+  cmd->add_option("--kalman-gate", args->kalman_gate, "Kalman: outlier gate, squared Mahalanobis distance");
   cmd->add_option("--kalman-accel", args->kalman_accel_scale,
-                  "Kalman: scale of the per-joint white acceleration (higher: less lag, more jitter)");
+                  "Kalman: scale of the per-joint white acceleration, overrides the preset");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->callback([args, exit_code]() { *exit_code = run_track(*args); });
 }

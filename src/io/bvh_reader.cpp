@@ -73,10 +73,10 @@
 /// (all four variants), so the axes map by a half turn about y (x → −x, z → −z): a
 /// character in its rest heading faces the sensor. With `face_sensor` a further turn about
 /// the vertical makes frame 0 face the sensor exactly (HipRight.x > HipLeft.x, hip line ∥ x).
-/// SpineBase at frame 0 is put at x = 0, z = `distance_m`; the floor, the lowest BVH point
-/// (any joint or End Site) over all frames of the clip, at y = −`sensor_height_m`. Clips
-/// that walk or run keep their trajectory toward the sensor, so they may leave its range:
-/// from 2.5 m, six of the eight shared CMU clips pass z = 0 (49_04 reaches z = −2.8 m).
+/// The middle of SpineBase's horizontal range over the clip is put at x = 0, z =
+/// `distance_m`, so a walk passes in front of the sensor (a clip that travels further than
+/// 2 × distance_m still leaves its range); the floor, the lowest BVH point (any joint or End
+/// Site) over all frames of the clip, at y = −`sensor_height_m`.
 
 #include <algorithm>
 #include <array>
@@ -755,9 +755,16 @@ Result<core::BodyStream> read_bvh_impl(const fs::path& file, const BvhOptions& o
       R_DB = Eigen::AngleAxisd(theta, Vector3d::UnitY()).toRotationMatrix() * R_DB;
     }
   }
-  const Vector3d base0 = unit_m * (R_DB * at0(JointId::SpineBase));
-  const Vector3d t_D(-base0.x(), -options.sensor_height_m - unit_m * lowest_y,
-                     options.distance_m - base0.z());
+  // The middle of SpineBase's horizontal range over the clip goes to x = 0, z = distance_m,
+  // so that a walk or a run passes in front of the sensor instead of through it.
+  Vector3d lo = Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const core::JointPositions& f : raw) {
+    const Vector3d b = unit_m * (R_DB * f[index(JointId::SpineBase)]);
+    lo = lo.cwiseMin(b);
+    hi = hi.cwiseMax(b);
+  }
+  const Vector3d mid = 0.5 * (lo + hi);
+  const Vector3d t_D(-mid.x(), -options.sensor_height_m - unit_m * lowest_y, options.distance_m - mid.z());
 
   // Resampling by nearest source frame.
   const double duration_s = (clip.frame_count - 1) * clip.frame_time_s;

@@ -97,28 +97,35 @@ class KalmanFilter final : public PositionFilter {
       s.p00 = p00, s.p01 = p01, s.p11 = p11;
       if (has) {
         double sigma = o_.noise_scale * kinect_joint_sigma_m(j, meas.p_D.z());
+        const Vector3d nu = meas.p_D - s.x;
+        // Adaptive measurement noise (innovation-based, Mehra 1970): the model σ is a floor;
+        // a stream noisier than the model (clothing, pose, distance) raises it, so the filter
+        // smooths what the sensor actually delivers.
+        // Innovations beyond the gate are outliers and do not teach it.
+        if (o_.adapt_rate > 0) {
+          const double r_now = std::max(sigma * sigma, s.r_hat);
+          if (nu.squaredNorm() / (s.p00 + r_now) <= o_.gate_chi2) {
+            const double sample = std::max(nu.squaredNorm() / 3.0 - s.p00, 0.0);
+            s.r_hat += o_.adapt_rate * (sample - s.r_hat);
+          }
+          sigma = std::max(sigma, std::sqrt(s.r_hat));
+        }
         if (meas.state == TrackingState::Inferred) sigma *= o_.inferred_noise_factor;
         const double r = sigma * sigma;
-        const Vector3d nu = meas.p_D - s.x;
         double S = s.p00 + r;
         const double d2 = nu.squaredNorm() / S;
         double r_eff = r;
-        if (d2 > o_.gate_chi2) {
-          // Bounded influence (Huber-like): a measurement further than the gate counts as if
-          // it were at the gate, by inflating its noise, so an outlier moves the estimate a
-          // little and no step is taken. If large innovations persist (a real fast move), the
-          // state uncertainty grows each frame, the gate widens and the filter catches up
-          // smoothly.
+        // A large innovation in the same direction as the last one is a manoeuvre (a kick, a
+        // punch) and is taken as it is. A large one out of the blue is an outlier: it counts as
+        // if it were at the gate (bounded influence), so it barely moves the estimate.
+        const bool large = d2 > o_.gate_chi2;
+        const bool same_way = s.last_large && nu.dot(s.last_nu) > 0.5 * nu.norm() * s.last_nu.norm();
+        if (large && !same_way) {
           ++rejected_;
           r_eff = nu.squaredNorm() / o_.gate_chi2 - s.p00;
-          if (++s.rejected_in_row > o_.max_rejected) {
-            s.p00 *= 2.0;
-            s.p01 *= 2.0;
-            s.p11 *= 2.0;
-          }
-        } else {
-          s.rejected_in_row = 0;
         }
+        s.last_large = large;
+        s.last_nu = nu;
         S = s.p00 + r_eff;
         const double k0 = s.p00 / S, k1 = s.p01 / S;
         s.x += k0 * nu;
@@ -146,7 +153,9 @@ class KalmanFilter final : public PositionFilter {
     bool init = false;
     Vector3d x = Vector3d::Zero(), v = Vector3d::Zero();
     double p00 = 0, p01 = 0, p11 = 0;  // shared by the three axes (isotropic model)
-    int rejected_in_row = 0;
+    double r_hat = 0;                  // measured innovation variance beyond the prediction, m²
+    bool last_large = false;
+    Vector3d last_nu = Vector3d::Zero();
   };
   void init(JointState& s, const Vector3d& p, JointId j) {
     const double sigma = o_.noise_scale * kinect_joint_sigma_m(j, p.z());
@@ -156,7 +165,9 @@ class KalmanFilter final : public PositionFilter {
     s.p00 = sigma * sigma;
     s.p01 = 0;
     s.p11 = 1.0;  // (1 m/s)²: unknown velocity
-    s.rejected_in_row = 0;
+    s.r_hat = sigma * sigma;
+    s.last_large = false;
+    s.last_nu.setZero();
   }
   KalmanOptions o_;
   std::array<JointState, core::kJointCount> s_;
@@ -293,8 +304,8 @@ Status KalmanOptions::validate() const {
   if (auto s = check(std::isfinite(noise_scale) && noise_scale > 0, "KalmanOptions::noise_scale", noise_scale, "noise_scale > 0"); !s) return s;
   if (auto s = check(std::isfinite(inferred_noise_factor) && inferred_noise_factor >= 1, "KalmanOptions::inferred_noise_factor", inferred_noise_factor, "inferred_noise_factor >= 1"); !s) return s;
   if (auto s = check(std::isfinite(gate_chi2) && gate_chi2 > 0, "KalmanOptions::gate_chi2", gate_chi2, "gate_chi2 > 0"); !s) return s;
-  if (auto s = check(std::isfinite(lead_s) && lead_s >= 0 && lead_s <= 0.2, "KalmanOptions::lead_s", lead_s, "0 <= lead_s <= 0.2"); !s) return s;
-  return check(max_rejected >= 0, "KalmanOptions::max_rejected", max_rejected, "max_rejected >= 0");
+  if (auto s = check(std::isfinite(adapt_rate) && adapt_rate >= 0 && adapt_rate <= 1, "KalmanOptions::adapt_rate", adapt_rate, "0 <= adapt_rate <= 1"); !s) return s;
+  return check(std::isfinite(lead_s) && lead_s >= 0 && lead_s <= 0.2, "KalmanOptions::lead_s", lead_s, "0 <= lead_s <= 0.2");
 }
 
 Result<HoltOptions> HoltOptions::preset(std::string_view name) {

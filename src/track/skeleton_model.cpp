@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <vector>
 
 #include "anatomirror/core/rotation.hpp"
@@ -204,7 +203,7 @@ Result<SkeletonModel> estimate_skeleton_model(const core::BodyStream& stream, st
     const JointId r = core::mirror(l);
     if (core::index(r) <= core::index(l)) continue;
     const double avg = 0.5 * (m.length_m[core::index(l)] + m.length_m[core::index(r)]);
-    if (!std::getenv("NOSYM")) m.length_m[core::index(l)] = m.length_m[core::index(r)] = avg;
+    m.length_m[core::index(l)] = m.length_m[core::index(r)] = avg;
   }
   // Pelvis and thorax children (hips, shoulders, neck): each side's own median offset. They
   // are trunk shape, not limb bones; averaging them left/right like the limbs (§2.1) would

@@ -75,6 +75,35 @@ Status TrackerOptions::validate() const {
   return {};
 }
 
+int BodyTracker::demote_bone_outliers(core::Body& b) const {
+  auto off = [&](JointId parent, JointId child) {
+    const core::Joint &p = b[parent], &c = b[child];
+    if (p.state == TrackingState::NotTracked || c.state == TrackingState::NotTracked) return false;
+    const double L = model_.length_m[core::index(child)];
+    const double tol = std::max(options_.outlier_bone_tolerance_m, options_.outlier_bone_fraction * L);
+    return std::abs((c.p_D - p.p_D).norm() - L) > tol;
+  };
+  std::array<bool, core::kJointCount> demote{};
+  int n = 0;
+  for (JointId j : core::topological_order()) {
+    const auto par = core::parent(j);
+    if (!par || b[j].state == TrackingState::NotTracked) continue;
+    if (!off(*par, j)) continue;
+    bool all_children_off = true;
+    for (const core::Bone& bone : core::bones()) {
+      if (bone.parent == j && !off(j, bone.child)) all_children_off = false;
+    }
+    demote[core::index(j)] = all_children_off;
+  }
+  for (int i = 0; i < core::kJointCount; ++i) {
+    if (demote[i] && b.joints[i].state == TrackingState::Tracked) {
+      b.joints[i].state = TrackingState::Inferred;
+      ++n;
+    }
+  }
+  return n;
+}
+
 BodyTracker::BodyTracker(const TrackerOptions& options, const SkeletonModel& model, const JointLimits& limits)
     : options_(options), model_(model), limits_(limits), filter_(make_filter(options.filter)) {}
 
@@ -111,6 +140,11 @@ TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us
     was_swapped_ = swapped;
   }
   last_us_ = t_us;
+
+  // Beyond the paper: a joint whose links to its parent and to all its children are off their
+  // fixed lengths has jumped (an outlier, anchors §2), while a real fast move keeps the bones;
+  // such a joint is demoted to Inferred so the filter trusts it less.
+  if (options_.outlier_bone_tolerance_m > 0) out.outliers = demote_bone_outliers(measured);
 
   // Beyond the paper: the measurement is put on the skeleton and into the joint limits before
   // the filter too, so the filter smooths the steps the hard limits make instead of passing

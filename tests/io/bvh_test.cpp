@@ -452,8 +452,17 @@ TEST_P(SharedBvh, LimbBonesAreRigidAndAnatomical) {
 TEST_P(SharedBvh, StandsOnTheFloorFacingTheSensor) {
   const double floor = -options_.sensor_height_m;
   const Vector3d base = at(stream_, 0, JointId::SpineBase);
-  EXPECT_NEAR(base.x(), 0.0, 1e-9);
-  EXPECT_NEAR(base.z(), options_.distance_m, 1e-9);
+  // The middle of the pelvis path is at x = 0, z = distance; every clip stays in front.
+  double lo_x = 1e9, hi_x = -1e9, lo_z = 1e9, hi_z = -1e9;
+  for (std::size_t f = 0; f < stream_.frames.size(); ++f) {
+    const Vector3d b = at(stream_, f, JointId::SpineBase);
+    lo_x = std::min(lo_x, b.x()), hi_x = std::max(hi_x, b.x());
+    lo_z = std::min(lo_z, b.z()), hi_z = std::max(hi_z, b.z());
+  }
+  // (over the source frames; resampling to 30 fps keeps most of them)
+  EXPECT_NEAR(0.5 * (lo_x + hi_x), 0.0, 0.05);
+  EXPECT_NEAR(0.5 * (lo_z + hi_z), options_.distance_m, 0.05);
+  EXPECT_GT(lo_z, 0.0);
   EXPECT_GT(at(stream_, 0, JointId::HipRight).x(), at(stream_, 0, JointId::HipLeft).x());
   EXPECT_NEAR(at(stream_, 0, JointId::HipRight).z(), at(stream_, 0, JointId::HipLeft).z(), 1e-9);
   // Head well above the pelvis at the start; stature plausible (head centre 1.3–1.8 m).

@@ -1,5 +1,7 @@
 #pragma once
 /// Paths to the shared real data, injected by CMake; tests skip when it is absent.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <string>
 
@@ -7,9 +9,17 @@ namespace anatomirror::test {
 
 inline std::filesystem::path shared_data() { return ANATOMIRROR_SHARED_DATA; }
 
-/// A fresh, empty scratch folder under the build tree, named after the caller.
+/// A fresh, empty scratch folder under the build tree, named after the caller and the running
+/// test (CTest runs tests in parallel processes, so two tests never share one).
 inline std::filesystem::path scratch_dir(const std::string& name) {
-  std::filesystem::path p = std::filesystem::path(ANATOMIRROR_TEST_TMP) / name;
+  std::string test = "no_test";
+  if (const auto* info = ::testing::UnitTest::GetInstance()->current_test_info()) {
+    test = std::string(info->test_suite_name()) + "." + info->name();
+    for (char& c : test) {
+      if (c == '/') c = '_';
+    }
+  }
+  std::filesystem::path p = std::filesystem::path(ANATOMIRROR_TEST_TMP) / test / name;
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
   return p;

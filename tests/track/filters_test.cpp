@@ -100,9 +100,9 @@ TEST(Filters, KalmanRejectsASingleOutlier) {
   const core::Body out = f->update(body_at(p + Eigen::Vector3d(0.25, 0, 0)), 1.0 / 30);
   EXPECT_LT((out[JointId::SpineBase].p_D - p).norm(), 0.005);
   EXPECT_EQ(f->rejected(), core::kJointCount);
-  // A jump that persists is followed after max_rejected frames.
+  // A jump that persists is a manoeuvre and is followed.
   core::Body last;
-  for (int i = 0; i < o.kalman.max_rejected + 15; ++i) last = f->update(body_at(p + Eigen::Vector3d(0.25, 0, 0)), 1.0 / 30);
+  for (int i = 0; i < 15; ++i) last = f->update(body_at(p + Eigen::Vector3d(0.25, 0, 0)), 1.0 / 30);
   EXPECT_LT((last[JointId::SpineBase].p_D - p - Eigen::Vector3d(0.25, 0, 0)).norm(), 0.01);
 }
 

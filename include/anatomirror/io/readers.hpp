@@ -19,7 +19,7 @@ Result<core::BodyStream> read_ntu_skeleton(const std::filesystem::path& file);
 /// Options for turning a BVH clip into a 25-joint Kinect-style stream.
 struct BvhOptions {
   double target_fps = 30.0;        ///< resample to this rate (nearest frame); ≤ 0 keeps all frames
-  double distance_m = 2.5;         ///< subject's start position: this far in front of the sensor
+  double distance_m = 2.5;         ///< the middle of the subject's path: this far in front of the sensor
   double sensor_height_m = 0.6;    ///< sensor above the floor (paper §3: 60 cm)
   bool face_sensor = true;         ///< rotate about the vertical so the subject starts facing the sensor
   Status validate() const;

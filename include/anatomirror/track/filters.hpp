@@ -17,15 +17,17 @@ namespace anatomirror::track {
 
 /// Constant-velocity Kalman filter per joint (state: position, velocity; isotropic).
 struct KalmanOptions {
-  double accel_scale = 1.0;           ///< × per-joint white-acceleration σ (3–15 m/s² by joint group)
+  double accel_scale = 0.3;           ///< × per-joint white-acceleration σ (1–6 m/s² by joint group);
+                                      ///< presets: smooth 0.3 (default), balanced 1, responsive 4
   double noise_scale = 1.0;           ///< × per-joint measurement σ at 2 m (3–15 mm by joint group)
   double inferred_noise_factor = 4.0; ///< Inferred joints: measurement σ × this (anchors §2: ×3–5)
   double gate_chi2 = 16.27;           ///< a measurement whose squared Mahalanobis distance exceeds
                                       ///< this (χ², 3 DOF, p = 0.001) counts as if at the gate:
-                                      ///< outliers (anchors §2) barely move the estimate
+                                      ///< outliers (anchors §2) barely move the estimate; two
+                                      ///< such in a row in the same direction are a manoeuvre
+  double adapt_rate = 0.0;           ///< measurement noise learnt from the innovations at this
+                                      ///< rate per frame (0: the fixed model σ only)
   double lead_s = 0.0;                ///< output the state this far ahead (s): latency compensation
-  int max_rejected = 2;               ///< after this many gated measurements in a row, the
-                                      ///< uncertainty doubles each frame (a real fast move)
   Status validate() const;
 };
 

@@ -47,6 +47,10 @@ struct TrackerOptions {
   bool fixed_lengths = true;  ///< hierarchical skeleton with fixed bone lengths (§3.1)
   bool joint_limits = true;   ///< anatomical constraints (§3.2); needs fixed_lengths
   bool pre_constrain = true;  ///< also constrain the measurement before the filter (beyond §3)
+  /// A Tracked joint whose bones to its parent and to all its children are off their model
+  /// length by more than max(tolerance, fraction × length) is demoted to Inferred (0: off).
+  double outlier_bone_tolerance_m = 0.05;
+  double outlier_bone_fraction = 0.25;
   SwapRepairOptions swaps;
   PoseSolveOptions pose;
   double max_gap_s = 0.5;     ///< a body unseen for longer restarts its filter
@@ -58,6 +62,7 @@ struct TrackedBody {
   core::Body body;          ///< tracked joints: positions (m, D), segment orientations q_DJ
   Pose pose;                ///< the constrained pose (when fixed_lengths)
   int violations_in = 0;    ///< joints outside their limits before the constraint
+  int outliers = 0;         ///< joints demoted to Inferred by the bone-length test
   SwapRepair swap;
 };
 
@@ -71,6 +76,8 @@ class BodyTracker {
   void reset();
 
   const SkeletonModel& model() const { return model_; }
+  /// Demotes joints that broke away from their bones (see TrackerOptions); returns how many.
+  int demote_bone_outliers(core::Body& body) const;
   int swap_events() const { return swap_events_; }
   int flip_events() const { return flip_events_; }
   int swapped_frames() const { return swapped_frames_; }
