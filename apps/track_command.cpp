@@ -192,10 +192,11 @@ int run_track(const TrackArgs& a) {
     b["id"] = std::to_string(id);
     b["main"] = id == *main_id;
     b["frames"] = tracker.frames_seen().at(id);
-    b["raw"] = quality_json(metrics::measure_quality(raw, bt.model()));
+    b["raw"] = quality_json(metrics::measure_quality(raw, *tracker.model_as_given(id)));
     b["filtered"] = quality_json(metrics::measure_quality(out, bt.model()));
     b["swaps_detected"] = bt.swap_events();
-    b["flips_detected"] = bt.flip_events();
+    b["flips_detected"] = bt.flip_events() + (tracker.back_facing(id) ? 1 : 0);
+    b["back_facing"] = tracker.back_facing(id);
     b["swapped_frames"] = bt.swapped_frames();
     b["outliers_rejected"] = bt.rejected_measurements();
     json lengths;

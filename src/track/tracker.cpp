@@ -200,6 +200,45 @@ Tracker::Tracker(const TrackerOptions& options, const JointLimits& limits) : opt
 
 void Tracker::set_model(std::uint64_t id, const SkeletonModel& model) { models_[id] = model; }
 
+core::Body mirrored_labels(const core::Body& b) {
+  core::Body m = b;
+  for (int i = 0; i < core::kJointCount; ++i) m.joints[core::index(core::mirror(core::joint_at(i)))] = b.joints[i];
+  return m;
+}
+
+namespace {
+
+// Knee and elbow hinge violations of body `id` over the stream, measured on `model`.
+int hinge_violations(const core::BodyStream& s, std::uint64_t id, const SkeletonModel& model,
+                     const JointLimits& limits, bool mirror_labels, int* frames) {
+  PoseSolveOptions po;
+  po.constrain = false;
+  int bad = 0;
+  *frames = 0;
+  for (const auto& f : s.frames) {
+    for (const auto& b : f.bodies) {
+      if (b.id != id) continue;
+      ++*frames;
+      const core::Body body = mirror_labels ? mirrored_labels(b) : b;
+      const Pose pose = solve_pose(core::positions_of(body), model, limits, po);
+      for (JointId j : {JointId::KneeLeft, JointId::KneeRight, JointId::ElbowLeft, JointId::ElbowRight}) {
+        bad += violates(limits[j], pose.angles[core::index(j)], po.tolerance_deg);
+      }
+    }
+  }
+  return bad;
+}
+
+core::BodyStream with_mirrored_labels(const core::BodyStream& s, std::uint64_t id) {
+  core::BodyStream out = s;
+  for (auto& f : out.frames)
+    for (auto& b : f.bodies)
+      if (b.id == id) b = mirrored_labels(b);
+  return out;
+}
+
+}  // namespace
+
 Status Tracker::prepare(const core::BodyStream& stream) {
   std::set<std::uint64_t> ids;
   for (const auto& f : stream.frames)
@@ -209,8 +248,27 @@ Status Tracker::prepare(const core::BodyStream& stream) {
   for (std::uint64_t id : ids) {
     if (models_.count(id)) continue;
     auto m = estimate_skeleton_model(stream, id);
-    if (m) models_[id] = *m;
-    else last_error = m.error().message;
+    if (!m) {
+      last_error = m.error().message;
+      continue;
+    }
+    models_[id] = *m;
+    models_as_given_[id] = *m;
+    // A person with their back to the sensor is labelled as if facing it: left and right are
+    // exchanged for the whole take and knees and elbows seem to bend the wrong way (a
+    // whole-body flip, anchors §6). If exchanging the labels explains the hinges far better,
+    // the body is tracked with its labels exchanged.
+    if (!options_.swaps.enabled) continue;
+    int frames = 0, frames_m = 0;
+    const int as_is = hinge_violations(stream, id, *m, limits_, false, &frames);
+    if (as_is < 0.25 * 4 * frames) continue;
+    auto m2 = estimate_skeleton_model(with_mirrored_labels(stream, id), id);
+    if (!m2) continue;
+    const int exchanged = hinge_violations(stream, id, *m2, limits_, true, &frames_m);
+    if (exchanged < 0.5 * as_is) {
+      models_[id] = *m2;
+      back_facing_.insert(id);
+    }
   }
   if (models_.empty()) return Error{last_error};
   return {};
@@ -225,7 +283,7 @@ TrackedFrame Tracker::update(const core::BodyFrame& frame) {
     auto it = trackers_.find(b.id);
     if (it == trackers_.end()) it = trackers_.emplace(b.id, BodyTracker(options_, m->second, limits_)).first;
     ++frames_seen_[b.id];
-    out.bodies.push_back(it->second.update(b, frame.timestamp_us));
+    out.bodies.push_back(it->second.update(back_facing_.count(b.id) ? mirrored_labels(b) : b, frame.timestamp_us));
   }
   return out;
 }

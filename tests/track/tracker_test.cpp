@@ -177,3 +177,25 @@ TEST(TrackerOptionsTest, PrepareFailsOnAStreamWithNoBody) {
 }
 
 }  // namespace anatomirror::track
+
+namespace anatomirror::track {
+
+TEST_F(TrackerSynthetic, BackFacingBodyIsDetectedAndTrackedWithLabelsExchanged) {
+  const core::BodyStream truth = standing(60);
+  core::BodyStream flipped = truth;
+  for (auto& f : flipped.frames)
+    for (auto& b : f.bodies) b = mirrored_labels(b);
+  Tracker t({});
+  ASSERT_TRUE(t.prepare(flipped).ok());
+  EXPECT_TRUE(t.back_facing(7));
+  const TrackedFrame out = t.update(flipped.frames[30]);
+  ASSERT_EQ(out.bodies.size(), 1u);
+  // Tracked with the labels of the truth: the left hand is where the true left hand is.
+  EXPECT_LT((out.bodies[0].body[JointId::HandLeft].p_D - truth.frames[30].bodies[0][JointId::HandLeft].p_D).norm(), 0.03);
+  // And a front-facing body is left alone.
+  Tracker t2({});
+  ASSERT_TRUE(t2.prepare(truth).ok());
+  EXPECT_FALSE(t2.back_facing(7));
+}
+
+}  // namespace anatomirror::track

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 
 #include "anatomirror/core/body.hpp"
 #include "anatomirror/core/result.hpp"
@@ -111,17 +112,29 @@ class Tracker {
   explicit Tracker(const TrackerOptions& options, const JointLimits& limits = default_joint_limits());
   /// Uses `model` for body `id` instead of an estimate.
   void set_model(std::uint64_t id, const SkeletonModel& model);
-  /// Estimates a model for every body id in `stream` that has none yet. Bodies with too few
+  /// Estimates a model for every body id in `stream` that has none yet, and detects bodies
+  /// labelled mirror-wise for the whole take (back to the sensor). Bodies with too few
   /// frames are left out (their frames are passed through untracked) and listed in the error
   /// only if no body at all can be tracked.
   Status prepare(const core::BodyStream& stream);
-  /// Tracks one frame; bodies without a model are dropped from the output.
+  /// Tracks one frame; bodies without a model are dropped from the output; bodies found
+  /// back-facing by prepare() have their left and right labels exchanged first.
   TrackedFrame update(const core::BodyFrame& frame);
 
   /// The body seen in most frames (ties: the lower id); nullopt before any.
   std::optional<std::uint64_t> main_body() const;
   const std::map<std::uint64_t, BodyTracker>& bodies() const { return trackers_; }
   const std::map<std::uint64_t, int>& frames_seen() const { return frames_seen_; }
+  /// Bodies whose labels prepare() found mirrored for the whole take (whole-body flips).
+  bool back_facing(std::uint64_t id) const { return back_facing_.count(id) > 0; }
+  /// The model estimated from the labels as measured (for measuring the raw stream); the
+  /// tracking model unless the body is back-facing. nullptr for an unknown id.
+  const SkeletonModel* model_as_given(std::uint64_t id) const {
+    auto it = models_as_given_.find(id);
+    if (it != models_as_given_.end()) return &it->second;
+    auto m = models_.find(id);
+    return m == models_.end() ? nullptr : &m->second;
+  }
 
  private:
   TrackerOptions options_;
@@ -129,6 +142,11 @@ class Tracker {
   std::map<std::uint64_t, SkeletonModel> models_;
   std::map<std::uint64_t, BodyTracker> trackers_;
   std::map<std::uint64_t, int> frames_seen_;
+  std::set<std::uint64_t> back_facing_;
+  std::map<std::uint64_t, SkeletonModel> models_as_given_;
 };
+
+/// The body with left and right joint labels exchanged.
+core::Body mirrored_labels(const core::Body& body);
 
 }  // namespace anatomirror::track
