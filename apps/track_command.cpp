@@ -36,6 +36,7 @@ struct TrackArgs {
   double oneeuro_min_cutoff = -1, oneeuro_beta = -1;
   double kalman_gate = -1;
   double noise_offset_scale = 1.0;
+  double noise_swap_rate = -1;
   bool no_constraints = false;
   bool no_fixed_lengths = false;
   bool no_swap_repair = false;
@@ -121,6 +122,7 @@ int run_track(const TrackArgs& a) {
     synth::NoiseOptions no;
     no.seed = a.noise_seed;
     no.offset_scale = a.noise_offset_scale;
+    if (a.noise_swap_rate >= 0) no.swap_rate = a.noise_swap_rate;
     if (auto s = no.validate(); !s) return fail(s.error().message);
     input = synth::add_kinect_noise(truth, no, &noise_log);
     input.source = truth.source + " + Kinect noise (seed " + std::to_string(a.noise_seed) + ")";
@@ -299,6 +301,8 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_option("--noise-seed", args->noise_seed, "seed of --add-noise");
   cmd->add_option("--noise-offsets", args->noise_offset_scale,
                   "scale of --add-noise's systematic per-subject joint offsets (0 = none)");
+  cmd->add_option("--noise-swap-rate", args->noise_swap_rate,
+                  "per-frame chance that --add-noise starts a left/right swap (default 0.003)");
   cmd->add_option("--kalman-preset", args->kalman_preset,
                   "Kalman: smooth (default), balanced or responsive (less lag, more jitter)");
   cmd->add_option("--kalman-lead-ms", args->kalman_lead_ms,

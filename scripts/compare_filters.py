@@ -25,16 +25,22 @@ def main():
         del args[i:i + 2]
     binary, clips = args[0], args[1:]
     configs = [
-        ("kalman + skeleton + limits (ours)", ["--filter", "kalman"]),
-        ("kalman, positions only", ["--filter", "kalman", "--no-fixed-lengths"]),
+        ("ours: kalman smooth + skeleton + limits (default)", ["--filter", "kalman"]),
+        ("ours: kalman balanced + skeleton + limits", ["--filter", "kalman", "--kalman-preset", "balanced"]),
+        ("ours: kalman responsive + skeleton + limits", ["--filter", "kalman", "--kalman-preset", "responsive"]),
+        ("kalman smooth, positions only", ["--filter", "kalman", "--no-fixed-lengths"]),
+        ("kalman balanced, positions only", ["--filter", "kalman", "--kalman-preset", "balanced", "--no-fixed-lengths"]),
         ("none (raw)", ["--filter", "none", "--no-fixed-lengths"]),
         ("holt default", ["--filter", "holt", "--holt-preset", "default", "--no-fixed-lengths"]),
         ("holt smoothed", ["--filter", "holt", "--holt-preset", "smoothed", "--no-fixed-lengths"]),
         ("holt very-smooth", ["--filter", "holt", "--holt-preset", "very-smooth", "--no-fixed-lengths"]),
         ("holt v2-port", ["--filter", "holt", "--holt-preset", "v2-port", "--no-fixed-lengths"]),
-        ("one euro", ["--filter", "oneeuro", "--no-fixed-lengths"]),
+        ("one euro (1 Hz, beta 0.5)", ["--filter", "oneeuro", "--no-fixed-lengths"]),
+        ("one euro tuned (4 Hz, beta 16)", ["--filter", "oneeuro", "--oneeuro-min-cutoff", "4", "--oneeuro-beta", "16",
+                                             "--no-fixed-lengths"]),
         ("holt default + skeleton + limits", ["--filter", "holt", "--holt-preset", "default"]),
-        ("one euro + skeleton + limits", ["--filter", "oneeuro"]),
+        ("one euro tuned + skeleton + limits", ["--filter", "oneeuro", "--oneeuro-min-cutoff", "4", "--oneeuro-beta", "16"]),
+        ("none + skeleton + limits", ["--filter", "none"]),
     ]
     rows = {name: [] for name, _ in configs}
     with tempfile.TemporaryDirectory() as tmp:
