@@ -5,6 +5,7 @@ set -euo pipefail
 bin=${1:-build/anatomirror}
 out=${2:-out/demo}
 mkdir -p "$out"
+out=$(cd "$out" && pwd)
 "$bin" track builtin --add-noise --out "$out/tracked.json" --report "$out/report.json"
 echo
 echo "demo outputs:"

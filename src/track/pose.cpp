@@ -128,10 +128,10 @@ double violation_deg(const JointLimit& limit, const JointAngles& a) {
 // axis follows the anatomy). Candidates: the two twists that put the grandchild into the
 // child's s1 plane (hinge plane, or the wrist's main plane), those clamped into this joint's
 // twist range, and a reference twist (0, or for the thigh the one that points the foot
-// forward). The cost is the twist's own excess plus the child's swing violation plus
-// `preference` deg per deg away from the reference, so a nearly straight limb, whose plane is
-// noise, keeps the reference. Deterministic: measuring a constrained output gives back the
-// twist that made it.
+// forward, or the hint). The cost is the twist's own excess plus the child's swing violation,
+// plus, when a hint is given, `preference` deg per deg away from it, so that a tracker keeps a
+// nearly straight limb's twist, whose plane is noise. Without a hint (measuring) the least
+// violation wins and the reference only breaks ties.
 double choose_twist(const core::JointPositions& p, const Vector3d& child_pos, const SegmentRule& s, JointId j,
                     const Quaterniond& R_sw, const SkeletonModel& m, const JointLimits& limits, double preference,
                     std::optional<double> hint) {
@@ -147,6 +147,7 @@ double choose_twist(const core::JointPositions& p, const Vector3d& child_pos, co
   }
   // A tracker passes the previous frame's twist: staying near it beats the reference.
   if (hint) tau_ref = *hint;
+  else preference = 1e-6;
   if (!s.hinge_grandchild) return tau_ref;
   const JointId g = *s.hinge_grandchild;
   const Vector3d e0 = R_sw.conjugate() * (p[core::index(g)] - child_pos);
@@ -260,12 +261,18 @@ Pose constrain_pose(const core::JointPositions& p_D, const SkeletonModel& model,
   Pose pose = solve_pose(p_D, model, limits, o);
   const int violations_in = pose.violations;
   core::JointPositions p = forward_kinematics(pose, model);
-  // Later rounds are stateless (no hint): the output is then a fixed point of the rule that
-  // measuring uses, so re-measuring it finds the pose returned. Positions are already settled
-  // by the first round; a later round only re-labels ambiguous twists of straight limbs.
+  // Later rounds are stateless (no hint, least violation): the output is then a fixed point
+  // of the rule that measuring uses, so re-measuring it finds no violation where this found
+  // none. If the first round's positions already pass, its pose is kept: same positions, and
+  // its twists (held near the hint) do not flip on nearly straight limbs.
   o.twist_hint = nullptr;
+  const Pose first = pose;
   for (int pass = 1; pass < options.max_passes && (pose.violations > 0 || pass == 1); ++pass) {
     pose = solve_pose(p, model, limits, o);
+    if (pass == 1 && pose.violations == 0) {
+      pose = first;
+      break;
+    }
     p = forward_kinematics(pose, model);
   }
   pose.violations = violations_in;

@@ -60,7 +60,7 @@ struct FilterOptions {
   FilterKind kind = FilterKind::Kalman;
   KalmanOptions kalman;
   HoltOptions holt;
-  OneEuroOptions one_euro{1.0, 0.5, 1.0};  ///< tuned for Kinect joints in m (see docs/BENCHMARKS.md)
+  OneEuroOptions one_euro{4.0, 16.0, 1.0};  ///< the best of a sweep on the BVH benchmark (docs/BENCHMARKS.md)
   Status validate() const;
 };
 

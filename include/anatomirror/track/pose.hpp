@@ -43,7 +43,8 @@ struct Pose {
 
 struct PoseSolveOptions {
   bool constrain = true;           ///< clamp each joint into its limits (§3.2)
-  double twist_preference = 0.05;  ///< deg of violation one deg of twist away from the reference is worth
+  double twist_preference = 0.05;  ///< with a twist hint: deg of violation that one deg of twist
+                                   ///< away from the hint is worth
   double tolerance_deg = 1e-3;     ///< slack when counting violations
   int max_passes = 6;              ///< constrain_pose: solve → FK rounds at most
   /// Twists (deg, per joint) to stay near, e.g. the previous frame's: a tracker's hysteresis.
