@@ -6,7 +6,10 @@ ASAN_BUILD ?= build-asan
 JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
 DEMO_OUT   ?= out/demo
 
-.PHONY: all deps build demo test test-asan bench clean
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 60
+
+.PHONY: all deps build demo test test-asan bench fuzz clean
 
 all: build
 
@@ -34,5 +37,12 @@ test-asan: deps
 bench: build
 	$(BUILD)/bench/anatomirror_bench --benchmark_min_time=0.5
 
+# libFuzzer on every reader for FUZZ_SECONDS (needs clang; not part of `make test`).
+fuzz: deps
+	CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DANATOMIRROR_FUZZ=ON -DANATOMIRROR_BUILD_TESTS=OFF -DANATOMIRROR_BUILD_BENCH=OFF
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target reader_fuzz
+	mkdir -p $(FUZZ_BUILD)/corpus
+	$(FUZZ_BUILD)/fuzz/reader_fuzz -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 $(FUZZ_BUILD)/corpus
+
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)
