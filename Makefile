@@ -38,7 +38,8 @@ bench: build
 	$(BUILD)/bench/anatomirror_bench --benchmark_min_time=0.5
 
 # libFuzzer on every reader for FUZZ_SECONDS (needs clang; not part of `make test`).
-fuzz: deps
+fuzz:
+	@scripts/install-deps.sh fuzz
 	CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DANATOMIRROR_FUZZ=ON -DANATOMIRROR_BUILD_TESTS=OFF -DANATOMIRROR_BUILD_BENCH=OFF
 	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target reader_fuzz
 	mkdir -p $(FUZZ_BUILD)/corpus

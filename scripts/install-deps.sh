@@ -3,11 +3,15 @@
 # Used by `make demo` and `make test`. Nothing is downloaded at build or run time.
 set -euo pipefail
 
+# usage: install-deps.sh [fuzz]   (fuzz adds clang and its libFuzzer runtime)
 packages=(
   build-essential cmake pkg-config
   libeigen3-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
+if [ "${1:-}" = "fuzz" ]; then
+  packages+=(clang libclang-rt-14-dev)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
