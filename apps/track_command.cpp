@@ -201,6 +201,7 @@ int run_track(const TrackArgs& a) {
     b["back_facing"] = tracker.back_facing(id);
     b["swapped_frames"] = bt.swapped_frames();
     b["outliers_rejected"] = bt.rejected_measurements();
+    b["outliers_demoted"] = bt.demoted_measurements();
     json lengths;
     for (const core::Bone& bone : core::bones()) {
       lengths[std::string(core::joint_name(bone.child))] = bt.model().length_m[core::index(bone.child)];
@@ -219,7 +220,7 @@ int run_track(const TrackArgs& a) {
     }
     if (id == *main_id) {
       for (const char* key : {"raw", "filtered", "swaps_detected", "flips_detected", "swapped_frames",
-                              "outliers_rejected"}) {
+                              "outliers_rejected", "outliers_demoted", "back_facing"}) {
         report[key] = b[key];
       }
       if (has_truth) report["truth"] = b["truth"];

@@ -144,7 +144,10 @@ TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us
   // Beyond the paper: a joint whose links to its parent and to all its children are off their
   // fixed lengths has jumped (an outlier, anchors §2), while a real fast move keeps the bones;
   // such a joint is demoted to Inferred so the filter trusts it less.
-  if (options_.outlier_bone_tolerance_m > 0) out.outliers = demote_bone_outliers(measured);
+  if (options_.outlier_bone_tolerance_m > 0) {
+    out.outliers = demote_bone_outliers(measured);
+    demoted_ += out.outliers;
+  }
 
   // Beyond the paper: the measurement is put on the skeleton and into the joint limits before
   // the filter too, so the filter smooths the steps the hard limits make instead of passing

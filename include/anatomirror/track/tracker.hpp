@@ -83,6 +83,8 @@ class BodyTracker {
   int flip_events() const { return flip_events_; }
   int swapped_frames() const { return swapped_frames_; }
   int rejected_measurements() const { return filter_->rejected() + rejected_before_reset_; }
+  /// Joint measurements demoted to Inferred by the bone-length outlier test so far.
+  int demoted_measurements() const { return demoted_; }
 
  private:
   TrackerOptions options_;
@@ -96,7 +98,7 @@ class BodyTracker {
   std::array<double, core::kJointCount> pre_twists_{};
   bool has_pre_twists_ = false;
   bool filter_primed_ = false;
-  int swap_events_ = 0, flip_events_ = 0, swapped_frames_ = 0, rejected_before_reset_ = 0;
+  int swap_events_ = 0, flip_events_ = 0, swapped_frames_ = 0, rejected_before_reset_ = 0, demoted_ = 0;
 };
 
 /// One frame of tracked bodies.
