@@ -41,6 +41,7 @@ struct TrackArgs {
   bool no_fixed_lengths = false;
   bool no_swap_repair = false;
   bool no_pre_constrain = false;
+  bool online = false;
   std::string kalman_preset = "smooth";
   bool add_noise = false;
   std::uint64_t noise_seed = 1;
@@ -152,7 +153,9 @@ int run_track(const TrackArgs& a) {
   if (auto s = options.validate(); !s) return fail(s.error().message);
 
   track::Tracker tracker(options);
-  if (auto s = tracker.prepare(input); !s) return fail(s.error().message);
+  if (!a.online) {
+    if (auto s = tracker.prepare(input); !s) return fail(s.error().message);
+  }
 
   // Track, keeping the output as a stream of the same shape.
   core::BodyStream output;
@@ -314,6 +317,8 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_option("--kalman-gate", args->kalman_gate, "Kalman: outlier gate, squared Mahalanobis distance");
   cmd->add_option("--kalman-accel", args->kalman_accel_scale,
                   "Kalman: scale of the per-joint white acceleration, overrides the preset");
+  cmd->add_flag("--online", args->online,
+                "process as a live stream would: each body's skeleton from its first second, not the whole take");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->callback([args, exit_code]() { *exit_code = run_track(*args); });
 }

@@ -69,6 +69,10 @@ Status TrackerOptions::validate() const {
     return make_error("TrackerOptions::joint_limits = true with fixed_lengths = false. Violated constraint: "
                       "joint limits act on the hierarchical skeleton");
   }
+  if (online_warmup_frames < 0) {
+    return make_error("TrackerOptions::online_warmup_frames = ", online_warmup_frames,
+                      ". Violated constraint: online_warmup_frames >= 0");
+  }
   if (!(max_gap_s > 0 && std::isfinite(max_gap_s))) {
     return make_error("TrackerOptions::max_gap_s = ", max_gap_s, ". Violated constraint: max_gap_s > 0");
   }
@@ -242,6 +246,29 @@ core::BodyStream with_mirrored_labels(const core::BodyStream& s, std::uint64_t i
 
 }  // namespace
 
+Status Tracker::prepare_body(const core::BodyStream& stream, std::uint64_t id) {
+  auto m = estimate_skeleton_model(stream, id);
+  if (!m) return m.error();
+  models_[id] = *m;
+  models_as_given_[id] = *m;
+  // A person with their back to the sensor is labelled as if facing it: left and right are
+  // exchanged for the whole take and knees and elbows seem to bend the wrong way (a
+  // whole-body flip, anchors §6). If exchanging the labels explains the hinges far better,
+  // the body is tracked with its labels exchanged.
+  if (!options_.swaps.enabled) return {};
+  int frames = 0, frames_m = 0;
+  const int as_is = hinge_violations(stream, id, *m, limits_, false, &frames);
+  if (as_is < 0.25 * 4 * frames) return {};
+  auto m2 = estimate_skeleton_model(with_mirrored_labels(stream, id), id);
+  if (!m2) return {};
+  const int exchanged = hinge_violations(stream, id, *m2, limits_, true, &frames_m);
+  if (exchanged < 0.5 * as_is) {
+    models_[id] = *m2;
+    back_facing_.insert(id);
+  }
+  return {};
+}
+
 Status Tracker::prepare(const core::BodyStream& stream) {
   std::set<std::uint64_t> ids;
   for (const auto& f : stream.frames)
@@ -250,28 +277,7 @@ Status Tracker::prepare(const core::BodyStream& stream) {
   std::string last_error;
   for (std::uint64_t id : ids) {
     if (models_.count(id)) continue;
-    auto m = estimate_skeleton_model(stream, id);
-    if (!m) {
-      last_error = m.error().message;
-      continue;
-    }
-    models_[id] = *m;
-    models_as_given_[id] = *m;
-    // A person with their back to the sensor is labelled as if facing it: left and right are
-    // exchanged for the whole take and knees and elbows seem to bend the wrong way (a
-    // whole-body flip, anchors §6). If exchanging the labels explains the hinges far better,
-    // the body is tracked with its labels exchanged.
-    if (!options_.swaps.enabled) continue;
-    int frames = 0, frames_m = 0;
-    const int as_is = hinge_violations(stream, id, *m, limits_, false, &frames);
-    if (as_is < 0.25 * 4 * frames) continue;
-    auto m2 = estimate_skeleton_model(with_mirrored_labels(stream, id), id);
-    if (!m2) continue;
-    const int exchanged = hinge_violations(stream, id, *m2, limits_, true, &frames_m);
-    if (exchanged < 0.5 * as_is) {
-      models_[id] = *m2;
-      back_facing_.insert(id);
-    }
+    if (Status s = prepare_body(stream, id); !s) last_error = s.error().message;
   }
   if (models_.empty()) return Error{last_error};
   return {};
@@ -281,10 +287,33 @@ TrackedFrame Tracker::update(const core::BodyFrame& frame) {
   TrackedFrame out;
   out.timestamp_us = frame.timestamp_us;
   for (const core::Body& b : frame.bodies) {
-    auto m = models_.find(b.id);
-    if (m == models_.end()) continue;
+    if (!models_.count(b.id)) {
+      // Live use: no model yet. Collect the body's first frames, then estimate its skeleton
+      // from them and replay them through its tracker, so the filter starts warm.
+      if (options_.online_warmup_frames <= 0) continue;
+      core::BodyStream& buf = warmup_[b.id];
+      core::BodyFrame one;
+      one.timestamp_us = frame.timestamp_us;
+      one.bodies.push_back(b);
+      buf.frames.push_back(std::move(one));
+      buf.source = "live body " + std::to_string(b.id);
+      if (static_cast<int>(buf.frames.size()) < options_.online_warmup_frames) continue;
+      if (!prepare_body(buf, b.id).ok()) {
+        // Not enough well-tracked frames yet: keep the latest window and try again later.
+        if (static_cast<int>(buf.frames.size()) >= 4 * options_.online_warmup_frames) buf.frames.erase(buf.frames.begin());
+        continue;
+      }
+      BodyTracker& bt = trackers_.emplace(b.id, BodyTracker(options_, models_.at(b.id), limits_)).first->second;
+      for (size_t i = 0; i + 1 < buf.frames.size(); ++i) {
+        const core::Body& past = buf.frames[i].bodies[0];
+        bt.update(back_facing_.count(b.id) ? mirrored_labels(past) : past, buf.frames[i].timestamp_us);
+      }
+      frames_seen_[b.id] += static_cast<int>(buf.frames.size()) - 1;
+      warmup_.erase(b.id);
+    }
+    const SkeletonModel& m = models_.at(b.id);
     auto it = trackers_.find(b.id);
-    if (it == trackers_.end()) it = trackers_.emplace(b.id, BodyTracker(options_, m->second, limits_)).first;
+    if (it == trackers_.end()) it = trackers_.emplace(b.id, BodyTracker(options_, m, limits_)).first;
     ++frames_seen_[b.id];
     out.bodies.push_back(it->second.update(back_facing_.count(b.id) ? mirrored_labels(b) : b, frame.timestamp_us));
   }

@@ -199,3 +199,43 @@ TEST_F(TrackerSynthetic, BackFacingBodyIsDetectedAndTrackedWithLabelsExchanged) 
 }
 
 }  // namespace anatomirror::track
+
+namespace anatomirror::track {
+
+// Live use: no prepare(); each body's skeleton comes from its first second.
+TEST(TrackerOnline, WarmsUpThenTracksLikeOffline) {
+  const auto file = test::shared_data() / "ntu_skeleton" / "S001C001P001R001A001.skeleton";
+  ANATOMIRROR_REQUIRE_DATA(file);
+  auto in = io::read_ntu_skeleton(file);
+  ASSERT_TRUE(in.ok());
+  TrackerOptions o;
+  Tracker live(o);
+  core::BodyStream out;
+  for (const auto& f : in->frames) {
+    core::BodyFrame of;
+    for (const auto& b : live.update(f).bodies) of.bodies.push_back(b.body);
+    out.frames.push_back(of);
+  }
+  const int warmup = o.online_warmup_frames;
+  for (int i = 0; i < static_cast<int>(out.frames.size()); ++i) {
+    EXPECT_EQ(out.frames[i].bodies.size(), i + 1 < warmup ? 0u : 1u) << "frame " << i;
+  }
+  const auto id = in->frames[0].bodies[0].id;
+  const auto& bt = live.bodies().at(id);
+  const auto q = metrics::measure_quality(metrics::series_of(out, id), bt.model());
+  EXPECT_LE(q.bone_length_cv_max, 1e-6);
+  EXPECT_EQ(q.limit_violations, 0);
+  // Close to the offline result after the warm-up.
+  auto offline = track_stream(*in);
+  double sum = 0;
+  int n = 0;
+  for (size_t i = warmup; i < out.frames.size(); ++i) {
+    for (int j = 0; j < core::kJointCount; ++j) {
+      sum += (out.frames[i].bodies[0].joints[j].p_D - offline->out.frames[i].bodies[0].joints[j].p_D).norm();
+      ++n;
+    }
+  }
+  EXPECT_LT(sum / n, 0.03) << "mean distance to the offline track, m";
+}
+
+}  // namespace anatomirror::track

@@ -55,6 +55,9 @@ struct TrackerOptions {
   SwapRepairOptions swaps;
   PoseSolveOptions pose;
   double max_gap_s = 0.5;     ///< a body unseen for longer restarts its filter
+  /// Live use (Tracker::update without prepare): a new body's skeleton is estimated from its
+  /// first this many frames (1 s at 30 Hz), which are then replayed; 0 drops unknown bodies.
+  int online_warmup_frames = 30;
   Status validate() const;
 };
 
@@ -107,8 +110,8 @@ struct TrackedFrame {
   std::vector<TrackedBody> bodies;
 };
 
-/// Tracks every body of a stream. Each body id gets its own skeleton model: given, or
-/// estimated from the stream before tracking (estimate_skeleton_model).
+/// Tracks every body of a stream. Each body id gets its own skeleton model: given, estimated
+/// from the whole stream before tracking (prepare, offline), or from its first frames (live).
 class Tracker {
  public:
   explicit Tracker(const TrackerOptions& options, const JointLimits& limits = default_joint_limits());
@@ -119,8 +122,9 @@ class Tracker {
   /// frames are left out (their frames are passed through untracked) and listed in the error
   /// only if no body at all can be tracked.
   Status prepare(const core::BodyStream& stream);
-  /// Tracks one frame; bodies without a model are dropped from the output; bodies found
-  /// back-facing by prepare() have their left and right labels exchanged first.
+  /// Tracks one frame. A body without a model (live use) appears in the output once its
+  /// warm-up is complete (TrackerOptions::online_warmup_frames); bodies found back-facing
+  /// have their left and right labels exchanged first.
   TrackedFrame update(const core::BodyFrame& frame);
 
   /// The body seen in most frames (ties: the lower id); nullopt before any.
@@ -146,6 +150,9 @@ class Tracker {
   std::map<std::uint64_t, int> frames_seen_;
   std::set<std::uint64_t> back_facing_;
   std::map<std::uint64_t, SkeletonModel> models_as_given_;
+  std::map<std::uint64_t, core::BodyStream> warmup_;  // live: first frames of bodies without a model
+
+  Status prepare_body(const core::BodyStream& stream, std::uint64_t id);
 };
 
 /// The body with left and right joint labels exchanged.
