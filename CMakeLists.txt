@@ -38,11 +38,11 @@ include(cmake/modules.cmake)
 # The library, one target per module, following the data (see docs/architecture.md).
 anatomirror_module(core    PUBLIC Eigen3::Eigen)
 anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohmann_json)
-anatomirror_module(synth   PUBLIC anatomirror_core)
+anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io)
 anatomirror_module(track   PUBLIC anatomirror_core)
 anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track)
 
-add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp)
+add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp)
 target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track
                       anatomirror_metrics CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(anatomirror PRIVATE ANATOMIRROR_VERSION="${PROJECT_VERSION}")

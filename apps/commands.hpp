@@ -8,4 +8,7 @@ namespace anatomirror::apps {
 /// `anatomirror track INPUT --out tracked.json --report report.json [--filter …]`
 void register_track(CLI::App& app, int* exit_code);
 
+/// `anatomirror anthropometry [DIR]`
+void register_anthropometry(CLI::App& app, int* exit_code);
+
 }  // namespace anatomirror::apps

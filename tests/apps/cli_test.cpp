@@ -207,3 +207,19 @@ TEST(CliUsage, NoSubcommandIsAnError) {
 
 }  // namespace
 }  // namespace anatomirror::test
+
+namespace anatomirror::test {
+
+TEST(CliAnthropometry, PrintsTheRatiosOrFailsClearly) {
+  const auto dir = shared_data() / "ansur2";
+  if (std::filesystem::exists(dir)) {
+    const auto r = run("anthropometry " + dir.string());
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("| upper arm | acromionradialelength | 0.191"), std::string::npos) << r.output;
+  }
+  const auto bad = run("anthropometry " + (scratch_dir("anthro") / "nowhere").string());
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.output.find("ANSUR_II_MALE_Public.csv: no such file or directory"), std::string::npos) << bad.output;
+}
+
+}  // namespace anatomirror::test
