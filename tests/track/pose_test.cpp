@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <iostream>
 #include <random>
 
 #include "anatomirror/core/rotation.hpp"
@@ -150,9 +149,9 @@ TEST(Pose, SolveInvertsForwardKinematicsOnValidPoses) {
       for (JointId j : core::topological_order()) {
         const int i = core::index(j);
         if (violates(default_joint_limits()[j], solved.angles[i]))
-          std::cerr << core::joint_name(j) << " got " << solved.angles[i].s1_deg << " " << solved.angles[i].s2_deg << " "
-                    << solved.angles[i].twist_deg << " gen " << g.angles[i].s1_deg << " " << g.angles[i].s2_deg << " "
-                    << g.angles[i].twist_deg << "\n";
+          ADD_FAILURE() << core::joint_name(j) << " solved " << solved.angles[i].s1_deg << " " << solved.angles[i].s2_deg << " "
+                    << solved.angles[i].twist_deg << ", generated " << g.angles[i].s1_deg << " " << g.angles[i].s2_deg << " "
+                    << g.angles[i].twist_deg;
       }
     }
     const core::JointPositions back = forward_kinematics(solved, m);
@@ -203,7 +202,8 @@ TEST(Pose, ConstrainedOutputHasNoViolationsOnGarbageInput) {
     for (JointId j : core::topological_order()) {
       const auto& a = check.angles[core::index(j)];
       if (violates(default_joint_limits()[j], a))
-        std::cerr << "  " << core::joint_name(j) << " " << a.s1_deg << " " << a.s2_deg << " " << a.twist_deg << " (pass2 " << pose.angles[core::index(j)].s1_deg << " " << pose.angles[core::index(j)].s2_deg << " " << pose.angles[core::index(j)].twist_deg << ")\n";
+        ADD_FAILURE() << "trial " << trial << ": " << core::joint_name(j) << " measured " << a.s1_deg << " " << a.s2_deg
+                      << " " << a.twist_deg << " deg after constraining";
     }
   }
   EXPECT_GT(violations_in, 300);
