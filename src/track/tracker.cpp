@@ -132,9 +132,10 @@ TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us
   }
   TrackedBody out;
   core::Body measured = measured_in;
+  const core::JointPositions predicted = filter_->predict(dt);
   // Swaps are judged against the prediction, so never on a fresh track.
   if (last_us_) {
-    out.swap = repair_swaps(measured, filter_->predict(dt), options_.swaps);
+    out.swap = repair_swaps(measured, predicted, options_.swaps);
     const bool swapped = out.swap.arms || out.swap.legs;
     if (swapped) ++swapped_frames_;
     if (swapped && !was_swapped_) {
@@ -157,7 +158,6 @@ TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us
   // the filter too, so the filter smooths the steps the hard limits make instead of passing
   // them on (docs/BENCHMARKS.md measures both orders). Missing joints take the prediction.
   if (options_.pre_constrain && options_.joint_limits) {
-    const core::JointPositions predicted = filter_->predict(dt);
     core::JointPositions p_in = core::positions_of(measured);
     const bool fresh = !filter_primed_;
     for (int i = 0; i < core::kJointCount; ++i) {
