@@ -223,3 +223,22 @@ TEST(CliAnthropometry, PrintsTheRatiosOrFailsClearly) {
 }
 
 }  // namespace anatomirror::test
+
+namespace anatomirror::test {
+
+TEST(CliOnline, LiveModeTracksAfterTheWarmUp) {
+  const auto dir = scratch_dir("online");
+  const auto r = run("track builtin --online --add-noise -q --out " + (dir / "t.json").string() + " --report " +
+                     (dir / "r.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(dir / "t.json");
+  const auto tracked = nlohmann::json::parse(in);
+  EXPECT_TRUE(tracked["frames"][0]["bodies"].empty());    // still warming up
+  EXPECT_EQ(tracked["frames"][29]["bodies"].size(), 1u);  // 30th frame: tracked
+  std::ifstream rin(dir / "r.json");
+  const auto report = nlohmann::json::parse(rin);
+  EXPECT_EQ(report["filtered"]["limit_violations"].get<int>(), 0);
+  EXPECT_LE(report["filtered"]["bone_length_cv_max"].get<double>(), 1e-6);
+}
+
+}  // namespace anatomirror::test
