@@ -126,7 +126,7 @@ double violation_deg(const JointLimit& limit, const JointAngles& a) {
 
 // Twist of a single-child segment about its bone axis u (paper §3.2, Fig. 11b: the rotation
 // axis follows the anatomy). Candidates: the two twists that put the grandchild into the
-// child's s1 plane (hinge plane, or the wrist's main plane), those clamped into this joint's
+// child's hinge plane (elbow, knee), those clamped into this joint's
 // twist range, and a reference twist (0, or for the thigh the one that points the foot
 // forward, or the hint). The cost is the twist's own excess plus the child's swing violation,
 // plus, when a hint is given, `preference` deg per deg away from it, so that a tracker keeps a

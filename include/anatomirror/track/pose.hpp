@@ -3,11 +3,11 @@
 /// Pose of the hierarchical skeleton from joint positions and back (paper §3.1–3.2).
 ///
 /// `solve_pose` walks from the spine base to the leaves. The root and the segments with
-/// several children (pelvis, thorax, hands) take the frame that best fits their children's
-/// directions (primary direction exact, secondary in plane). A segment with one child takes
+/// several children (pelvis, thorax, hands) take the frame of two directions, the primary exact
+/// and the secondary in plane (the thorax: its shoulder line, then the spine link below it). A segment with one child takes
 /// the smallest rotation from its rest direction to the observed one (§3.1, Fig. 10), then
 /// the twist about its own axis that puts the next joint into the plane of the child's hinge
-/// (elbow, knee) or main axis (wrist): this is the "valid axis" correction of §3.2, Fig. 11b.
+/// (elbow, knee): this is the "valid axis" correction of §3.2, Fig. 11b.
 /// With `constrain`, each local rotation is replaced by the closest one inside its joint's
 /// limits (track/joint_limits.hpp) before the children are solved, so they are solved in
 /// their constrained parent's frame. `forward_kinematics` rebuilds positions with the fixed
