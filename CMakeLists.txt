@@ -34,6 +34,7 @@ set(ANATOMIRROR_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Rea
 get_filename_component(ANATOMIRROR_SHARED_DATA "${ANATOMIRROR_SHARED_DATA}" ABSOLUTE)
 
 include(cmake/modules.cmake)
+include(cmake/dependencies.cmake)
 
 # The library, one target per module, following the data (see docs/architecture.md).
 anatomirror_module(core    PUBLIC Eigen3::Eigen)
@@ -41,11 +42,29 @@ anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohma
 anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io)
 anatomirror_module(track   PUBLIC anatomirror_core)
 anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track)
+anatomirror_module(anatomy PUBLIC anatomirror_core anatomirror_track anatomirror_synth
+                   PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+# Only render (and apps) include GL or window headers.
+anatomirror_module(render  PUBLIC anatomirror_anatomy PRIVATE OpenGL::OpenGL OpenGL::EGL glfw)
+# GLSL from shaders/, embedded at build time (shaders/embed.cmake) into a generated source.
+file(GLOB anatomirror_shaders CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/shaders/*.vert"
+     "${CMAKE_SOURCE_DIR}/shaders/*.frag" "${CMAKE_SOURCE_DIR}/shaders/*.glsl")
+add_custom_command(OUTPUT "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp"
+  COMMAND ${CMAKE_COMMAND} "-DOUTPUT=${CMAKE_BINARY_DIR}/generated/render/shaders.cpp"
+          "-DSHADERS=${anatomirror_shaders}" -P "${CMAKE_SOURCE_DIR}/shaders/embed.cmake"
+  DEPENDS ${anatomirror_shaders} "${CMAKE_SOURCE_DIR}/shaders/embed.cmake"
+  COMMENT "Embedding shaders" VERBATIM)
+target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp")
 
 add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp)
 target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track
                       anatomirror_metrics CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(anatomirror PRIVATE ANATOMIRROR_VERSION="${PROJECT_VERSION}")
+
+# Developer tool: CPU plates of the generated anatomy (no GL needed).
+add_executable(anatomirror_preview tools/preview.cpp)
+target_link_libraries(anatomirror_preview PRIVATE anatomirror_anatomy CLI11::CLI11 opencv::core opencv::imgproc
+                      opencv::imgcodecs)
 
 if(ANATOMIRROR_BUILD_TESTS)
   enable_testing()

@@ -9,7 +9,8 @@ function(anatomirror_module_tests module)
   endif()
   add_executable(${module}_tests ${sources})
   target_link_libraries(${module}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
-  target_include_directories(${module}_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  # src/ too: white-box tests of private helpers (e.g. the anatomy generator's shape kit).
+  target_include_directories(${module}_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_SOURCE_DIR}/src")
   target_compile_definitions(${module}_tests PRIVATE
     ANATOMIRROR_SHARED_DATA="${ANATOMIRROR_SHARED_DATA}"
     ANATOMIRROR_BINARY="$<TARGET_FILE:anatomirror>"
@@ -22,4 +23,6 @@ anatomirror_module_tests(io anatomirror_io nlohmann_json::nlohmann_json)
 anatomirror_module_tests(synth anatomirror_synth anatomirror_io)
 anatomirror_module_tests(track anatomirror_track anatomirror_metrics anatomirror_synth anatomirror_io)
 anatomirror_module_tests(metrics anatomirror_metrics anatomirror_synth anatomirror_io)
+anatomirror_module_tests(anatomy anatomirror_anatomy anatomirror_synth anatomirror_io)
+anatomirror_module_tests(render anatomirror_render anatomirror_anatomy)
 anatomirror_module_tests(apps anatomirror_core nlohmann_json::nlohmann_json)

@@ -1,0 +1,198 @@
+#include "anatomirror/anatomy/compare.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <nlohmann/json.hpp>
+
+namespace anatomirror::anatomy {
+namespace {
+
+using Eigen::Vector3d;
+using json = nlohmann::json;
+
+double pct(double gen, double ref) { return ref > 0 ? 100.0 * (gen - ref) / ref : 0.0; }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+json v3(const Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+}  // namespace
+
+ShapeStats shape_stats(const Mesh& mesh) {
+  ShapeStats s;
+  if (mesh.positions.empty()) return s;
+  for (const auto& p : mesh.positions) s.centroid_A += p.cast<double>();
+  s.centroid_A /= static_cast<double>(mesh.positions.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : mesh.positions) {
+    const Vector3d d = p.cast<double>() - s.centroid_A;
+    C += d * d.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  // Eigen sorts eigenvalues ascending: reverse so the main axis comes first.
+  for (int k = 0; k < 3; ++k) s.axes.col(k) = es.eigenvectors().col(2 - k);
+  Vector3d lo = Vector3d::Constant(1e300), hi = -lo;
+  for (const auto& p : mesh.positions) {
+    const Vector3d q = s.axes.transpose() * (p.cast<double>() - s.centroid_A);
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  s.extents_m = hi - lo;
+  std::sort(s.extents_m.data(), s.extents_m.data() + 3, std::greater<>());
+  s.length_m = s.extents_m[0];
+  return s;
+}
+
+std::string comparison_key(const std::string& name) {
+  std::string out;
+  bool blank = false;
+  for (char ch : name) {
+    char c = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (c == '_' || c == '-' || std::isspace(static_cast<unsigned char>(c))) {
+      blank = !out.empty();
+      continue;
+    }
+    if (blank) out += ' ';
+    blank = false;
+    out += c;
+  }
+  return out;
+}
+
+Comparison compare_models(const AnatomyModel& generated, const AnatomyModel& reference) {
+  Comparison c;
+  c.generated_source = generated.source;
+  c.reference_source = reference.source;
+  std::map<std::string, int> ref_index;
+  for (std::size_t i = 0; i < reference.structures.size(); ++i) {
+    if (!reference.structures[i].mesh.positions.empty()) ref_index.emplace(comparison_key(reference.structures[i].name), static_cast<int>(i));
+  }
+  std::map<std::string, bool> used;
+  std::vector<double> all_len, bone_len, offsets;
+  for (const Structure& g : generated.structures) {
+    if (g.mesh.positions.empty()) continue;
+    const std::string key = comparison_key(g.name);
+    auto it = ref_index.find(key);
+    if (it == ref_index.end()) {
+      c.summary.only_generated.push_back(g.name);
+      continue;
+    }
+    used[key] = true;
+    const Structure& r = reference.structures[it->second];
+    StructureComparison row;
+    row.name = g.name;
+    row.system = g.system;
+    row.segment = g.segment;
+    row.generated = shape_stats(g.mesh);
+    row.reference = shape_stats(r.mesh);
+    row.length_diff_pct = pct(row.generated.length_m, row.reference.length_m);
+    for (int k = 0; k < 3; ++k) row.extents_diff_pct[k] = pct(row.generated.extents_m[k], row.reference.extents_m[k]);
+    // Both in the generated model's segment frame: the reference sits on the same skeleton.
+    const Eigen::Isometry3d X_JA = bind_frame(generated, g.segment).inverse();
+    const Eigen::Isometry3d X_JA_ref = bind_frame(reference, g.segment).inverse();
+    row.centroid_J_generated = X_JA * row.generated.centroid_A;
+    row.centroid_J_reference = X_JA_ref * row.reference.centroid_A;
+    row.centroid_offset_m = (row.centroid_J_generated - row.centroid_J_reference).norm();
+    ComparisonSummary& s = c.summary;
+    ++s.structures;
+    all_len.push_back(std::abs(row.length_diff_pct));
+    offsets.push_back(row.centroid_offset_m);
+    if (g.system == System::Bone) {
+      ++s.bones;
+      bone_len.push_back(std::abs(row.length_diff_pct));
+      if (std::abs(row.length_diff_pct) <= 10.0) ++s.bones_length_within_10;
+      if (row.extents_diff_pct.cwiseAbs().maxCoeff() <= 10.0) ++s.bones_extents_within_10;
+    } else if (g.system == System::Muscle) {
+      ++s.muscles;
+    } else if (g.system == System::Organ) {
+      ++s.organs;
+    }
+    c.rows.push_back(row);
+  }
+  for (const Structure& r : reference.structures) {
+    const std::string key = comparison_key(r.name);
+    if (!used.count(key) && !r.mesh.positions.empty()) c.summary.only_reference.push_back(r.name);
+  }
+  c.summary.median_abs_length_diff_pct = median(all_len);
+  c.summary.median_bone_abs_length_diff_pct = median(bone_len);
+  c.summary.median_centroid_offset_m = median(offsets);
+  return c;
+}
+
+std::string comparison_markdown(const Comparison& c) {
+  const ComparisonSummary& s = c.summary;
+  std::ostringstream o;
+  char buf[512];
+  o << "# Generated anatomy vs " << c.reference_source << "\n\n";
+  std::snprintf(buf, sizeof buf,
+                "%d structures in both (%d bones, %d muscles, %d organs); bones within 10 %%: %d/%d on length, "
+                "%d/%d on all three extents; median |length diff| %.1f %% (bones %.1f %%); median centroid offset %.3f m. "
+                "%zu structures only in the generated model, %zu only in the reference.\n\n",
+                s.structures, s.bones, s.muscles, s.organs, s.bones_length_within_10, s.bones, s.bones_extents_within_10,
+                s.bones, s.median_abs_length_diff_pct, s.median_bone_abs_length_diff_pct, s.median_centroid_offset_m,
+                s.only_generated.size(), s.only_reference.size());
+  o << buf;
+  o << "Lengths along the main PCA axis; extents along the PCA axes, sorted; centroid in the segment frame (m); "
+       "differences (generated − reference) / reference.\n\n";
+  o << "| structure | system | segment | length gen (m) | length ref (m) | Δ length | Δ extents (%) | centroid gen (m) | "
+       "centroid ref (m) | offset (m) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const StructureComparison& r : c.rows) {
+    const Vector3d& a = r.centroid_J_generated;
+    const Vector3d& b = r.centroid_J_reference;
+    std::snprintf(buf, sizeof buf,
+                  "| %s | %s | %s | %.3f | %.3f | %+.1f %% | %+.0f / %+.0f / %+.0f | (%.3f, %.3f, %.3f) | (%.3f, %.3f, %.3f) | %.3f |\n",
+                  r.name.c_str(), std::string(name(r.system)).c_str(), std::string(core::joint_name(r.segment)).c_str(),
+                  r.generated.length_m, r.reference.length_m, r.length_diff_pct, r.extents_diff_pct[0], r.extents_diff_pct[1],
+                  r.extents_diff_pct[2], a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), r.centroid_offset_m);
+    o << buf;
+  }
+  return o.str();
+}
+
+std::string comparison_json(const Comparison& c) {
+  const ComparisonSummary& s = c.summary;
+  json rows = json::array();
+  for (const StructureComparison& r : c.rows) {
+    rows.push_back({{"name", r.name},
+                    {"system", std::string(name(r.system))},
+                    {"segment", std::string(core::joint_name(r.segment))},
+                    {"length_generated_m", r.generated.length_m},
+                    {"length_reference_m", r.reference.length_m},
+                    {"length_diff_pct", r.length_diff_pct},
+                    {"extents_generated_m", v3(r.generated.extents_m)},
+                    {"extents_reference_m", v3(r.reference.extents_m)},
+                    {"extents_diff_pct", v3(r.extents_diff_pct)},
+                    {"centroid_segment_generated_m", v3(r.centroid_J_generated)},
+                    {"centroid_segment_reference_m", v3(r.centroid_J_reference)},
+                    {"centroid_offset_m", r.centroid_offset_m}});
+  }
+  json doc = {{"generated", c.generated_source},
+              {"reference", c.reference_source},
+              {"summary",
+               {{"structures", s.structures},
+                {"bones", s.bones},
+                {"muscles", s.muscles},
+                {"organs", s.organs},
+                {"bones_length_within_10pct", s.bones_length_within_10},
+                {"bones_extents_within_10pct", s.bones_extents_within_10},
+                {"median_abs_length_diff_pct", s.median_abs_length_diff_pct},
+                {"median_bone_abs_length_diff_pct", s.median_bone_abs_length_diff_pct},
+                {"median_centroid_offset_m", s.median_centroid_offset_m},
+                {"only_generated", s.only_generated},
+                {"only_reference", s.only_reference}}},
+              {"rows", rows}};
+  return doc.dump(2);
+}
+
+}  // namespace anatomirror::anatomy

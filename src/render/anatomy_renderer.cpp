@@ -1,0 +1,790 @@
+#include "anatomirror/render/anatomy_renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numeric>
+
+#include "anatomirror/core/dual_quaternion.hpp"
+#include "render/gl_util.hpp"
+
+namespace anatomirror::render {
+
+using anatomy::kRegionCount;
+using anatomy::kSystemCount;
+using detail::Buffer;
+using detail::Framebuffer;
+using detail::Program;
+using detail::Renderbuffer;
+using detail::Texture;
+using detail::VertexArray;
+
+namespace {
+
+/// One vertex as uploaded (locations match shaders/skinning.glsl).
+struct GpuVertex {
+  float p_A[3];
+  float n_A[3];
+  float weight[4];
+  std::uint8_t joint[4];
+  std::uint32_t structure;
+};
+static_assert(sizeof(GpuVertex) == 48);
+
+/// A range of the index buffer: the structures of one region and one system.
+struct DrawRange {
+  std::size_t first = 0;  ///< first index
+  std::size_t count = 0;  ///< index count
+};
+
+/// Uniform locations of a program that skins (anatomy, pick, feedback).
+struct SkinProgram {
+  Program program;
+  GLint X_DA = -1, dq_real = -1, dq_dual = -1, skinning = -1, X_KD = -1, projection = -1;
+  std::uint64_t pose_version = 0;  ///< pose last uploaded to this program
+
+  void locate() {
+    const GLuint p = program.get();
+    X_DA = glGetUniformLocation(p, "u_X_DA");
+    dq_real = glGetUniformLocation(p, "u_dq_real");
+    dq_dual = glGetUniformLocation(p, "u_dq_dual");
+    skinning = glGetUniformLocation(p, "u_skinning");
+    X_KD = glGetUniformLocation(p, "u_X_KD");
+    projection = glGetUniformLocation(p, "u_projection");
+  }
+};
+
+std::uint32_t hash32(std::uint32_t x) {
+  x ^= x >> 16;
+  x *= 0x7feb352dU;
+  x ^= x >> 15;
+  x *= 0x846ca68bU;
+  x ^= x >> 16;
+  return x;
+}
+
+bool in_unit(float x) { return x >= 0.0f && x <= 1.0f; }
+
+}  // namespace
+
+Status RenderSettings::validate() const {
+  if (!(near_m > 0.0) || !std::isfinite(near_m)) {
+    return make_error("RenderSettings::near_m = ", near_m, ". Violated constraint: near_m > 0");
+  }
+  if (!(far_m > near_m) || !std::isfinite(far_m)) {
+    return make_error("RenderSettings::far_m = ", far_m, ". Violated constraint: far_m > near_m = ", near_m);
+  }
+  if (!in_unit(variation)) {
+    return make_error("RenderSettings::variation = ", variation, ". Violated constraint: 0 <= variation <= 1");
+  }
+  for (int s = 0; s < kSystemCount; ++s) {
+    for (int c = 0; c < 4; ++c) {
+      if (!in_unit(colours[s][c])) {
+        return make_error("RenderSettings::colours[", std::string(anatomy::name(static_cast<anatomy::System>(s))),
+                          "][", c, "] = ", colours[s][c], ". Violated constraint: in [0, 1]");
+      }
+    }
+  }
+  if (camera.width <= 0 || camera.height <= 0 || !(camera.fx > 0) || !(camera.fy > 0)) {
+    return make_error("RenderSettings::camera: ", camera.width, " x ", camera.height, " px, fx = ", camera.fx,
+                      ", fy = ", camera.fy, ". Violated constraint: all > 0");
+  }
+  return {};
+}
+
+core::CameraModel scale_camera(const core::CameraModel& camera, int width, int height) {
+  core::CameraModel c = camera;
+  if (width <= 0 || height <= 0 || camera.width <= 0 || camera.height <= 0) return c;
+  const double sx = double(width) / camera.width;
+  const double sy = double(height) / camera.height;
+  c.width = width;
+  c.height = height;
+  c.fx = camera.fx * sx;
+  c.fy = camera.fy * sy;
+  c.cx = (camera.cx + 0.5) * sx - 0.5;
+  c.cy = (camera.cy + 0.5) * sy - 0.5;
+  return c;
+}
+
+struct AnatomyRenderer::Impl {
+  int width = 0;
+  int height = 0;
+
+  // Model
+  struct StructureInfo {
+    anatomy::System system;
+    anatomy::Region region;
+  };
+  std::vector<StructureInfo> structures;
+  std::vector<std::size_t> vertex_offsets;  // structure count + 1
+  std::array<std::array<DrawRange, kSystemCount>, kRegionCount> ranges{};
+  VertexArray vao;
+  Buffer vbo;
+  Buffer ibo;
+  Buffer colour_buffer;  // texture buffer: per-structure straight RGBA32F
+  Texture colour_texture;
+  std::array<Rgba, kSystemCount> uploaded_colours{};
+  float uploaded_variation = -1.0f;
+
+  // Pose
+  std::array<float, core::kJointCount * 16> X_DA{};
+  std::array<float, core::kJointCount * 4> dq_real{};
+  std::array<float, core::kJointCount * 4> dq_dual{};
+  std::uint64_t pose_version = 1;
+
+  // Programs
+  SkinProgram anatomy;
+  GLint anatomy_colour_sampler = -1;
+  SkinProgram pick;
+  SkinProgram feedback;
+  Program merge;
+  Program skeleton;
+  GLint skeleton_X_KD = -1, skeleton_projection = -1, skeleton_point_size = -1, skeleton_points = -1;
+
+  // Targets: five region layers (array textures) and the combined image.
+  Texture layer_colour;  // RGBA8, 5 layers
+  Texture layer_depth;   // DEPTH_COMPONENT32F, 5 layers
+  std::array<Framebuffer, kRegionCount> layer_fbo;
+  Texture combined_colour;
+  Texture combined_depth;
+  Framebuffer combined_fbo;
+  VertexArray empty_vao;
+  // Picking (made on first use)
+  Renderbuffer pick_id;
+  Renderbuffer pick_depth;
+  Framebuffer pick_fbo;
+  // Skeleton
+  VertexArray skeleton_vao;
+  Buffer skeleton_vbo;
+  // Transform feedback
+  Buffer feedback_buffer;
+
+  // Last render
+  bool rendered = false;
+  RenderSettings last;
+  std::array<float, 16> projection{};
+  std::array<float, 16> X_KD{};
+
+  void upload_pose(SkinProgram& p) {
+    if (p.pose_version == pose_version) return;
+    glUniformMatrix4fv(p.X_DA, core::kJointCount, GL_FALSE, X_DA.data());
+    glUniform4fv(p.dq_real, core::kJointCount, dq_real.data());
+    glUniform4fv(p.dq_dual, core::kJointCount, dq_dual.data());
+    p.pose_version = pose_version;
+  }
+
+  void use_skin_program(SkinProgram& p, anatomy::Skinning method) {
+    glUseProgram(p.program.get());
+    upload_pose(p);
+    glUniform1i(p.skinning, method == anatomy::Skinning::Linear ? 0 : 1);
+    if (p.X_KD >= 0) glUniformMatrix4fv(p.X_KD, 1, GL_FALSE, X_KD.data());
+    if (p.projection >= 0) glUniformMatrix4fv(p.projection, 1, GL_FALSE, projection.data());
+  }
+
+  void update_colours(const RenderSettings& s) {
+    if (s.colours == uploaded_colours && s.variation == uploaded_variation) return;
+    std::vector<float> rgba(structures.size() * 4);
+    const Rgba brown{0.50f, 0.27f, 0.18f, 1.0f};
+    for (std::size_t i = 0; i < structures.size(); ++i) {
+      const Rgba& base = s.colours[static_cast<int>(structures[i].system)];
+      const float h = float(hash32(static_cast<std::uint32_t>(i) + 0x9e3779b9U) >> 8) / float(1 << 24);
+      for (int c = 0; c < 3; ++c) {
+        float v = base[c];
+        if (structures[i].system == anatomy::System::Organ) {
+          v += s.variation * h * (brown[c] - v);
+        } else if (structures[i].system != anatomy::System::Skin) {
+          v *= 1.0f + 0.3f * s.variation * (h - 0.5f);
+        }
+        rgba[i * 4 + c] = std::clamp(v, 0.0f, 1.0f);
+      }
+      rgba[i * 4 + 3] = base[3];
+    }
+    glBindBuffer(GL_TEXTURE_BUFFER, colour_buffer.get());
+    glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(std::max<std::size_t>(rgba.size(), 4) * sizeof(float)),
+                 rgba.empty() ? nullptr : rgba.data(), GL_DYNAMIC_DRAW);
+    glBindBuffer(GL_TEXTURE_BUFFER, 0);
+    uploaded_colours = s.colours;
+    uploaded_variation = s.variation;
+  }
+
+  void set_camera(const RenderSettings& s) {
+    const core::CameraModel& c = s.camera;
+    const double W = width;
+    const double H = height;
+    const double n = s.near_m;
+    const double f = s.far_m;
+    const double mx = s.mirror ? 1.0 : -1.0;
+    // Column-major K → clip. Window x = u + ½ and window y = v + ½ (row 0 at the image top, so
+    // glReadPixels needs no flip); mirror = false maps u to W − 1 − u.
+    Eigen::Matrix4d P = Eigen::Matrix4d::Zero();
+    P(0, 0) = mx * 2.0 * c.fx / W;
+    P(0, 2) = mx * (2.0 * (c.cx + 0.5) / W - 1.0);
+    P(1, 1) = -2.0 * c.fy / H;
+    P(1, 2) = 2.0 * (c.cy + 0.5) / H - 1.0;
+    P(2, 2) = (f + n) / (f - n);
+    P(2, 3) = -2.0 * f * n / (f - n);
+    P(3, 2) = 1.0;
+    Eigen::Matrix4d X = Eigen::Matrix4d::Identity();
+    X.topLeftCorner<3, 3>() = c.R_KD;
+    X.topRightCorner<3, 1>() = c.t_KD;
+    Eigen::Map<Eigen::Matrix4f>(projection.data()) = P.cast<float>();
+    Eigen::Map<Eigen::Matrix4f>(X_KD.data()) = X.cast<float>();
+  }
+
+  /// Draws the visible systems of `region` (opaque first, then translucent), program bound.
+  void draw_region(int region, const RenderSettings& s, bool blend_translucent) {
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int sys = 0; sys < kSystemCount; ++sys) {
+        const DrawRange& r = ranges[region][sys];
+        if (!s.systems[sys] || r.count == 0) continue;
+        const bool translucent = s.colours[sys][3] < 1.0f;
+        if (translucent != (pass == 1)) continue;
+        if (translucent && blend_translucent) {
+          glEnable(GL_BLEND);
+        } else {
+          glDisable(GL_BLEND);
+        }
+        glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(r.count), GL_UNSIGNED_INT,
+                       reinterpret_cast<const void*>(r.first * sizeof(std::uint32_t)));
+      }
+    }
+    glDisable(GL_BLEND);
+  }
+
+  void set_raster_state(const RenderSettings& s) {
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
+    if (s.cull_back_faces) {
+      glEnable(GL_CULL_FACE);
+      glCullFace(GL_BACK);
+      // Both image axes are flipped relative to the viewer's (u grows with +x, v with −y): a
+      // half turn, so counter-clockwise stays front-facing; mirror = false flips one axis.
+      glFrontFace(s.mirror ? GL_CCW : GL_CW);
+    } else {
+      glDisable(GL_CULL_FACE);
+    }
+    glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+    glViewport(0, 0, width, height);
+  }
+
+  Status read(GLuint fbo, ImageRGBA8& colour, DepthImage* depth) {
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    colour.resize(width, height);
+    glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, colour.rgba.data());
+    if (depth != nullptr) {
+      depth->resize(width, height);
+      glReadPixels(0, 0, width, height, GL_DEPTH_COMPONENT, GL_FLOAT, depth->depth_m.data());
+      // Window depth d ∈ [0, 1] back to z (m): z_ndc = 2d − 1, z = 2fn / ((f + n) − z_ndc (f − n)).
+      const float n = static_cast<float>(last.near_m);
+      const float f = static_cast<float>(last.far_m);
+      const float a = 2.0f * f * n;
+      const float b = f + n;
+      const float c = f - n;
+      const float inf = std::numeric_limits<float>::infinity();
+      float* d = depth->depth_m.data();
+      const std::size_t count = depth->depth_m.size();
+      for (std::size_t i = 0; i < count; ++i) {
+        const float z = a / (b - (2.0f * d[i] - 1.0f) * c);
+        d[i] = d[i] >= 1.0f ? inf : z;
+      }
+    }
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("AnatomyRenderer readback: ", e);
+    return {};
+  }
+};
+
+AnatomyRenderer::AnatomyRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+AnatomyRenderer::AnatomyRenderer(AnatomyRenderer&&) noexcept = default;
+AnatomyRenderer& AnatomyRenderer::operator=(AnatomyRenderer&&) noexcept = default;
+AnatomyRenderer::~AnatomyRenderer() = default;
+
+namespace {
+
+Status validate_structure(const anatomy::Structure& st, std::size_t index) {
+  if (Status s = st.mesh.validate(); !s) {
+    return make_error("AnatomyRenderer::create: structure ", index, " '", st.name, "': ", s.error().message);
+  }
+  if (st.weights.size() != st.mesh.positions.size()) {
+    return make_error("AnatomyRenderer::create: structure ", index, " '", st.name, "' has ", st.weights.size(),
+                      " weight sets for ", st.mesh.positions.size(), " vertices (not rigged?)");
+  }
+  for (std::size_t v = 0; v < st.weights.size(); ++v) {
+    const anatomy::VertexWeights& w = st.weights[v];
+    float sum = 0.0f;
+    for (int k = 0; k < anatomy::kMaxInfluences; ++k) {
+      if (w.joint[k] >= core::kJointCount) {
+        return make_error("AnatomyRenderer::create: structure ", index, " '", st.name, "' vertex ", v,
+                          " influence ", k, " names joint ", int(w.joint[k]), ". Violated constraint: joint < ",
+                          core::kJointCount);
+      }
+      if (!(w.weight[k] >= 0.0f) || !std::isfinite(w.weight[k])) {
+        return make_error("AnatomyRenderer::create: structure ", index, " '", st.name, "' vertex ", v,
+                          " influence ", k, " has weight ", w.weight[k], ". Violated constraint: finite, >= 0");
+      }
+      sum += w.weight[k];
+    }
+    if (std::abs(sum - 1.0f) > 1e-3f) {
+      return make_error("AnatomyRenderer::create: structure ", index, " '", st.name, "' vertex ", v,
+                        " weights sum to ", sum, ". Violated constraint: sum = 1 (±1e-3)");
+    }
+  }
+  return {};
+}
+
+Status make_target(Texture& colour, Texture& depth, GLenum target, int w, int h, int layers) {
+  colour = detail::make_texture();
+  depth = detail::make_texture();
+  for (int k = 0; k < 2; ++k) {
+    glBindTexture(target, k == 0 ? colour.get() : depth.get());
+    const GLint internal = k == 0 ? GL_RGBA8 : GL_DEPTH_COMPONENT32F;
+    const GLenum format = k == 0 ? GL_RGBA : GL_DEPTH_COMPONENT;
+    const GLenum type = k == 0 ? GL_UNSIGNED_BYTE : GL_FLOAT;
+    if (target == GL_TEXTURE_2D_ARRAY) {
+      glTexImage3D(target, 0, internal, w, h, layers, 0, format, type, nullptr);
+    } else {
+      glTexImage2D(target, 0, internal, w, h, 0, format, type, nullptr);
+    }
+    glTexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+  }
+  glBindTexture(target, 0);
+  if (const std::string e = detail::gl_errors(); !e.empty()) {
+    return make_error("AnatomyRenderer::create: allocating ", w, " x ", h, " x ", layers, " targets failed: ", e);
+  }
+  return {};
+}
+
+Status check_framebuffer(const char* what) {
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  if (status != GL_FRAMEBUFFER_COMPLETE) {
+    return make_error("AnatomyRenderer: ", what, " framebuffer incomplete (status 0x", std::to_string(status), ")");
+  }
+  return {};
+}
+
+}  // namespace
+
+Result<AnatomyRenderer> AnatomyRenderer::create(const anatomy::AnatomyModel& model, int width, int height) {
+  if (glGetString(GL_VERSION) == nullptr) {
+    return make_error("AnatomyRenderer::create: no current OpenGL context (make a GlContext current first)");
+  }
+  GLint max_size = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+  if (width <= 0 || height <= 0 || width > max_size || height > max_size) {
+    return make_error("AnatomyRenderer::create: size ", width, " x ", height,
+                      " px. Violated constraint: 0 < width, height <= GL_MAX_TEXTURE_SIZE = ", max_size);
+  }
+  for (std::size_t i = 0; i < model.structures.size(); ++i) {
+    if (Status s = validate_structure(model.structures[i], i); !s) return s.error();
+  }
+  detail::gl_errors();  // drop errors that are not ours
+
+  auto impl = std::make_unique<Impl>();
+  Impl& r = *impl;
+  r.width = width;
+  r.height = height;
+
+  // Vertices in model order; indices grouped by region and then system.
+  std::vector<GpuVertex> vertices;
+  vertices.reserve(model.vertex_count());
+  r.vertex_offsets.push_back(0);
+  for (std::size_t i = 0; i < model.structures.size(); ++i) {
+    const anatomy::Structure& st = model.structures[i];
+    r.structures.push_back({st.system, st.region});
+    for (std::size_t v = 0; v < st.mesh.positions.size(); ++v) {
+      GpuVertex g{};
+      for (int c = 0; c < 3; ++c) {
+        g.p_A[c] = st.mesh.positions[v][c];
+        g.n_A[c] = st.mesh.normals[v][c];
+      }
+      for (int k = 0; k < anatomy::kMaxInfluences; ++k) {
+        g.weight[k] = st.weights[v].weight[k];
+        g.joint[k] = st.weights[v].joint[k];
+      }
+      g.structure = static_cast<std::uint32_t>(i);
+      vertices.push_back(g);
+    }
+    r.vertex_offsets.push_back(vertices.size());
+  }
+  std::vector<std::size_t> order(model.structures.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const auto& sa = model.structures[a];
+    const auto& sb = model.structures[b];
+    return std::pair(int(sa.region), int(sa.system)) < std::pair(int(sb.region), int(sb.system));
+  });
+  std::vector<std::uint32_t> indices;
+  indices.reserve(model.triangle_count() * 3);
+  for (std::size_t i : order) {
+    const anatomy::Structure& st = model.structures[i];
+    DrawRange& range = r.ranges[int(st.region)][int(st.system)];
+    if (range.count == 0) range.first = indices.size();
+    const auto base = static_cast<std::uint32_t>(r.vertex_offsets[i]);
+    for (const auto& t : st.mesh.triangles) {
+      for (int c = 0; c < 3; ++c) indices.push_back(base + t[c]);
+    }
+    range.count = indices.size() - range.first;
+  }
+
+  r.vao = detail::make_vertex_array();
+  r.vbo = detail::make_buffer();
+  r.ibo = detail::make_buffer();
+  glBindVertexArray(r.vao.get());
+  glBindBuffer(GL_ARRAY_BUFFER, r.vbo.get());
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(std::max<std::size_t>(vertices.size(), 1) * sizeof(GpuVertex)),
+               vertices.empty() ? nullptr : vertices.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.ibo.get());
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+               static_cast<GLsizeiptr>(std::max<std::size_t>(indices.size(), 1) * sizeof(std::uint32_t)),
+               indices.empty() ? nullptr : indices.data(), GL_STATIC_DRAW);
+  const auto stride = static_cast<GLsizei>(sizeof(GpuVertex));
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(GpuVertex, p_A)));
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(GpuVertex, n_A)));
+  glEnableVertexAttribArray(2);
+  glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(GpuVertex, weight)));
+  glEnableVertexAttribArray(3);
+  glVertexAttribIPointer(3, 4, GL_UNSIGNED_BYTE, stride, reinterpret_cast<const void*>(offsetof(GpuVertex, joint)));
+  glEnableVertexAttribArray(4);
+  glVertexAttribIPointer(4, 1, GL_UNSIGNED_INT, stride, reinterpret_cast<const void*>(offsetof(GpuVertex, structure)));
+  glBindVertexArray(0);
+
+  r.colour_buffer = detail::make_buffer();
+  r.colour_texture = detail::make_texture();
+  r.update_colours(RenderSettings{});
+  glBindTexture(GL_TEXTURE_BUFFER, r.colour_texture.get());
+  glTexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, r.colour_buffer.get());
+  glBindTexture(GL_TEXTURE_BUFFER, 0);
+
+  // Programs
+  {
+    auto p = detail::build_program("anatomy.vert", "anatomy.frag", {"skinning.glsl"});
+    if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
+    r.anatomy.program = std::move(*p);
+    r.anatomy.locate();
+    r.anatomy_colour_sampler = glGetUniformLocation(r.anatomy.program.get(), "u_structure_colour");
+  }
+  {
+    auto p = detail::build_program("pick.vert", "pick.frag", {"skinning.glsl"});
+    if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
+    r.pick.program = std::move(*p);
+    r.pick.locate();
+  }
+  {
+    auto p = detail::build_program("feedback.vert", "", {"skinning.glsl"}, {"f_p_D"});
+    if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
+    r.feedback.program = std::move(*p);
+    r.feedback.locate();
+  }
+  {
+    auto p = detail::build_program("merge.vert", "merge.frag", {});
+    if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
+    r.merge = std::move(*p);
+    glUseProgram(r.merge.get());
+    glUniform1i(glGetUniformLocation(r.merge.get(), "u_colour"), 0);
+    glUniform1i(glGetUniformLocation(r.merge.get(), "u_depth"), 1);
+  }
+  {
+    auto p = detail::build_program("skeleton.vert", "skeleton.frag", {});
+    if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
+    r.skeleton = std::move(*p);
+    r.skeleton_X_KD = glGetUniformLocation(r.skeleton.get(), "u_X_KD");
+    r.skeleton_projection = glGetUniformLocation(r.skeleton.get(), "u_projection");
+    r.skeleton_point_size = glGetUniformLocation(r.skeleton.get(), "u_point_size");
+    r.skeleton_points = glGetUniformLocation(r.skeleton.get(), "u_points");
+  }
+  glUseProgram(r.anatomy.program.get());
+  glUniform1i(r.anatomy_colour_sampler, 2);
+  glUseProgram(0);
+  {  // identity pose until set_pose
+    for (int j = 0; j < core::kJointCount; ++j) {
+      Eigen::Map<Eigen::Matrix4f>(r.X_DA.data() + 16 * j) = Eigen::Matrix4f::Identity();
+      r.dq_real[4 * j + 3] = 1.0f;
+    }
+  }
+
+  // Targets
+  if (Status s = make_target(r.layer_colour, r.layer_depth, GL_TEXTURE_2D_ARRAY, width, height, kRegionCount); !s) {
+    return s.error();
+  }
+  if (Status s = make_target(r.combined_colour, r.combined_depth, GL_TEXTURE_2D, width, height, 1); !s) {
+    return s.error();
+  }
+  for (int i = 0; i < kRegionCount; ++i) {
+    r.layer_fbo[i] = detail::make_framebuffer();
+    glBindFramebuffer(GL_FRAMEBUFFER, r.layer_fbo[i].get());
+    glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, r.layer_colour.get(), 0, i);
+    glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, r.layer_depth.get(), 0, i);
+    if (Status s = check_framebuffer("region layer"); !s) return s.error();
+  }
+  r.combined_fbo = detail::make_framebuffer();
+  glBindFramebuffer(GL_FRAMEBUFFER, r.combined_fbo.get());
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, r.combined_colour.get(), 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, r.combined_depth.get(), 0);
+  if (Status s = check_framebuffer("combined"); !s) return s.error();
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  r.empty_vao = detail::make_vertex_array();
+
+  r.skeleton_vao = detail::make_vertex_array();
+  r.skeleton_vbo = detail::make_buffer();
+  glBindVertexArray(r.skeleton_vao.get());
+  glBindBuffer(GL_ARRAY_BUFFER, r.skeleton_vbo.get());
+  glBufferData(GL_ARRAY_BUFFER, (core::kJointCount + 2 * core::kBoneCount) * 7 * sizeof(float), nullptr,
+               GL_DYNAMIC_DRAW);
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 7 * sizeof(float), nullptr);
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, 7 * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+
+  if (const std::string e = detail::gl_errors(); !e.empty()) {
+    return make_error("AnatomyRenderer::create: GL error while uploading: ", e);
+  }
+  return AnatomyRenderer(std::move(impl));
+}
+
+void AnatomyRenderer::set_pose(const std::array<Eigen::Isometry3d, core::kJointCount>& X_DA) {
+  if (!impl_) return;
+  Impl& r = *impl_;
+  for (int j = 0; j < core::kJointCount; ++j) {
+    Eigen::Map<Eigen::Matrix4f>(r.X_DA.data() + 16 * j) = X_DA[j].matrix().cast<float>();
+    const core::DualQuaternion dq = core::DualQuaternion::from_isometry(X_DA[j]);
+    for (int c = 0; c < 4; ++c) {  // Eigen coeffs() order is (x, y, z, w), as the shader's vec4
+      r.dq_real[4 * j + c] = static_cast<float>(dq.real.coeffs()[c]);
+      r.dq_dual[4 * j + c] = static_cast<float>(dq.dual.coeffs()[c]);
+    }
+  }
+  ++r.pose_version;
+}
+
+Status AnatomyRenderer::render(const RenderSettings& settings) {
+  if (!impl_) return make_error("AnatomyRenderer::render: moved-from renderer");
+  Impl& r = *impl_;
+  if (Status s = settings.validate(); !s) return s;
+  if (settings.camera.width != r.width || settings.camera.height != r.height) {
+    return make_error("AnatomyRenderer::render: camera is ", settings.camera.width, " x ", settings.camera.height,
+                      " px, the renderer ", r.width, " x ", r.height, " (use scale_camera)");
+  }
+  r.update_colours(settings);
+  r.set_camera(settings);
+  r.last = settings;
+
+  r.set_raster_state(settings);
+  r.use_skin_program(r.anatomy, settings.skinning);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_BUFFER, r.colour_texture.get());
+  glBindVertexArray(r.vao.get());
+  const float clear_colour[4] = {0, 0, 0, 0};
+  const float clear_depth = 1.0f;
+  for (int region = 0; region < kRegionCount; ++region) {
+    glBindFramebuffer(GL_FRAMEBUFFER, r.layer_fbo[region].get());
+    glClearBufferfv(GL_COLOR, 0, clear_colour);
+    glClearBufferfv(GL_DEPTH, 0, &clear_depth);
+    r.draw_region(region, settings, true);
+  }
+
+  // Combined image: depth merge of the layers (one full-screen pass instead of drawing the
+  // geometry a second time).
+  glBindFramebuffer(GL_FRAMEBUFFER, r.combined_fbo.get());
+  glClearBufferfv(GL_COLOR, 0, clear_colour);
+  glClearBufferfv(GL_DEPTH, 0, &clear_depth);
+  glDisable(GL_CULL_FACE);
+  glDepthFunc(GL_ALWAYS);
+  glUseProgram(r.merge.get());
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, r.layer_colour.get());
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, r.layer_depth.get());
+  glBindVertexArray(r.empty_vao.get());
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glDepthFunc(GL_LESS);
+  glBindVertexArray(0);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  r.rendered = true;
+  if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("AnatomyRenderer::render: ", e);
+  return {};
+}
+
+Status AnatomyRenderer::draw_skeleton(const core::JointPositions& p_D, const SkeletonStyle& style) {
+  if (!impl_) return make_error("AnatomyRenderer::draw_skeleton: moved-from renderer");
+  Impl& r = *impl_;
+  if (!r.rendered) return make_error("AnatomyRenderer::draw_skeleton: call render() first");
+  if (!(style.joint_px > 0) || !(style.bone_px > 0)) {
+    return make_error("AnatomyRenderer::draw_skeleton: joint_px = ", style.joint_px, ", bone_px = ", style.bone_px,
+                      ". Violated constraint: both > 0");
+  }
+  std::vector<float> data;
+  data.reserve((core::kJointCount + 2 * core::kBoneCount) * 7);
+  auto push = [&data](const Eigen::Vector3d& p, const Rgba& c) {
+    for (int k = 0; k < 3; ++k) data.push_back(static_cast<float>(p[k]));
+    for (int k = 0; k < 4; ++k) data.push_back(c[k]);
+  };
+  for (const core::Bone& b : core::bones()) {
+    push(p_D[core::index(b.parent)], style.bone_colour);
+    push(p_D[core::index(b.child)], style.bone_colour);
+  }
+  for (int j = 0; j < core::kJointCount; ++j) push(p_D[j], style.joint_colour);
+
+  glBindFramebuffer(GL_FRAMEBUFFER, r.combined_fbo.get());
+  glViewport(0, 0, r.width, r.height);
+  glDisable(GL_CULL_FACE);
+  if (style.depth_test) {
+    glEnable(GL_DEPTH_TEST);
+  } else {
+    glDisable(GL_DEPTH_TEST);
+  }
+  glDepthMask(GL_FALSE);
+  glEnable(GL_BLEND);
+  glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+  glEnable(GL_PROGRAM_POINT_SIZE);
+  glUseProgram(r.skeleton.get());
+  glUniformMatrix4fv(r.skeleton_X_KD, 1, GL_FALSE, r.X_KD.data());
+  glUniformMatrix4fv(r.skeleton_projection, 1, GL_FALSE, r.projection.data());
+  glUniform1f(r.skeleton_point_size, style.joint_px);
+  glBindVertexArray(r.skeleton_vao.get());
+  glBindBuffer(GL_ARRAY_BUFFER, r.skeleton_vbo.get());
+  glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(data.size() * sizeof(float)), data.data());
+  glUniform1i(r.skeleton_points, 0);
+  GLfloat range[2] = {1.0f, 1.0f};
+  glGetFloatv(GL_ALIASED_LINE_WIDTH_RANGE, range);
+  glLineWidth(std::clamp(style.bone_px, range[0], range[1]));
+  glDrawArrays(GL_LINES, 0, 2 * core::kBoneCount);
+  glUniform1i(r.skeleton_points, 1);
+  glDrawArrays(GL_POINTS, 2 * core::kBoneCount, core::kJointCount);
+  glLineWidth(1.0f);
+  glDisable(GL_PROGRAM_POINT_SIZE);
+  glDisable(GL_BLEND);
+  glDepthMask(GL_TRUE);
+  glEnable(GL_DEPTH_TEST);
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("AnatomyRenderer::draw_skeleton: ", e);
+  return {};
+}
+
+Status AnatomyRenderer::read_combined(ImageRGBA8& colour, DepthImage* depth) {
+  if (!impl_) return make_error("AnatomyRenderer::read_combined: moved-from renderer");
+  return impl_->read(impl_->combined_fbo.get(), colour, depth);
+}
+
+Status AnatomyRenderer::read_layer(anatomy::Region region, ImageRGBA8& colour, DepthImage* depth) {
+  if (!impl_) return make_error("AnatomyRenderer::read_layer: moved-from renderer");
+  const int i = static_cast<int>(region);
+  if (i < 0 || i >= kRegionCount) {
+    return make_error("AnatomyRenderer::read_layer: region ", i, ". Violated constraint: 0 <= region < ", kRegionCount);
+  }
+  return impl_->read(impl_->layer_fbo[i].get(), colour, depth);
+}
+
+int AnatomyRenderer::pick(int u, int v) {
+  if (!impl_) return -1;
+  Impl& r = *impl_;
+  if (!r.rendered || u < 0 || v < 0 || u >= r.width || v >= r.height) return -1;
+  if (r.pick_fbo.get() == 0) {
+    r.pick_id = detail::make_renderbuffer();
+    r.pick_depth = detail::make_renderbuffer();
+    glBindRenderbuffer(GL_RENDERBUFFER, r.pick_id.get());
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_R32I, r.width, r.height);
+    glBindRenderbuffer(GL_RENDERBUFFER, r.pick_depth.get());
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, r.width, r.height);
+    glBindRenderbuffer(GL_RENDERBUFFER, 0);
+    r.pick_fbo = detail::make_framebuffer();
+    glBindFramebuffer(GL_FRAMEBUFFER, r.pick_fbo.get());
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, r.pick_id.get());
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, r.pick_depth.get());
+    if (!check_framebuffer("pick")) {
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+      r.pick_fbo.reset();
+      return -1;
+    }
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, r.pick_fbo.get());
+  r.set_raster_state(r.last);
+  // Only the picked pixel is rasterised; window y is the image row v (see set_camera).
+  glEnable(GL_SCISSOR_TEST);
+  glScissor(u, v, 1, 1);
+  const GLint none[4] = {-1, -1, -1, -1};
+  const float clear_depth = 1.0f;
+  glClearBufferiv(GL_COLOR, 0, none);
+  glClearBufferfv(GL_DEPTH, 0, &clear_depth);
+  r.use_skin_program(r.pick, r.last.skinning);
+  glBindVertexArray(r.vao.get());
+  for (int region = 0; region < kRegionCount; ++region) r.draw_region(region, r.last, false);
+  GLint id = -1;
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, r.pick_fbo.get());
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glReadPixels(u, v, 1, 1, GL_RED_INTEGER, GL_INT, &id);
+  glDisable(GL_SCISSOR_TEST);
+  glBindVertexArray(0);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  if (!detail::gl_errors().empty()) return -1;
+  return id >= 0 && id < structure_count() ? id : -1;
+}
+
+Status AnatomyRenderer::skinned_positions(anatomy::Skinning method, std::vector<Eigen::Vector3f>& p_D) {
+  if (!impl_) return make_error("AnatomyRenderer::skinned_positions: moved-from renderer");
+  Impl& r = *impl_;
+  const std::size_t n = vertex_count();
+  p_D.resize(n);
+  if (n == 0) return {};
+  if (r.feedback_buffer.get() == 0) r.feedback_buffer = detail::make_buffer();
+  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, r.feedback_buffer.get());
+  glBufferData(GL_TRANSFORM_FEEDBACK_BUFFER, static_cast<GLsizeiptr>(n * 3 * sizeof(float)), nullptr, GL_STREAM_READ);
+  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, r.feedback_buffer.get());
+  r.use_skin_program(r.feedback, method);
+  glBindVertexArray(r.vao.get());
+  glEnable(GL_RASTERIZER_DISCARD);
+  glBeginTransformFeedback(GL_POINTS);
+  glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(n));
+  glEndTransformFeedback();
+  glDisable(GL_RASTERIZER_DISCARD);
+  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float));
+  glGetBufferSubData(GL_TRANSFORM_FEEDBACK_BUFFER, 0, static_cast<GLsizeiptr>(n * 3 * sizeof(float)), p_D.data());
+  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0);
+  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, 0);
+  glBindVertexArray(0);
+  if (const std::string e = detail::gl_errors(); !e.empty()) {
+    return make_error("AnatomyRenderer::skinned_positions: ", e);
+  }
+  return {};
+}
+
+std::size_t AnatomyRenderer::vertex_offset(int structure) const {
+  if (!impl_ || structure < 0) return 0;
+  const auto& o = impl_->vertex_offsets;
+  return o[std::min<std::size_t>(static_cast<std::size_t>(structure), o.size() - 1)];
+}
+
+std::size_t AnatomyRenderer::vertex_count() const { return impl_ ? impl_->vertex_offsets.back() : 0; }
+
+Status AnatomyRenderer::blit_to_window(int window_width, int window_height) {
+  if (!impl_) return make_error("AnatomyRenderer::blit_to_window: moved-from renderer");
+  if (window_width <= 0 || window_height <= 0) {
+    return make_error("AnatomyRenderer::blit_to_window: size ", window_width, " x ", window_height,
+                      ". Violated constraint: both > 0");
+  }
+  Impl& r = *impl_;
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, r.combined_fbo.get());
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  const float black[4] = {0, 0, 0, 1};
+  glClearBufferfv(GL_COLOR, 0, black);
+  // Image row 0 is stored at window y = 0 (the bottom): flip to show it at the top.
+  glBlitFramebuffer(0, 0, r.width, r.height, 0, window_height, window_width, 0, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("AnatomyRenderer::blit_to_window: ", e);
+  return {};
+}
+
+int AnatomyRenderer::width() const { return impl_ ? impl_->width : 0; }
+int AnatomyRenderer::height() const { return impl_ ? impl_->height : 0; }
+int AnatomyRenderer::structure_count() const { return impl_ ? static_cast<int>(impl_->structures.size()) : 0; }
+
+}  // namespace anatomirror::render
