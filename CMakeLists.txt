@@ -56,9 +56,12 @@ add_custom_command(OUTPUT "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp"
   COMMENT "Embedding shaders" VERBATIM)
 target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp")
 
-add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp)
+add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp
+               apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp)
 target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track
-                      anatomirror_metrics CLI11::CLI11 nlohmann_json::nlohmann_json)
+                      anatomirror_metrics anatomirror_anatomy anatomirror_render CLI11::CLI11
+                      nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs
+                      opencv::videoio glfw OpenGL::OpenGL PkgConfig::IMGUI)
 target_compile_definitions(anatomirror PRIVATE ANATOMIRROR_VERSION="${PROJECT_VERSION}")
 
 # Developer tool: CPU plates of the generated anatomy (no GL needed).

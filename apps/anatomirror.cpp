@@ -11,6 +11,9 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   anatomirror::apps::register_track(app, &exit_code);
   anatomirror::apps::register_anthropometry(app, &exit_code);
+  anatomirror::apps::register_model(app, &exit_code);
+  anatomirror::apps::register_render(app, &exit_code);
+  anatomirror::apps::register_view(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -11,4 +11,13 @@ void register_track(CLI::App& app, int* exit_code);
 /// `anatomirror anthropometry [DIR]`
 void register_anthropometry(CLI::App& app, int* exit_code);
 
+/// `anatomirror model generate|import|info|compare …` (apps/model_command.cpp)
+void register_model(CLI::App& app, int* exit_code);
+
+/// `anatomirror render INPUT --out overlay.mp4 …`
+void register_render(CLI::App& app, int* exit_code);
+
+/// `anatomirror view INPUT|MODEL`: the live window (GLFW + Dear ImGui)
+void register_view(CLI::App& app, int* exit_code);
+
 }  // namespace anatomirror::apps

@@ -64,6 +64,16 @@ class Builder {
   bool add(const std::string& name, System system, Side side, core::JointId segment, const Shape& shape,
            double thickness, bool rigid, const std::string& fma_id = "", std::optional<Region> region = std::nullopt);
 
+  /// Like add(), for one soft structure made of parts that lie in different anatomy regions
+  /// (the skin): the parts are united with smoothing `k` (m) and every vertex is labelled with
+  /// the region of the part whose surface is nearest (Structure::vertex_region), so rigging
+  /// keeps each vertex's weights within its own region.
+  bool add_regions(const std::string& name, System system, core::JointId segment,
+                   const std::vector<std::pair<Shape, Region>>& parts, double k, double thickness);
+
+  /// Labels every vertex of `s` with the region of the part whose surface is nearest to it.
+  static void label_regions(Structure& s, const std::vector<std::pair<Shape, Region>>& parts);
+
   std::vector<Structure>& structures() { return structures_; }
   bool wants(System s) const { return options_.systems[static_cast<int>(s)]; }
 

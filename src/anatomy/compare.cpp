@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <sstream>
 
@@ -54,7 +55,38 @@ ShapeStats shape_stats(const Mesh& mesh) {
   return s;
 }
 
-std::string comparison_key(const std::string& name) {
+namespace {
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+bool starts_with(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
+bool contains(const std::string& s, const std::string& w) { return s.find(w) != std::string::npos; }
+
+/// Whether reference structure `r` (key `rk`) is a part of the generated whole called `gk`.
+bool part_of(const std::string& gk, const std::string& rk, const Structure& r) {
+  if (ends_with(rk, " of " + gk)) return true;  // "acromial part of right deltoid", "long head of …"
+  if (gk == "liver") return starts_with(rk, "hepatovenous segment") || contains(rk, "caudate lobe");
+  if (gk == "heart") return starts_with(rk, "wall of") && (contains(rk, "atrium") || contains(rk, "ventricle"));
+  if (gk == "small intestine") {
+    return contains(rk, "duodenum") || contains(rk, "jejunum") || contains(rk, "ileum") || contains(rk, "ileocecal");
+  }
+  if (gk == "large intestine") return ends_with(rk, "colon") || rk == "rectum" || contains(rk, "cecum");
+  if (gk == "brain") return r.system == System::Organ && r.segment == core::JointId::Neck;
+  if (gk == "skull") {
+    for (const char* b : {"frontal bone", "occipital bone", "sphenoid", "ethmoid", "vomer", "parietal bone", "temporal bone",
+                          "maxilla", "zygomatic bone", "nasal bone", "lacrimal bone", "palatine bone", "nasal concha"}) {
+      if (contains(rk, b)) return true;
+    }
+  }
+  return false;
+}
+}  // namespace
+
+std::string comparison_key(const std::string& name_in) {
+  std::string name = name_in;
+  for (auto [from, to] : {std::pair<const char*, const char*>{"little toe", "fifth toe"}, {"oesophagus", "esophagus"}}) {
+    for (std::size_t p = name.find(from); p != std::string::npos; p = name.find(from)) name.replace(p, std::strlen(from), to);
+  }
   std::string out;
   bool blank = false;
   for (char ch : name) {
@@ -84,13 +116,27 @@ Comparison compare_models(const AnatomyModel& generated, const AnatomyModel& ref
     if (g.mesh.positions.empty()) continue;
     const std::string key = comparison_key(g.name);
     auto it = ref_index.find(key);
+    Structure merged;
+    int parts = 1;
     if (it == ref_index.end()) {
-      c.summary.only_generated.push_back(g.name);
-      continue;
+      parts = 0;
+      for (const Structure& r : reference.structures) {
+        const std::string rk = comparison_key(r.name);
+        if (r.mesh.positions.empty() || !part_of(key, rk, r)) continue;
+        merged.mesh.append(r.mesh);
+        used[rk] = true;
+        ++parts;
+      }
+      if (parts == 0) {
+        c.summary.only_generated.push_back(g.name);
+        continue;
+      }
+    } else {
+      used[key] = true;
     }
-    used[key] = true;
-    const Structure& r = reference.structures[it->second];
+    const Structure& r = parts == 1 && it != ref_index.end() ? reference.structures[it->second] : merged;
     StructureComparison row;
+    row.reference_parts = parts;
     row.name = g.name;
     row.system = g.system;
     row.segment = g.segment;
@@ -152,7 +198,8 @@ std::string comparison_markdown(const Comparison& c) {
     const Vector3d& b = r.centroid_J_reference;
     std::snprintf(buf, sizeof buf,
                   "| %s | %s | %s | %.3f | %.3f | %+.1f %% | %+.0f / %+.0f / %+.0f | (%.3f, %.3f, %.3f) | (%.3f, %.3f, %.3f) | %.3f |\n",
-                  r.name.c_str(), std::string(name(r.system)).c_str(), std::string(core::joint_name(r.segment)).c_str(),
+                  (r.reference_parts > 1 ? r.name + " (" + std::to_string(r.reference_parts) + " parts)" : r.name).c_str(),
+                  std::string(name(r.system)).c_str(), std::string(core::joint_name(r.segment)).c_str(),
                   r.generated.length_m, r.reference.length_m, r.length_diff_pct, r.extents_diff_pct[0], r.extents_diff_pct[1],
                   r.extents_diff_pct[2], a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), r.centroid_offset_m);
     o << buf;
@@ -175,7 +222,8 @@ std::string comparison_json(const Comparison& c) {
                     {"extents_diff_pct", v3(r.extents_diff_pct)},
                     {"centroid_segment_generated_m", v3(r.centroid_J_generated)},
                     {"centroid_segment_reference_m", v3(r.centroid_J_reference)},
-                    {"centroid_offset_m", r.centroid_offset_m}});
+                    {"centroid_offset_m", r.centroid_offset_m},
+                    {"reference_parts", r.reference_parts}});
   }
   json doc = {{"generated", c.generated_source},
               {"reference", c.reference_source},

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "anatomirror/anatomy/rig.hpp"
@@ -18,7 +19,9 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 /// Shoulder abduction of the bind pose: the arms hang clear of the hips (anatomical position).
-constexpr double kBindAbduction = 6 * kDeg;
+/// At 6° the forearm skin came within 1 cm of the hip and the smooth union fused them, so
+/// the skin's arm and trunk were one surface there; 10° leaves a 4 cm gap.
+constexpr double kBindAbduction = 10 * kDeg;
 
 std::string shortest(double v) {
   std::array<char, 32> buf{};
@@ -186,6 +189,31 @@ bool Builder::add(const std::string& name, System system, Side side, JointId seg
   if (s.mesh.triangles.empty()) return false;
   structures_.push_back(std::move(s));
   return true;
+}
+
+bool Builder::add_regions(const std::string& name, System system, JointId segment,
+                          const std::vector<std::pair<Shape, Region>>& parts, double k, double thickness) {
+  if (!wants(system) || parts.empty()) return false;
+  std::vector<Shape> shapes;
+  for (const auto& [shape, region] : parts) shapes.push_back(shape);
+  if (!add(name, system, Side::None, segment, unite(shapes, k), thickness, /*rigid=*/false)) return false;
+  label_regions(structures_.back(), parts);
+  return true;
+}
+
+void Builder::label_regions(Structure& s, const std::vector<std::pair<Shape, Region>>& parts) {
+  s.vertex_region.resize(s.mesh.positions.size());
+  for (std::size_t v = 0; v < s.mesh.positions.size(); ++v) {
+    const Vec3 p = s.mesh.positions[v].cast<double>();
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& [shape, region] : parts) {
+      const double d = shape->eval(p);
+      if (d < best) {
+        best = d;
+        s.vertex_region[v] = static_cast<std::uint8_t>(region);
+      }
+    }
+  }
 }
 
 }  // namespace detail

@@ -234,6 +234,14 @@ Status write_gltf(const AnatomyModel& model, const std::string& path) {
       v = buffer.add_view(weights.data(), weights.size() * sizeof(float), kArrayBuffer, views);
       accessors.push_back({{"bufferView", v}, {"componentType", kFloat}, {"count", m.positions.size()}, {"type", "VEC4"}});
       attributes["WEIGHTS_0"] = accessors.size() - 1;
+      if (!s.vertex_region.empty()) {
+        // Application attribute (leading underscore, glTF 2.0 §3.7.2.1); float keeps 4-byte elements.
+        std::vector<float> region(s.vertex_region.begin(), s.vertex_region.end());
+        region.resize(m.positions.size(), static_cast<float>(s.region));
+        v = buffer.add_view(region.data(), region.size() * sizeof(float), kArrayBuffer, views);
+        accessors.push_back({{"bufferView", v}, {"componentType", kFloat}, {"count", region.size()}, {"type", "SCALAR"}});
+        attributes["_REGION"] = accessors.size() - 1;
+      }
       v = buffer.add_view(m.triangles.data()->data(), m.triangles.size() * 3 * sizeof(std::uint32_t), kElementArrayBuffer, views);
       accessors.push_back({{"bufferView", v}, {"componentType", kUnsignedInt}, {"count", m.triangles.size() * 3}, {"type", "SCALAR"}});
       const std::size_t indices = accessors.size() - 1;
@@ -596,6 +604,15 @@ Status read_structure(const tinygltf::Model& g, const tinygltf::Node& node, cons
   if (Status st = detail::read_accessor(g, attr("WEIGHTS_0"), 4, path, &wts); !st) return st;
   if (Status st = detail::read_indices(g, prim.indices, path, &idx); !st) return st;
   const std::size_t n = pos.size() / 3;
+  if (attr("_REGION") >= 0) {
+    std::vector<double> region;
+    if (Status st = detail::read_accessor(g, attr("_REGION"), 1, path, &region); !st) return st;
+    if (region.size() != n) return make_error(path, ": mesh '", gm.name, "': _REGION count ", region.size(), " for ", n, " vertices");
+    for (double r : region) {
+      if (!(r >= 0 && r < kRegionCount)) return make_error(path, ": mesh '", gm.name, "': _REGION value ", r, ", expected 0..4");
+      s->vertex_region.push_back(static_cast<std::uint8_t>(r));
+    }
+  }
   if ((!nrm.empty() && nrm.size() != 3 * n) || jnt.size() != 4 * n || wts.size() != 4 * n || idx.size() % 3 != 0) {
     return make_error(path, ": mesh '", gm.name, "': attribute counts disagree with POSITION (", n, " vertices)");
   }

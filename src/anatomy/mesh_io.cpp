@@ -155,7 +155,8 @@ Result<Mesh> read_stl(const std::string& path) {
   const bool binary = data.size() >= 84 && data.size() == 84 + 50 * static_cast<std::uint64_t>(n);
   if (binary) {
     mesh = read_stl_binary(path, data);
-  } else if (data.size() >= 5 && lower(std::string(data.data(), 5)) == "solid") {
+  } else if (data.size() >= 5 && lower(std::string(data.data(), 5)) == "solid" &&
+             std::find(data.begin(), data.end(), '\0') == data.end()) {
     mesh = read_stl_ascii(path, data);
   } else if (data.size() >= 84) {
     return make_error(path, ": binary STL header says ", n, " triangles (", 84 + 50 * static_cast<std::uint64_t>(n),

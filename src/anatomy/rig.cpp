@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <queue>
 #include <vector>
 
 namespace anatomirror::anatomy {
@@ -30,6 +31,42 @@ std::vector<Carrier> carriers(const AnatomyModel& m) {
   return out;
 }
 
+/// The joint where a limb region meets the trunk: its root segment's joint.
+JointId limb_root(Region r) {
+  switch (r) {
+    case Region::LeftArm: return JointId::ShoulderLeft;
+    case Region::RightArm: return JointId::ShoulderRight;
+    case Region::LeftLeg: return JointId::HipLeft;
+    case Region::RightLeg: return JointId::HipRight;
+    default: return JointId::SpineBase;
+  }
+}
+
+/// How much farther than its straight-line distance segment `j` counts for a vertex at `p` of a
+/// structure (or vertex) in region `r`, m; +inf where it may not influence it at all. Within a
+/// region, nothing. Across regions only at the joint where they meet: the trunk segment a limb
+/// hangs from for a limb vertex, the limb's root segment for a trunk vertex (a muscle inserting
+/// on the humerus follows the arm there), free within `attach_m` of that joint and penalised
+/// three times the excess beyond, which keeps the weights continuous. This keeps the Voronoi
+/// cells of §2.2 inside the body: the side of the trunk is near the hanging arm's axis in
+/// straight-line distance, but not through the volume.
+double cross_region_penalty(int j, Region r, const Vector3d& p, const AnatomyModel& m, double attach_m) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const JointId joint = core::joint_at(j);
+  const Region rj = region_of(joint);
+  if (rj == r) return 0.0;
+  JointId meet;
+  if (r == Region::HeadTorso) {
+    if (joint != limb_root(rj)) return kInf;
+    meet = joint;
+  } else {
+    const bool arm = r == Region::LeftArm || r == Region::RightArm;
+    if (joint != (arm ? JointId::SpineShoulder : JointId::SpineBase)) return kInf;
+    meet = limb_root(r);
+  }
+  return 3.0 * std::max(0.0, (p - m.joints_A[core::index(meet)]).norm() - attach_m);
+}
+
 double distance_to_link(const Vector3d& p, const Vector3d& a, const Vector3d& b) {
   const Vector3d ab = b - a;
   const double l2 = ab.squaredNorm();
@@ -37,11 +74,92 @@ double distance_to_link(const Vector3d& p, const Vector3d& a, const Vector3d& b)
   return (p - (a + t * ab)).norm();
 }
 
+/// Diffuses the weights along the mesh's edges (Jacobi: each pass moves a vertex halfway to its
+/// neighbours' mean), then keeps the four largest, renormalised. Where per-vertex regions meet
+/// (the skin's fold between a thigh and the buttock, say) the two sides were weighted from
+/// different segment sets; diffusion blends them over a few edges. It cannot leak across a gap
+/// in the body (between a hanging arm and the trunk), because no edge crosses it.
+void smooth_over_mesh(Structure& s, int passes, double border_m) {
+  if (passes <= 0) return;
+  const std::size_t n = s.mesh.positions.size();
+  using Dense = std::array<float, core::kJointCount>;
+  std::vector<Dense> w(n), next(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    w[v].fill(0.0f);
+    for (int k = 0; k < kMaxInfluences; ++k) w[v][s.weights[v].joint[k]] += s.weights[v].weight[k];
+  }
+  std::vector<std::vector<std::uint32_t>> neighbours(n);
+  for (const auto& t : s.mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      neighbours[t[e]].push_back(t[(e + 1) % 3]);
+      neighbours[t[(e + 1) % 3]].push_back(t[e]);
+    }
+  }
+  // Surface distance to the nearest border between regions (Dijkstra along the edges): only
+  // vertices within `border_m` of one are diffused, so long (decimated) edges cannot carry a
+  // limb's weights far onto the trunk.
+  std::vector<double> border(n, std::numeric_limits<double>::infinity());
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (std::size_t v = 0; v < n; ++v) {
+    for (auto u : neighbours[v]) {
+      if (s.vertex_region[u] != s.vertex_region[v]) {
+        border[v] = 0;
+        queue.push({0.0, static_cast<std::uint32_t>(v)});
+        break;
+      }
+    }
+  }
+  while (!queue.empty()) {
+    const auto [dv, v] = queue.top();
+    queue.pop();
+    if (dv > border[v] || dv > border_m) continue;
+    for (auto u : neighbours[v]) {
+      const double du = dv + (s.mesh.positions[u] - s.mesh.positions[v]).norm();
+      if (du < border[u]) {
+        border[u] = du;
+        queue.push({du, u});
+      }
+    }
+  }
+  for (int pass = 0; pass < passes; ++pass) {
+    for (std::size_t v = 0; v < n; ++v) {
+      if (neighbours[v].empty() || border[v] > border_m) {
+        next[v] = w[v];
+        continue;
+      }
+      Dense mean{};
+      for (auto u : neighbours[v])
+        for (int j = 0; j < core::kJointCount; ++j) mean[j] += w[u][j];
+      const float inv = 1.0f / static_cast<float>(neighbours[v].size());
+      for (int j = 0; j < core::kJointCount; ++j) next[v][j] = 0.5f * w[v][j] + 0.5f * mean[j] * inv;
+    }
+    std::swap(w, next);
+  }
+  for (std::size_t v = 0; v < n; ++v) {
+    if (border[v] > border_m) continue;
+    std::array<std::pair<float, int>, core::kJointCount> sorted;
+    for (int j = 0; j < core::kJointCount; ++j) sorted[j] = {w[v][j], j};
+    std::partial_sort(sorted.begin(), sorted.begin() + kMaxInfluences + 1, sorted.end(),
+                      [](const auto& a, const auto& b) { return a.first > b.first; });
+    const float fifth = sorted[kMaxInfluences].first;
+    float sum = 0;
+    for (int k = 0; k < kMaxInfluences; ++k) sum += std::max(0.0f, sorted[k].first - fifth);
+    for (int k = 0; k < kMaxInfluences; ++k) {
+      s.weights[v].joint[k] = static_cast<std::uint8_t>(sorted[k].second);
+      s.weights[v].weight[k] = sum > 0 ? std::max(0.0f, sorted[k].first - fifth) / sum : (k == 0 ? 1.0f : 0.0f);
+    }
+  }
+}
+
 }  // namespace
 
 Status RigOptions::validate() const {
   if (!(blend_fraction > 0 && blend_fraction <= 4)) {
     return make_error("RigOptions::blend_fraction = ", blend_fraction, ". Violated constraint: 0 < blend_fraction <= 4");
+  }
+  if (!(attach_fraction >= 0 && attach_fraction <= 0.5)) {
+    return make_error("RigOptions::attach_fraction = ", attach_fraction, ". Violated constraint: 0 <= attach_fraction <= 0.5");
   }
   if (!(min_blend_m > 0 && min_blend_m <= 0.5)) {
     return make_error("RigOptions::min_blend_m = ", min_blend_m, ". Violated constraint: 0 < min_blend_m <= 0.5");
@@ -65,14 +183,26 @@ void rig_structure(const AnatomyModel& model, Structure& s, const RigOptions& op
   // The band grows with the distance to the nearest axis (the local body radius), so thick
   // parts blend over a longer stretch, as the elastic frames of Gilles et al. do.
   const std::vector<Carrier> cs = carriers(model);
+  const double attach_m = options.attach_fraction * model.stature_m;
+  // A skin spans every region: without per-vertex regions (e.g. an imported one) its cells are
+  // plain straight-line Voronoi cells.
+  const bool unlabelled_skin = s.system == System::Skin && s.vertex_region.size() != s.mesh.positions.size();
   std::vector<double> d(cs.size());
   std::vector<std::pair<double, int>> w(cs.size());
   for (std::size_t v = 0; v < s.mesh.positions.size(); ++v) {
     const Vector3d p = s.mesh.positions[v].cast<double>();
+    const Region r = v < s.vertex_region.size() ? static_cast<Region>(s.vertex_region[v]) : s.region;
+    const bool restrict_regions = !unlabelled_skin;
     double d_min = std::numeric_limits<double>::infinity();
     for (std::size_t c = 0; c < cs.size(); ++c) {
       double best = std::numeric_limits<double>::infinity();
+      const double penalty = restrict_regions ? cross_region_penalty(cs[c].joint, r, p, model, attach_m) : 0.0;
+      if (std::isinf(penalty)) {
+        d[c] = best;
+        continue;
+      }
       for (const auto& [a, b] : cs[c].links) best = std::min(best, distance_to_link(p, a, b));
+      best += penalty;
       d[c] = best;
       d_min = std::min(d_min, best);
     }
@@ -95,6 +225,9 @@ void rig_structure(const AnatomyModel& model, Structure& s, const RigOptions& op
       out.weight[k] = used ? static_cast<float>(std::max(0.0, w[k].first - fifth) / sum) : (k == 0 && sum <= 0 ? 1.0f : 0.0f);
     }
     s.weights[v] = out;
+  }
+  if (s.vertex_region.size() == s.mesh.positions.size()) {
+    smooth_over_mesh(s, options.label_smoothing_passes, options.label_border_fraction * model.stature_m);
   }
 }
 

@@ -110,8 +110,9 @@ struct BodyForm {
   double H = 1.75;
   double trunk_z = 0.0;  ///< the trunk's axis (centre of its sections), m
   Shape trunk, neck, head, face;
-  std::vector<Shape> extras;  ///< deltoids, breasts, nose, hands, feet
-  Shape shoulder[2], buttock[2];  ///< the trapezius ridge and the gluteal mass, [0] right, [1] left
+  std::vector<Shape> extras;  ///< of the head and trunk: nose, breasts
+  Shape hand[2], foot[2];     ///< hand with thumb, foot; [0] right, [1] left
+  Shape shoulder[2], buttock[2], deltoid[2];  ///< trapezius ridge, gluteal mass, deltoid bulge; [0] right
   Limb arm[2], leg[2];        ///< [0] right, [1] left
   Vec3 neck_base, neck_top;
   double neck_radius = 0.06;
@@ -120,7 +121,7 @@ struct BodyForm {
   /// Trunk ∪ neck ∪ shoulders ∪ buttocks ∪ thighs: the wall the flat muscles of the trunk and
   /// hip lie under.
   Shape trunk_wall() const {
-    return unite({trunk, neck, shoulder[0], shoulder[1], buttock[0], buttock[1], leg[0].skin(0.0), leg[1].skin(0.0)},
+    return merge({trunk, neck, shoulder[0], shoulder[1], buttock[0], buttock[1], leg[0].skin(0.0), leg[1].skin(0.0)},
                  0.012 * H);
   }
 };
@@ -135,14 +136,20 @@ inline Limb arm_form(const Builder& b, Side side) {
   // Biceps circumference at mid upper arm (flexed-relaxed), slightly deeper than wide; forearm
   // circumference at its maximum just below the elbow, wider than deep with the palm forward;
   // wrist just above the styloid processes.
-  const auto [ba, bb] = ellipse_for_circumference(D.biceps_circumference, 1.22);
-  const auto [fa, fb] = ellipse_for_circumference(D.forearm_circumference, 0.80);
+  const auto [ba, bb] = ellipse_for_circumference(D.biceps_circumference, 1.30);
+  const auto [fa, fb] = ellipse_for_circumference(D.forearm_circumference, 0.92);
   const auto [wa, wb] = ellipse_for_circumference(D.wrist_circumference, 0.68);
   const double elbow_r = 0.5 * (bb + fb) * 0.85;
-  arm.stations = {{0.0, ba * 0.95, bb * 0.9},           {0.45, ba, bb, 0.0, 0.004},
-                  {0.85, ba * 0.85, bb * 0.78},          {1.0, elbow_r * 1.05, elbow_r},
-                  {1.2, fa, fb, 0.0, 0.002},             {1.62, 0.5 * (fa + wa) * 1.02, 0.5 * (fb + wb)},
-                  {1.97, wa, wb}};
+  // Centres a little lateral of the joint line so the arm hangs clear of the trunk (the
+  // carrying angle the bind skeleton lacks).
+  const double clear = 0.005 * D.stature;
+  arm.stations = {{0.0, ba * 0.95, bb * 0.9},
+                  {0.45, ba, bb, clear, 0.004},
+                  {0.85, ba * 0.85, bb * 0.78, clear},
+                  {1.0, elbow_r * 1.05, elbow_r, clear},
+                  {1.2, fa, fb, clear, 0.002},
+                  {1.62, 0.5 * (fa + wa) * 1.02, 0.5 * (fb + wb), 0.6 * clear},
+                  {1.97, wa, wb, 0.2 * clear}};
   return arm;
 }
 
@@ -163,12 +170,12 @@ inline Limb leg_form(const Builder& b, Side side) {
   const auto [ca, cb] = ellipse_for_circumference(D.calf_circumference, 1.12);
   const auto [aa, ab] = ellipse_for_circumference(D.ankle_circumference, 1.12);
   const double knee_r = 0.92 * la;
-  const double above_patella = 1.0 - 0.07 * D.stature / thigh;
+  const double above_patella = 1.0 - 0.045 * D.stature / thigh;
   const double s_calf = 1.0 + 0.28;
   const double s_ankle_min = 2.0 - 0.045 * D.stature / shank;
-  leg.stations = {{0.0, ta * 0.95, tb * 0.98, 0.012, 0.0},
+  leg.stations = {{0.0, ta * 0.92, tb * 0.98, 0.0, 0.0},
                   {s_furrow, ta, tb, 0.004, 0.002},
-                  {0.6, 0.5 * (ta + la) * 1.02, 0.5 * (tb + lb), 0.0, 0.004},
+                  {0.5, 0.55 * ta + 0.45 * la, 0.55 * tb + 0.45 * lb, 0.0, 0.004},
                   {above_patella, la, lb, 0.0, 0.004},
                   {1.0, knee_r, knee_r, 0.0, 0.002},
                   {1.1, 0.5 * (knee_r + ca), 0.5 * (knee_r + cb), 0.0, -0.008},
@@ -183,8 +190,9 @@ inline Limb leg_form(const Builder& b, Side side) {
 /// the thorax, for a reference man of 1.75 m scaled by s = H / 1.75 (Gray's Anatomy).
 inline Shape diaphragm_domes(double s, double z_axis) {
   auto P = [&](double x, double y, double z) { return Vec3(x * s, y * s, z_axis + z * s); };
-  return unite(ellipsoid(P(0.050, 1.130, 0.005), Vec3(0.105, 0.140, 0.100) * s),
-               ellipsoid(P(-0.050, 1.115, 0.005), Vec3(0.100, 0.140, 0.100) * s), 0.03 * s);
+  return merge({ellipsoid(P(0.050, 1.130, 0.005), Vec3(0.105, 0.140, 0.100) * s),
+                ellipsoid(P(-0.050, 1.115, 0.005), Vec3(0.100, 0.140, 0.100) * s)},
+               0.03 * s);
 }
 
 /// The whole outer form.
@@ -211,7 +219,7 @@ inline BodyForm body_form(const Builder& b) {
   const double perineum_y = D.crotch_height + 0.018 * H;
   std::vector<Section> trunk = {
       {Vec3(0, perineum_y, zc + 0.005 * H), 0.025 * H, 0.018 * H},
-      {Vec3(0, hip_y, zc + 0.004 * H), 0.5 * D.hip_breadth - 0.006 * H, 0.5 * D.buttock_depth},
+      {Vec3(0, hip_y, zc + 0.004 * H), 0.5 * D.hip_breadth, 0.5 * D.buttock_depth},
       {Vec3(0, 0.5 * (hip_y + waist_y), zc), 0.5 * D.waist_breadth * 1.01, 0.5 * D.waist_depth * 1.02},
       {Vec3(0, waist_y, zc - 0.002 * H), 0.5 * D.waist_breadth, 0.5 * D.waist_depth},
       {Vec3(0, rib_y, zc - 0.002 * H), 0.5 * (0.45 * D.waist_breadth + 0.55 * D.chest_breadth),
@@ -245,11 +253,11 @@ inline BodyForm body_form(const Builder& b) {
     // Shoulder slope (trapezius) from the neck to the acromion, and the deltoid cap whose
     // lateral bulge gives the bideltoid breadth.
     const int k = side == Side::Right ? 0 : 1;
-    body.shoulder[k] = (round_cone(Vec3(s * 0.03 * H, cervicale_y, zc + 0.012 * H),
+    body.shoulder[k] = (round_cone(Vec3(s * 0.03 * H, cervicale_y - 0.022 * H, zc + 0.012 * H),
                                      Vec3(shoulder.x() + s * 0.004 * H, shoulder.y() + 0.008 * H, zc + 0.004 * H),
                                      0.028 * H, 0.026 * H));
     const double deltoid_half = 0.5 * D.bideltoid_breadth - std::abs(shoulder.x()) - 0.006 * H;
-    body.extras.push_back(ellipsoid(shoulder + Vec3(s * 0.006 * H, -0.022 * H, 0.002 * H),
+    body.deltoid[k] = (ellipsoid(shoulder + Vec3(s * 0.006 * H, -0.022 * H, 0.002 * H),
                                     Vec3(deltoid_half, 0.052 * H, 0.032 * H)));
     if (f) {
       const double nipple_x = 0.052 * H;
@@ -270,14 +278,15 @@ inline BodyForm body_form(const Builder& b) {
     const Vec3 lat = Vec3(s, 0, 0);
     const double hb = 0.5 * D.hand_breadth;
     auto at = [&](double t) { return Vec3(wrist + t * hand_len * d); };
-    body.extras.push_back(loft({{at(0.0), 0.75 * hb, 0.55 * hb, lat},
+    const Shape palm = (loft({{at(0.0), 0.75 * hb, 0.55 * hb, lat},
                                 {at(0.25), 0.92 * hb, 0.42 * hb, lat},
                                 {at(0.52), hb, 0.33 * hb, lat},
                                 {at(0.80), 0.88 * hb, 0.27 * hb, lat},
                                 {at(0.93), 0.62 * hb, 0.24 * hb, lat}},
                                0.0));
-    body.extras.push_back(round_cone(at(0.12) + 0.55 * hb * lat + Vec3(0, 0, -0.006 * H),
-                                     thumb - 0.1 * hand_len * (thumb - at(0.2)).normalized(), 0.30 * hb, 0.22 * hb));
+    const Shape thumb_shape = round_cone(at(0.12) + 0.55 * hb * lat + Vec3(0, 0, -0.006 * H),
+                                         thumb - 0.1 * hand_len * (thumb - at(0.2)).normalized(), 0.30 * hb, 0.22 * hb);
+    body.hand[k] = merge({palm, thumb_shape}, 0.01 * H);
 
     // Foot along −z: heel under and behind the ankle, sole on the floor, ball at the Foot joint.
     const Vec3 ankle = b.j(Builder::sided(JointId::AnkleRight, side));
@@ -285,7 +294,7 @@ inline BodyForm body_form(const Builder& b) {
     const double fb = 0.5 * D.foot_breadth;
     const Vec3 X(1, 0, 0);
     const double heel_r = 0.018 * H, ball_r = 0.012 * H, toe_r = 0.0095 * H;
-    body.extras.push_back(loft({{Vec3(ankle.x(), heel_r, ankle.z() + 0.024 * H), 0.62 * fb, heel_r, X},
+    body.foot[k] = (loft({{Vec3(ankle.x(), heel_r, ankle.z() + 0.024 * H), 0.62 * fb, heel_r, X},
                                 {Vec3(ankle.x(), 0.026 * H, ankle.z()), 0.72 * fb, 0.026 * H, X},
                                 {Vec3(ankle.x() + s * 0.002 * H, 0.022 * H, 0.5 * (ankle.z() + ball.z())), 0.86 * fb,
                                  0.022 * H, X},

@@ -110,6 +110,63 @@ inline Shape loft(const std::vector<Section>& sections, double k = 0.0) {
   return std::make_shared<LoftField>(sections, k);
 }
 
+/// Smooth union (polynomial smooth minimum of width k, as sdf.hpp's unite) that is safe to
+/// nest: sdf.cpp's UnionField keeps its culling bounds in one thread_local buffer shared by all
+/// unions, so a union evaluated inside another one overwrites its parent's bounds (seen as
+/// inside-out patches where limbs meet the trunk). This one culls with bounds recomputed on the
+/// fly and keeps no state.
+class NestableUnion final : public Field {
+ public:
+  NestableUnion(std::vector<Shape> parts, double k) : parts_(std::move(parts)), k_(k) {
+    for (const auto& s : parts_) box.extend(s->box);
+  }
+  double eval(const Vec3& p) const override {
+    auto lower_bound = [&p](const Box3& b) {
+      return (b.min() - p).cwiseMax(p - b.max()).cwiseMax(0.0).norm();
+    };
+    std::size_t first = 0;
+    double best_lb = 1e18;
+    for (std::size_t i = 0; i < parts_.size(); ++i) {
+      const double lb = lower_bound(parts_[i]->box);
+      if (lb < best_lb) {
+        best_lb = lb;
+        first = i;
+      }
+    }
+    double d = parts_[first]->eval(p);
+    for (std::size_t i = 0; i < parts_.size(); ++i) {
+      if (i == first || lower_bound(parts_[i]->box) > d + k_) continue;
+      const double f = parts_[i]->eval(p);
+      if (k_ <= 0) {
+        d = std::min(d, f);
+      } else {
+        const double h = std::max(k_ - std::abs(d - f), 0.0) / k_;
+        d = std::min(d, f) - h * h * k_ * 0.25;
+      }
+    }
+    return d;
+  }
+
+ private:
+  std::vector<Shape> parts_;
+  double k_;
+};
+
+inline Shape merge(std::vector<Shape> parts, double k = 0.0) {
+  if (parts.size() == 1) return parts[0];
+  return std::make_shared<NestableUnion>(std::move(parts), k);
+}
+
+/// sdf.hpp's tube on the nestable union.
+inline Shape pipe(const std::vector<Vec3>& points, const std::vector<double>& radii, double k = 0.0) {
+  if (points.size() == 1) return sphere(points[0], radii.at(0));
+  std::vector<Shape> parts;
+  for (std::size_t i = 0; i + 1 < points.size(); ++i) {
+    parts.push_back(round_cone(points[i], points[i + 1], radii.at(i), radii.at(i + 1)));
+  }
+  return merge(std::move(parts), k);
+}
+
 /// Signed distance to a simple polygon in the plane (Quilez, sdPolygon), negative inside.
 inline double polygon_distance(const std::vector<Vec2>& v, const Vec2& p) {
   double d = (p - v[0]).squaredNorm();

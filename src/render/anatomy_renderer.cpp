@@ -38,7 +38,14 @@ struct DrawRange {
   std::size_t count = 0;  ///< index count
 };
 
-/// Uniform locations of a program that skins (anatomy, pick, feedback).
+/// One skinned vertex as transform feedback writes it (feedback.vert).
+struct SkinnedVertex {
+  float p_D[3];
+  float n_D[3];
+};
+static_assert(sizeof(SkinnedVertex) == 24);
+
+/// Uniform locations of the renderer's programs (-1 where a program lacks one).
 struct SkinProgram {
   Program program;
   GLint X_DA = -1, dq_real = -1, dq_dual = -1, skinning = -1, X_KD = -1, projection = -1;
@@ -138,7 +145,6 @@ struct AnatomyRenderer::Impl {
   GLint anatomy_colour_sampler = -1;
   SkinProgram pick;
   SkinProgram feedback;
-  Program merge;
   Program skeleton;
   GLint skeleton_X_KD = -1, skeleton_projection = -1, skeleton_point_size = -1, skeleton_points = -1;
 
@@ -149,7 +155,9 @@ struct AnatomyRenderer::Impl {
   Texture combined_colour;
   Texture combined_depth;
   Framebuffer combined_fbo;
-  VertexArray empty_vao;
+  // The vertices skinned for the last render (transform feedback), drawn by every pass.
+  Buffer skinned_vbo;
+  VertexArray skinned_vao;
   // Picking (made on first use)
   Renderbuffer pick_id;
   Renderbuffer pick_depth;
@@ -157,17 +165,21 @@ struct AnatomyRenderer::Impl {
   // Skeleton
   VertexArray skeleton_vao;
   Buffer skeleton_vbo;
-  // Transform feedback
+  // Transform feedback for skinned_positions (kept apart from skinned_vbo, which pick uses)
   Buffer feedback_buffer;
+  std::size_t feedback_capacity = ~std::size_t{0};
+  std::size_t skinned_capacity = ~std::size_t{0};
 
   // Last render
   bool rendered = false;
+  bool layers_valid = false;
+  bool combined_valid = false;
   RenderSettings last;
   std::array<float, 16> projection{};
   std::array<float, 16> X_KD{};
 
   void upload_pose(SkinProgram& p) {
-    if (p.pose_version == pose_version) return;
+    if (p.pose_version == pose_version || p.X_DA < 0) return;
     glUniformMatrix4fv(p.X_DA, core::kJointCount, GL_FALSE, X_DA.data());
     glUniform4fv(p.dq_real, core::kJointCount, dq_real.data());
     glUniform4fv(p.dq_dual, core::kJointCount, dq_dual.data());
@@ -177,7 +189,7 @@ struct AnatomyRenderer::Impl {
   void use_skin_program(SkinProgram& p, anatomy::Skinning method) {
     glUseProgram(p.program.get());
     upload_pose(p);
-    glUniform1i(p.skinning, method == anatomy::Skinning::Linear ? 0 : 1);
+    if (p.skinning >= 0) glUniform1i(p.skinning, method == anatomy::Skinning::Linear ? 0 : 1);
     if (p.X_KD >= 0) glUniformMatrix4fv(p.X_KD, 1, GL_FALSE, X_KD.data());
     if (p.projection >= 0) glUniformMatrix4fv(p.projection, 1, GL_FALSE, projection.data());
   }
@@ -232,24 +244,55 @@ struct AnatomyRenderer::Impl {
     Eigen::Map<Eigen::Matrix4f>(X_KD.data()) = X.cast<float>();
   }
 
-  /// Draws the visible systems of `region` (opaque first, then translucent), program bound.
-  void draw_region(int region, const RenderSettings& s, bool blend_translucent) {
+  /// Draws the visible systems of regions [first, last) (opaque systems of all of them first,
+  /// then the translucent ones), with the program and vertex array bound.
+  void draw_regions(int first, int last, const RenderSettings& s, bool blend_translucent) {
     for (int pass = 0; pass < 2; ++pass) {
-      for (int sys = 0; sys < kSystemCount; ++sys) {
-        const DrawRange& r = ranges[region][sys];
-        if (!s.systems[sys] || r.count == 0) continue;
-        const bool translucent = s.colours[sys][3] < 1.0f;
-        if (translucent != (pass == 1)) continue;
-        if (translucent && blend_translucent) {
-          glEnable(GL_BLEND);
-        } else {
-          glDisable(GL_BLEND);
+      for (int region = first; region < last; ++region) {
+        for (int sys = 0; sys < kSystemCount; ++sys) {
+          const DrawRange& r = ranges[region][sys];
+          if (!s.systems[sys] || r.count == 0) continue;
+          const bool translucent = s.colours[sys][3] < 1.0f;
+          if (translucent != (pass == 1)) continue;
+          if (translucent && blend_translucent) {
+            glEnable(GL_BLEND);
+          } else {
+            glDisable(GL_BLEND);
+          }
+          glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(r.count), GL_UNSIGNED_INT,
+                         reinterpret_cast<const void*>(r.first * sizeof(std::uint32_t)));
         }
-        glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(r.count), GL_UNSIGNED_INT,
-                       reinterpret_cast<const void*>(r.first * sizeof(std::uint32_t)));
       }
     }
     glDisable(GL_BLEND);
+  }
+
+  /// Skins every vertex by `method` for the current pose into `buffer` (SkinnedVertex each).
+  void skin_into(Buffer& buffer, std::size_t& capacity, anatomy::Skinning method) {
+    const std::size_t n = vertex_offsets.back();
+    if (buffer.get() == 0) buffer = detail::make_buffer();
+    glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, buffer.get());
+    if (capacity != n) {
+      glBufferData(GL_TRANSFORM_FEEDBACK_BUFFER, static_cast<GLsizeiptr>(std::max<std::size_t>(n, 1) * sizeof(SkinnedVertex)),
+                   nullptr, GL_DYNAMIC_COPY);
+      capacity = n;
+    }
+    glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, buffer.get());
+    use_skin_program(feedback, method);
+    glBindVertexArray(vao.get());
+    // A surfaceless context has no default framebuffer; a draw needs a complete one even
+    // with rasterisation discarded.
+    glBindFramebuffer(GL_FRAMEBUFFER, combined_fbo.get());
+    glEnable(GL_RASTERIZER_DISCARD);
+    if (n > 0) {
+      glBeginTransformFeedback(GL_POINTS);
+      glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(n));
+      glEndTransformFeedback();
+    }
+    glDisable(GL_RASTERIZER_DISCARD);
+    glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0);
+    glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, 0);
+    glBindVertexArray(0);
   }
 
   void set_raster_state(const RenderSettings& s) {
@@ -464,31 +507,23 @@ Result<AnatomyRenderer> AnatomyRenderer::create(const anatomy::AnatomyModel& mod
 
   // Programs
   {
-    auto p = detail::build_program("anatomy.vert", "anatomy.frag", {"skinning.glsl"});
+    auto p = detail::build_program("anatomy.vert", "anatomy.frag", {});
     if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
     r.anatomy.program = std::move(*p);
     r.anatomy.locate();
     r.anatomy_colour_sampler = glGetUniformLocation(r.anatomy.program.get(), "u_structure_colour");
   }
   {
-    auto p = detail::build_program("pick.vert", "pick.frag", {"skinning.glsl"});
+    auto p = detail::build_program("pick.vert", "pick.frag", {});
     if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
     r.pick.program = std::move(*p);
     r.pick.locate();
   }
   {
-    auto p = detail::build_program("feedback.vert", "", {"skinning.glsl"}, {"f_p_D"});
+    auto p = detail::build_program("feedback.vert", "", {"skinning.glsl"}, {"f_p_D", "f_n_D"});
     if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
     r.feedback.program = std::move(*p);
     r.feedback.locate();
-  }
-  {
-    auto p = detail::build_program("merge.vert", "merge.frag", {});
-    if (!p) return make_error("AnatomyRenderer::create: ", p.error().message);
-    r.merge = std::move(*p);
-    glUseProgram(r.merge.get());
-    glUniform1i(glGetUniformLocation(r.merge.get(), "u_colour"), 0);
-    glUniform1i(glGetUniformLocation(r.merge.get(), "u_depth"), 1);
   }
   {
     auto p = detail::build_program("skeleton.vert", "skeleton.frag", {});
@@ -529,7 +564,25 @@ Result<AnatomyRenderer> AnatomyRenderer::create(const anatomy::AnatomyModel& mod
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, r.combined_depth.get(), 0);
   if (Status s = check_framebuffer("combined"); !s) return s.error();
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  r.empty_vao = detail::make_vertex_array();
+  // The draw passes read skinned positions and normals, and the structure index from the
+  // bind-pose vertices.
+  r.skinned_vbo = detail::make_buffer();
+  glBindBuffer(GL_ARRAY_BUFFER, r.skinned_vbo.get());
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(std::max<std::size_t>(vertices.size(), 1) * sizeof(SkinnedVertex)),
+               nullptr, GL_DYNAMIC_COPY);
+  r.skinned_capacity = vertices.size();
+  r.skinned_vao = detail::make_vertex_array();
+  glBindVertexArray(r.skinned_vao.get());
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(SkinnedVertex), reinterpret_cast<const void*>(offsetof(SkinnedVertex, p_D)));
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(SkinnedVertex), reinterpret_cast<const void*>(offsetof(SkinnedVertex, n_D)));
+  glBindBuffer(GL_ARRAY_BUFFER, r.vbo.get());
+  glEnableVertexAttribArray(4);
+  glVertexAttribIPointer(4, 1, GL_UNSIGNED_INT, stride, reinterpret_cast<const void*>(offsetof(GpuVertex, structure)));
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.ibo.get());
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
 
   r.skeleton_vao = detail::make_vertex_array();
   r.skeleton_vbo = detail::make_buffer();
@@ -576,38 +629,34 @@ Status AnatomyRenderer::render(const RenderSettings& settings) {
   r.set_camera(settings);
   r.last = settings;
 
+  r.skin_into(r.skinned_vbo, r.skinned_capacity, settings.skinning);
+
   r.set_raster_state(settings);
   r.use_skin_program(r.anatomy, settings.skinning);
   glActiveTexture(GL_TEXTURE2);
   glBindTexture(GL_TEXTURE_BUFFER, r.colour_texture.get());
-  glBindVertexArray(r.vao.get());
+  glBindVertexArray(r.skinned_vao.get());
   const float clear_colour[4] = {0, 0, 0, 0};
   const float clear_depth = 1.0f;
-  for (int region = 0; region < kRegionCount; ++region) {
+  for (int region = 0; region < (settings.draw_layers ? kRegionCount : 0); ++region) {
     glBindFramebuffer(GL_FRAMEBUFFER, r.layer_fbo[region].get());
     glClearBufferfv(GL_COLOR, 0, clear_colour);
     glClearBufferfv(GL_DEPTH, 0, &clear_depth);
-    r.draw_region(region, settings, true);
+    r.draw_regions(region, region + 1, settings, true);
   }
-
-  // Combined image: depth merge of the layers (one full-screen pass instead of drawing the
-  // geometry a second time).
-  glBindFramebuffer(GL_FRAMEBUFFER, r.combined_fbo.get());
-  glClearBufferfv(GL_COLOR, 0, clear_colour);
-  glClearBufferfv(GL_DEPTH, 0, &clear_depth);
-  glDisable(GL_CULL_FACE);
-  glDepthFunc(GL_ALWAYS);
-  glUseProgram(r.merge.get());
-  glActiveTexture(GL_TEXTURE0);
-  glBindTexture(GL_TEXTURE_2D_ARRAY, r.layer_colour.get());
-  glActiveTexture(GL_TEXTURE1);
-  glBindTexture(GL_TEXTURE_2D_ARRAY, r.layer_depth.get());
-  glBindVertexArray(r.empty_vao.get());
-  glDrawArrays(GL_TRIANGLES, 0, 3);
-  glDepthFunc(GL_LESS);
+  // The combined image draws the (already skinned) geometry again, all regions depth-tested
+  // together: on llvmpipe this measured ~4x cheaper than a full-screen depth merge of the layers.
+  if (settings.draw_combined) {
+    glBindFramebuffer(GL_FRAMEBUFFER, r.combined_fbo.get());
+    glClearBufferfv(GL_COLOR, 0, clear_colour);
+    glClearBufferfv(GL_DEPTH, 0, &clear_depth);
+    r.draw_regions(0, kRegionCount, settings, true);
+  }
   glBindVertexArray(0);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   r.rendered = true;
+  r.layers_valid = settings.draw_layers;
+  r.combined_valid = settings.draw_combined;
   if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("AnatomyRenderer::render: ", e);
   return {};
 }
@@ -615,7 +664,9 @@ Status AnatomyRenderer::render(const RenderSettings& settings) {
 Status AnatomyRenderer::draw_skeleton(const core::JointPositions& p_D, const SkeletonStyle& style) {
   if (!impl_) return make_error("AnatomyRenderer::draw_skeleton: moved-from renderer");
   Impl& r = *impl_;
-  if (!r.rendered) return make_error("AnatomyRenderer::draw_skeleton: call render() first");
+  if (!r.combined_valid) {
+    return make_error("AnatomyRenderer::draw_skeleton: no combined image (call render() with draw_combined first)");
+  }
   if (!(style.joint_px > 0) || !(style.bone_px > 0)) {
     return make_error("AnatomyRenderer::draw_skeleton: joint_px = ", style.joint_px, ", bone_px = ", style.bone_px,
                       ". Violated constraint: both > 0");
@@ -672,6 +723,9 @@ Status AnatomyRenderer::draw_skeleton(const core::JointPositions& p_D, const Ske
 
 Status AnatomyRenderer::read_combined(ImageRGBA8& colour, DepthImage* depth) {
   if (!impl_) return make_error("AnatomyRenderer::read_combined: moved-from renderer");
+  if (!impl_->combined_valid) {
+    return make_error("AnatomyRenderer::read_combined: the last render() drew no combined image");
+  }
   return impl_->read(impl_->combined_fbo.get(), colour, depth);
 }
 
@@ -681,6 +735,7 @@ Status AnatomyRenderer::read_layer(anatomy::Region region, ImageRGBA8& colour, D
   if (i < 0 || i >= kRegionCount) {
     return make_error("AnatomyRenderer::read_layer: region ", i, ". Violated constraint: 0 <= region < ", kRegionCount);
   }
+  if (!impl_->layers_valid) return make_error("AnatomyRenderer::read_layer: the last render() drew no layers");
   return impl_->read(impl_->layer_fbo[i].get(), colour, depth);
 }
 
@@ -716,8 +771,8 @@ int AnatomyRenderer::pick(int u, int v) {
   glClearBufferiv(GL_COLOR, 0, none);
   glClearBufferfv(GL_DEPTH, 0, &clear_depth);
   r.use_skin_program(r.pick, r.last.skinning);
-  glBindVertexArray(r.vao.get());
-  for (int region = 0; region < kRegionCount; ++region) r.draw_region(region, r.last, false);
+  glBindVertexArray(r.skinned_vao.get());  // skinned by the last render()
+  r.draw_regions(0, kRegionCount, r.last, false);
   GLint id = -1;
   glBindFramebuffer(GL_READ_FRAMEBUFFER, r.pick_fbo.get());
   glReadBuffer(GL_COLOR_ATTACHMENT0);
@@ -735,22 +790,12 @@ Status AnatomyRenderer::skinned_positions(anatomy::Skinning method, std::vector<
   const std::size_t n = vertex_count();
   p_D.resize(n);
   if (n == 0) return {};
-  if (r.feedback_buffer.get() == 0) r.feedback_buffer = detail::make_buffer();
-  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, r.feedback_buffer.get());
-  glBufferData(GL_TRANSFORM_FEEDBACK_BUFFER, static_cast<GLsizeiptr>(n * 3 * sizeof(float)), nullptr, GL_STREAM_READ);
-  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, r.feedback_buffer.get());
-  r.use_skin_program(r.feedback, method);
-  glBindVertexArray(r.vao.get());
-  glEnable(GL_RASTERIZER_DISCARD);
-  glBeginTransformFeedback(GL_POINTS);
-  glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(n));
-  glEndTransformFeedback();
-  glDisable(GL_RASTERIZER_DISCARD);
-  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float));
-  glGetBufferSubData(GL_TRANSFORM_FEEDBACK_BUFFER, 0, static_cast<GLsizeiptr>(n * 3 * sizeof(float)), p_D.data());
-  glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0);
-  glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, 0);
-  glBindVertexArray(0);
+  r.skin_into(r.feedback_buffer, r.feedback_capacity, method);
+  std::vector<SkinnedVertex> skinned(n);
+  glBindBuffer(GL_ARRAY_BUFFER, r.feedback_buffer.get());
+  glGetBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(n * sizeof(SkinnedVertex)), skinned.data());
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  for (std::size_t i = 0; i < n; ++i) p_D[i] = Eigen::Vector3f(skinned[i].p_D[0], skinned[i].p_D[1], skinned[i].p_D[2]);
   if (const std::string e = detail::gl_errors(); !e.empty()) {
     return make_error("AnatomyRenderer::skinned_positions: ", e);
   }
@@ -782,6 +827,8 @@ Status AnatomyRenderer::blit_to_window(int window_width, int window_height) {
   if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("AnatomyRenderer::blit_to_window: ", e);
   return {};
 }
+
+void AnatomyRenderer::finish() { glFinish(); }
 
 int AnatomyRenderer::width() const { return impl_ ? impl_->width : 0; }
 int AnatomyRenderer::height() const { return impl_ ? impl_->height : 0; }

@@ -23,20 +23,39 @@ Status composite_over(const ImageRGB8& colour_frame, const ImageRGBA8& overlay, 
   }
   if (&out != &colour_frame) out.resize(colour_frame.width, colour_frame.height);
   // Fixed point: o8 = opacity in 0..256; out = (frame·(255·256 − o8·a) + o8·255·rgb) / (255·256),
-  // rounded. All in 32-bit integers so the loop vectorises.
+  // rounded, in 32-bit integers. The overlay is mostly empty (the body covers a fraction of the
+  // frame): runs of 8 transparent pixels are detected with one 64-bit test per 2 pixels and
+  // copied (or skipped in place), so the per-pixel arithmetic runs only under the body.
   const std::uint32_t o8 = static_cast<std::uint32_t>(std::lround(opacity * 256.0f));
-  const std::uint8_t* __restrict f = colour_frame.rgb.data();
-  const std::uint8_t* __restrict o = overlay.rgba.data();
+  const std::uint8_t* f = colour_frame.rgb.data();
+  const std::uint8_t* o = overlay.rgba.data();
   std::uint8_t* dst = out.rgb.data();
+  const bool in_place = dst == f;
   constexpr std::uint32_t kScale = 255u * 256u;
-  for (std::size_t i = 0; i < n; ++i) {
+  constexpr std::uint64_t kAlpha = 0xFF000000FF000000ull;  // alpha bytes of two RGBA pixels
+  auto blend = [&](std::size_t i) {
     const std::uint32_t a = o[4 * i + 3];
     const std::uint32_t keep = kScale - o8 * a;
     for (int c = 0; c < 3; ++c) {
       const std::uint32_t v = f[3 * i + c] * keep + o8 * 255u * o[4 * i + c] + kScale / 2;
       dst[3 * i + c] = static_cast<std::uint8_t>(std::min<std::uint32_t>(v / kScale, 255u));
     }
+  };
+  std::size_t i = 0;
+  if (o8 == 0) {
+    if (!in_place) std::memcpy(dst, f, n * 3);
+    return {};
   }
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w[4];
+    std::memcpy(w, o + 4 * i, sizeof w);
+    if (((w[0] | w[1] | w[2] | w[3]) & kAlpha) == 0) {
+      if (!in_place) std::memcpy(dst + 3 * i, f + 3 * i, 24);
+      continue;
+    }
+    for (std::size_t k = i; k < i + 8; ++k) blend(k);
+  }
+  for (; i < n; ++i) blend(i);
   return {};
 }
 

@@ -56,9 +56,24 @@ std::string gl_string(GLenum name) {
 std::mutex glfw_mutex;
 int glfw_windows = 0;
 std::string glfw_last_error;
+std::mutex egl_mutex;
+int egl_displays = 0;  // live headless contexts (all on the one surfaceless display)
 
 void glfw_error_callback(int code, const char* description) {
   glfw_last_error = std::to_string(code) + ": " + (description != nullptr ? description : "");
+}
+
+// GLVND keeps one current context per thread across EGL and GLX: making one API's context
+// current while the other's is fails (GLX answers BadAccess), so release the other first.
+void release_current_egl() {
+  if (eglGetCurrentContext() != EGL_NO_CONTEXT) {
+    eglMakeCurrent(eglGetCurrentDisplay(), EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+  }
+}
+
+void release_current_glfw() {
+  std::lock_guard lock(glfw_mutex);
+  if (glfw_windows > 0 && glfwGetCurrentContext() != nullptr) glfwMakeContextCurrent(nullptr);
 }
 
 }  // namespace
@@ -78,7 +93,11 @@ struct GlContext::Impl {
       }
       eglDestroyContext(display, context);
     }
-    if (terminate_display && display != EGL_NO_DISPLAY) eglTerminate(display);
+    if (terminate_display && display != EGL_NO_DISPLAY) {
+      // One EGLDisplay is shared by every headless context: terminate it with the last one.
+      std::lock_guard lock(egl_mutex);
+      if (--egl_displays == 0) eglTerminate(display);
+    }
     if (window != nullptr) {
       std::lock_guard lock(glfw_mutex);
       glfwDestroyWindow(window);
@@ -91,6 +110,7 @@ GlContext::GlContext(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 GlContext::~GlContext() = default;
 
 Result<std::unique_ptr<GlContext>> GlContext::create_headless() {
+  release_current_glfw();
   auto impl = std::make_unique<Impl>();
   const char* client_ext = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
   if (has_extension(client_ext, "EGL_MESA_platform_surfaceless")) {
@@ -110,6 +130,10 @@ Result<std::unique_ptr<GlContext>> GlContext::create_headless() {
     return make_error("GlContext::create_headless: eglInitialize failed (", egl_error_name(e), ")");
   }
   impl->terminate_display = true;
+  {
+    std::lock_guard lock(egl_mutex);
+    ++egl_displays;
+  }
   const char* display_ext = eglQueryString(impl->display, EGL_EXTENSIONS);
   if (!has_extension(display_ext, "EGL_KHR_surfaceless_context")) {
     return make_error("GlContext::create_headless: EGL ", major, ".", minor,
@@ -150,6 +174,7 @@ Result<std::unique_ptr<GlContext>> GlContext::create_window(int width, int heigh
   if (width <= 0 || height <= 0) {
     return make_error("GlContext::create_window: size ", width, " x ", height, ", expected both > 0");
   }
+  release_current_egl();
   std::lock_guard lock(glfw_mutex);
   glfwSetErrorCallback(glfw_error_callback);
   if (glfw_windows == 0 && glfwInit() != GLFW_TRUE) {
@@ -174,9 +199,11 @@ Result<std::unique_ptr<GlContext>> GlContext::create_window(int width, int heigh
 
 Status GlContext::make_current() {
   if (impl_->window != nullptr) {
+    release_current_egl();
     glfwMakeContextCurrent(impl_->window);
     return {};
   }
+  release_current_glfw();
   if (eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl_->context) != EGL_TRUE) {
     return make_error("GlContext::make_current: eglMakeCurrent failed (", egl_error_name(eglGetError()), ")");
   }

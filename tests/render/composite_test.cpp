@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace anatomirror::render {
 namespace {
@@ -74,6 +75,33 @@ TEST(Composite, InPlaceAndReusesStorage) {
   EXPECT_EQ(frame.rgb.data(), before);
   EXPECT_NEAR(frame.at(3, 3)[0], 200 * 0.5 + 127.5, 0.51);
   EXPECT_NEAR(frame.at(3, 3)[1], 100, 0.51);
+}
+
+TEST(Composite, SeededMatchesFormulaWithEmptyRuns) {
+  // Odd width, runs of empty pixels and covered ones, so the run-skipping path and the tail
+  // both run; checked against the formula in double precision.
+  std::mt19937 rng(11);
+  ImageRGB8 frame = solid_rgb(37, 9, 0, 0, 0);
+  for (auto& b : frame.rgb) b = static_cast<std::uint8_t>(rng());
+  ImageRGBA8 overlay = solid_rgba(37, 9, 0, 0, 0, 0);
+  for (int i = 0; i < 37 * 9; ++i) {
+    if ((i / 11) % 2 == 0) continue;
+    const auto a = static_cast<std::uint8_t>(rng());
+    for (int c = 0; c < 3; ++c) overlay.rgba[4 * i + c] = static_cast<std::uint8_t>(rng() % (a + 1));
+    overlay.rgba[4 * i + 3] = a;
+  }
+  for (const float opacity : {0.0f, 0.3f, 0.8f, 1.0f}) {
+    ImageRGB8 out;
+    ASSERT_TRUE(composite_over(frame, overlay, opacity, out));
+    const double o = std::lround(opacity * 256.0) / 256.0;  // the documented 1/256 steps
+    for (int i = 0; i < 37 * 9; ++i) {
+      const double a = overlay.rgba[4 * i + 3] / 255.0;
+      for (int c = 0; c < 3; ++c) {
+        const double expect = frame.rgb[3 * i + c] * (1 - o * a) + o * overlay.rgba[4 * i + c];
+        ASSERT_NEAR(out.rgb[3 * i + c], expect, 0.51) << "pixel " << i << " opacity " << opacity;
+      }
+    }
+  }
 }
 
 TEST(Composite, SizeMismatchFails) {

@@ -176,7 +176,7 @@ anatomy::AnatomyModel test_body() {
                                sphere({-0.05f, 0.2f, z - 0.12f}, 0.06f)));
   // The Kinect image is mirrored: the subject's left (−x in D) appears on the image's left.
   m.structures.push_back(rigid("left arm", System::Muscle, Region::LeftArm, JointId::ElbowLeft,
-                               cylinder({-0.2f, 0.3f, z - 0.1f}, {-0.45f, 0.0f, z - 0.15f}, 0.05f)));
+                               cylinder({-0.12f, 0.3f, z - 0.1f}, {-0.45f, 0.0f, z - 0.15f}, 0.05f)));
   m.structures.push_back(rigid("right arm", System::Bone, Region::RightArm, JointId::ElbowRight,
                                cylinder({0.2f, 0.3f, z}, {0.45f, 0.0f, z}, 0.03f)));
   m.structures.push_back(rigid("left leg", System::Muscle, Region::LeftLeg, JointId::KneeLeft,
@@ -365,7 +365,6 @@ TEST(AnatomyRenderer, GpuSkinningMatchesCpuReference) {
     const auto q4 = core::DualQuaternion::from_isometry(X[4]).real;
     bool antipodal = false;
     for (int j : {5, 6, 20}) antipodal |= core::DualQuaternion::from_isometry(X[j]).real.coeffs().dot(q4.coeffs()) < 0;
-    if (!antipodal) X[6] = Eigen::Isometry3d(X[6].matrix() * 1.0);  // keep; asserted below
     ASSERT_TRUE(antipodal) << "test pose does not exercise the antipodality check";
   }
 
@@ -376,7 +375,8 @@ TEST(AnatomyRenderer, GpuSkinningMatchesCpuReference) {
   double max_diff_between_methods = 0;
   std::vector<Eigen::Vector3f> lbs_gpu;
   for (const auto method : {anatomy::Skinning::Linear, anatomy::Skinning::DualQuaternion}) {
-    ASSERT_TRUE(r->skinned_positions(method, gpu));
+    const Status st = r->skinned_positions(method, gpu);
+    ASSERT_TRUE(st) << st.error().message;
     ASSERT_EQ(gpu.size(), model.vertex_count());
     double max_err = 0;
     for (int s = 0; s < 2; ++s) {
@@ -440,7 +440,7 @@ TEST(AnatomyRenderer, GoldenImage160x120) {
   ASSERT_TRUE(r) << r.error().message;
   auto X = identity_pose();
   // Bend the left arm a little about its shoulder end so the golden covers posing too.
-  const Eigen::Vector3d shoulder(-0.2, 0.3, 2.4);
+  const Eigen::Vector3d shoulder(-0.12, 0.3, 2.4);
   X[core::index(JointId::ElbowLeft)] =
       Eigen::Translation3d(shoulder) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()) * Eigen::Translation3d(-shoulder);
   r->set_pose(X);
@@ -513,11 +513,14 @@ TEST(AnatomyRenderer, LeftArmAppearsOnlyInItsLayer) {
   ASSERT_TRUE(r->read_layer(Region::LeftArm, arm_layer, &arm_depth));
   ASSERT_TRUE(r->read_combined(combined));
   ASSERT_GT(covered(arm_layer), 50);
-  EXPECT_EQ(arm_layer.rgba, arm_alone.rgba) << "the left-arm layer holds exactly the arm";
+  // Same coverage (colours differ: the per-structure variation hashes the structure index).
+  int differ = 0;
+  for (std::size_t i = 3; i < arm_layer.rgba.size(); i += 4) differ += arm_layer.rgba[i] != arm_alone.rgba[i];
+  EXPECT_EQ(differ, 0) << "the left-arm layer holds exactly the arm";
 
   // The torso layer holds the torso also behind the arm (occluded in the combined image).
   ASSERT_TRUE(r->read_layer(Region::HeadTorso, layer, &torso_depth));
-  const Eigen::Vector2i px = pixel_of(s.camera, Eigen::Vector3d(-0.22, 0.27, 2.4));
+  const Eigen::Vector2i px = pixel_of(s.camera, Eigen::Vector3d(-0.135, 0.2865, 2.4));
   ASSERT_GT(arm_layer.at(px.x(), px.y())[3], 0);
   EXPECT_GT(layer.at(px.x(), px.y())[3], 0);
   EXPECT_LT(arm_depth.at(px.x(), px.y()), torso_depth.at(px.x(), px.y()));
@@ -527,7 +530,9 @@ TEST(AnatomyRenderer, LeftArmAppearsOnlyInItsLayer) {
   for (const Region other : {Region::RightArm, Region::LeftLeg, Region::RightLeg}) {
     ASSERT_TRUE(r->read_layer(other, layer));
     for (std::size_t i = 3; i < layer.rgba.size(); i += 4) {
-      if (arm_alone.rgba[i] > 0) ASSERT_EQ(layer.rgba[i], 0) << anatomy::name(other);
+      if (arm_alone.rgba[i] > 0) {
+        ASSERT_EQ(layer.rgba[i], 0) << anatomy::name(other);
+      }
     }
     EXPECT_GT(covered(layer), 10) << anatomy::name(other);
   }
@@ -580,7 +585,7 @@ TEST(AnatomyRenderer, PickReturnsStructureIndex) {
     const std::array<std::pair<int, Eigen::Vector3d>, 6> probes{{
         {0, {0.1, 0.0, 2.4}},       // torso, away from the heart
         {1, {-0.05, 0.2, 2.3}},     // heart, in front of the torso
-        {2, {-0.35, 0.12, 2.3}},    // left arm
+        {2, {-0.35, 0.09, 2.3}},    // left arm
         {3, {0.35, 0.12, 2.45}},    // right arm
         {4, {-0.09, -0.5, 2.44}},   // left leg
         {5, {0.09, -0.55, 2.44}},   // right leg
@@ -682,6 +687,77 @@ TEST(GlContext, WindowWithoutDisplayFailsCleanly) {
   ASSERT_FALSE(w);
   EXPECT_NE(w.error().message.find("create_window"), std::string::npos) << w.error().message;
   EXPECT_FALSE(GlContext::create_window(0, 48, "test"));
+}
+
+}  // namespace
+}  // namespace anatomirror::render
+
+namespace anatomirror::render {
+namespace {
+
+TEST(AnatomyRenderer, SkippedTargetsCannotBeRead) {
+  REQUIRE_GL();
+  auto r = AnatomyRenderer::create(test_body(), 160, 120);
+  ASSERT_TRUE(r) << r.error().message;
+  ImageRGBA8 im;
+  EXPECT_FALSE(r->read_combined(im)) << "before any render";
+  RenderSettings s = small_settings();
+  s.draw_layers = false;
+  ASSERT_TRUE(r->render(s));
+  EXPECT_TRUE(r->read_combined(im));
+  EXPECT_FALSE(r->read_layer(Region::LeftArm, im));
+  s.draw_layers = true;
+  s.draw_combined = false;
+  ASSERT_TRUE(r->render(s));
+  EXPECT_TRUE(r->read_layer(Region::LeftArm, im));
+  EXPECT_FALSE(r->read_combined(im));
+  EXPECT_FALSE(r->draw_skeleton(core::JointPositions{}));
+}
+
+}  // namespace
+}  // namespace anatomirror::render
+
+namespace anatomirror::render {
+namespace {
+
+// Runs where a display exists (e.g. under xvfb-run); skips otherwise.
+TEST(GlContext, WindowRendersAndBlits) {
+  if (std::getenv("DISPLAY") == nullptr) GTEST_SKIP() << "no $DISPLAY (run under xvfb-run to test windows)";
+  auto w = GlContext::create_window(320, 240, "anatomirror render test");
+  ASSERT_TRUE(w) << w.error().message;
+  EXPECT_NE((*w)->window(), nullptr);
+  {
+    auto r = AnatomyRenderer::create(test_body(), 160, 120);
+    ASSERT_TRUE(r) << r.error().message;
+    r->set_pose(identity_pose());
+    ASSERT_TRUE(r->render(small_settings()));
+    ImageRGBA8 im;
+    ASSERT_TRUE(r->read_combined(im));
+    EXPECT_GT(covered(im), 100);
+    EXPECT_TRUE(r->blit_to_window(320, 240));
+  }
+  if (shared_context(nullptr) != nullptr) (void)shared_context(nullptr)->make_current();
+}
+
+}  // namespace
+}  // namespace anatomirror::render
+
+namespace anatomirror::render {
+namespace {
+
+TEST(GlContext, SecondHeadlessContextLeavesTheFirstWorking) {
+  REQUIRE_GL();
+  {
+    auto second = GlContext::create_headless();
+    ASSERT_TRUE(second) << second.error().message;
+    EXPECT_FALSE((*second)->renderer_name().empty());
+  }
+  GlContext* first = shared_context(nullptr);
+  ASSERT_TRUE(first->make_current());
+  auto r = AnatomyRenderer::create(test_body(), 32, 24);
+  ASSERT_TRUE(r) << r.error().message;
+  RenderSettings s = small_settings(32, 24);
+  EXPECT_TRUE(r->render(s));
 }
 
 }  // namespace

@@ -37,6 +37,9 @@ struct StructureComparison {
   Eigen::Vector3d centroid_J_generated = Eigen::Vector3d::Zero();  ///< m, segment frame
   Eigen::Vector3d centroid_J_reference = Eigen::Vector3d::Zero();
   double centroid_offset_m = 0.0;                      ///< |gen − ref|
+  /// Reference structures merged into this row's reference (1, or the parts of a whole: the
+  /// heads of a muscle, the liver's segments, the cranial bones of "skull"; see compare_models).
+  int reference_parts = 1;
 };
 
 struct ComparisonSummary {
@@ -57,7 +60,12 @@ struct Comparison {
   ComparisonSummary summary;
 };
 
-/// Compares the structures present in both models. Rows for empty meshes are left out.
+/// Compares the structures present in both models. Rows for empty meshes are left out. A
+/// generated structure with no reference of its name is compared with the union of the
+/// reference's parts of it: "<part> of <name>" (deltoid, biceps brachii, triceps, pectoralis
+/// major, trapezius, biceps femoris, gastrocnemius), and for liver (hepatovenous segments),
+/// heart (walls), small and large intestine, brain (the organs on the head) and skull (the
+/// cranial and facial bones but the mandible and hyoid).
 Comparison compare_models(const AnatomyModel& generated, const AnatomyModel& reference);
 
 /// Lower case, '_' and '-' as spaces, runs of blanks collapsed: the name key matched on.

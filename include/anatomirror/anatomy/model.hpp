@@ -90,6 +90,10 @@ struct Structure {
   bool rigid = true;  ///< all vertices weighted 1 to `segment`
   Mesh mesh;
   std::vector<VertexWeights> weights;  ///< one per mesh vertex (empty until rigged)
+  /// Optional per-vertex anatomy region (Region values), for rigging a structure that spans
+  /// regions (the skin): each vertex is weighted within its own region (rig.hpp). Empty: every
+  /// vertex is in `region`.
+  std::vector<std::uint8_t> vertex_region;
 };
 
 /// Sex of the generated body ("f" or "m").

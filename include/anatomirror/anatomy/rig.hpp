@@ -4,6 +4,12 @@
 /// frames, using linear blend skinning; the weights are computed using Voronoi shape functions"
 /// (Faure et al. 2011)).
 ///
+/// Cells stay inside their anatomy region (a vertex of the arm is weighted by arm segments, of
+/// the trunk by trunk segments), except near the joint where a limb meets the trunk, so that
+/// the side of the trunk does not follow the hanging arm it is close to in straight-line
+/// distance. A structure's region applies to all its vertices unless it has per-vertex regions
+/// (the skin).
+///
 /// Rigid structures (bones) get weight 1 on their segment. Soft structures (skin, muscles,
 /// organs) get smooth weights over the segments near them: a Voronoi-like partition by
 /// distance to each segment's bone axis, blended across the cell borders over a width
@@ -21,6 +27,14 @@ struct RigOptions {
   double blend_fraction = 0.6;
   /// Minimum blend width, m.
   double min_blend_m = 0.02;
+  /// Across regions (trunk ↔ limb) a segment influences only vertices within this fraction of
+  /// stature of the joint where they meet (shoulder, hip): 0.07 × 1.75 m ≈ 12 cm.
+  double attach_fraction = 0.07;
+  /// Passes of weight diffusion along the mesh for structures with per-vertex regions (the
+  /// skin), so that the weights stay continuous where two regions' vertices meet.
+  int label_smoothing_passes = 30;
+  /// … applied within this fraction of stature (surface distance) of a region border.
+  double label_border_fraction = 0.04;
   Status validate() const;
 };
 

@@ -62,6 +62,10 @@ struct RenderSettings {
   /// Skip triangles facing away from the camera (meshes wound counter-clockwise seen from
   /// outside, as Mesh::compute_normals assumes). Saves raster work on closed meshes.
   bool cull_back_faces = true;
+  /// Which targets render() draws (skipping one saves its clear and raster work): the five
+  /// region layers (what the per-region correction of §5 needs) and the combined image.
+  bool draw_layers = true;
+  bool draw_combined = true;
 
   /// Fails (naming the field and value) on near/far, variation or colours out of range.
   Status validate() const;
@@ -110,9 +114,10 @@ class AnatomyRenderer {
   Status draw_skeleton(const core::JointPositions& p_D, const SkeletonStyle& style = {});
 
   /// Reads the combined image (and, if `depth` is given, its metric depth) into caller-owned
-  /// images, resized to width() × height() (storage reused when the size matches).
+  /// images, resized to width() × height() (storage reused when the size matches). Fails when
+  /// the last render() did not draw it (draw_combined = false, or none yet).
   Status read_combined(ImageRGBA8& colour, DepthImage* depth = nullptr);
-  /// Reads one region's layer likewise.
+  /// Reads one region's layer likewise (fails when the last render() drew no layers).
   Status read_layer(anatomy::Region region, ImageRGBA8& colour, DepthImage* depth = nullptr);
 
   /// Index (into model.structures) of the structure seen at pixel (u, v) of the last render(),
@@ -130,6 +135,9 @@ class AnatomyRenderer {
   /// Copies the combined image to the default framebuffer (a GlContext window) scaled to
   /// `window_width` × `window_height` px, the right way up. Call the window's swap afterwards.
   Status blit_to_window(int window_width, int window_height);
+
+  /// Blocks until the GL has finished all submitted work (glFinish), for timing stages.
+  void finish();
 
   int width() const;
   int height() const;

@@ -10,7 +10,8 @@ namespace anatomirror::render {
 
 /// Porter–Duff "over" of a premultiplied overlay on an opaque frame, per channel:
 /// out = frame·(1 − o·a) + o·rgb, with o = `opacity` ∈ [0, 1] and a, rgb the overlay's
-/// premultiplied values (all in [0, 1]; results rounded to the nearest 8-bit value).
+/// premultiplied values (all in [0, 1]; o is applied in steps of 1/256, results are rounded to
+/// the nearest 8-bit value). Fast where the overlay is empty (runs of a = 0 are copied).
 /// `colour_frame` and `overlay` must have the same size (> 0); `out` is resized to it (its
 /// storage reused) and may be `colour_frame` itself. Fails on a size mismatch or an opacity
 /// outside [0, 1], naming the values.

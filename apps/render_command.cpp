@@ -1,0 +1,265 @@
+// `anatomirror render INPUT --out overlay.mp4`: tracks INPUT (paper §3), fits the generic
+// anatomy to the tracked bone lengths, skins it to every tracked pose on the GPU and composites
+// it over the colour frames (or, without colour, a neutral background with the tracked
+// skeleton): the AR mirror image of paper Fig. 12/15, offline. Writes the video and a contact
+// sheet PNG of a few frames.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <unistd.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "anatomirror/anatomy/generate.hpp"
+#include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/io/readers.hpp"
+#include "anatomirror/render/anatomy_renderer.hpp"
+#include "anatomirror/render/composite.hpp"
+#include "anatomirror/render/gl_context.hpp"
+#include "anatomirror/synth/scripted_motion.hpp"
+#include "anatomirror/track/tracker.hpp"
+#include "commands.hpp"
+
+namespace anatomirror::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RenderArgs {
+  std::string input;
+  std::string out = "overlay.mp4";
+  std::string sheet;  // default: <out stem>_sheet.png
+  std::string systems = "bone,muscle,organ";
+  std::string model_path;
+  std::string sex = "m";
+  std::string detail = "standard";
+  std::string skinning = "dqs";
+  std::string filter = "kalman";
+  double opacity = 0.85;
+  double scale = 1.0;
+  bool no_mirror = false;
+  bool no_skeleton = false;
+  int max_frames = 0;
+  bool quiet = false;
+};
+
+void progress(const char* what, std::size_t i, std::size_t n, bool show) {
+  if (!show) return;
+  const int width = 30;
+  const int filled = n ? static_cast<int>(width * (i + 1) / n) : width;
+  std::fprintf(stderr, "\r%s [%.*s%*s] %zu/%zu frames", what, filled, "==============================",
+               width - filled, "", i + 1, n);
+  if (i + 1 == n) std::fprintf(stderr, "\n");
+}
+
+/// A neutral studio background: a dark vertical gradient, RGB.
+void neutral_background(render::ImageRGB8& img, int w, int h) {
+  img.resize(w, h);
+  for (int v = 0; v < h; ++v) {
+    const auto g = static_cast<std::uint8_t>(70 - 40 * v / std::max(1, h - 1));
+    for (int u = 0; u < w; ++u) {
+      std::uint8_t* p = img.at(u, v);
+      p[0] = g;
+      p[1] = static_cast<std::uint8_t>(g + 4);
+      p[2] = static_cast<std::uint8_t>(g + 10);
+    }
+  }
+}
+
+int run_render(const RenderArgs& a) {
+  auto fail = [](const std::string& msg) {
+    std::cerr << "anatomirror render: error: " << msg << "\n";
+    return 1;
+  };
+  // ---- arguments, checked before any work ----
+  auto systems = anatomy::parse_system_list(a.systems);
+  if (!systems) return fail("--systems: " + systems.error().message);
+  if (!(a.opacity >= 0 && a.opacity <= 1)) return fail("--opacity " + std::to_string(a.opacity) + " is outside [0, 1]");
+  if (!(a.scale >= 0.1 && a.scale <= 1.0)) return fail("--scale " + std::to_string(a.scale) + " is outside [0.1, 1]");
+  auto sex = anatomy::parse_sex(a.sex);
+  if (!sex) return fail("--sex '" + a.sex + "' (expected f or m)");
+  if (a.skinning != "dqs" && a.skinning != "lbs") return fail("--skinning '" + a.skinning + "' (expected dqs or lbs)");
+  if (a.detail != "standard" && a.detail != "light") return fail("--detail '" + a.detail + "' (expected standard or light)");
+  const fs::path out_path(a.out);
+  if (out_path.extension() != ".mp4") return fail("--out " + a.out + ": expected a .mp4 file name");
+  const fs::path sheet_path =
+      a.sheet.empty() ? out_path.parent_path() / (out_path.stem().string() + "_sheet.png") : fs::path(a.sheet);
+  if (!out_path.parent_path().empty() && !fs::is_directory(out_path.parent_path())) {
+    return fail("--out " + a.out + ": folder " + out_path.parent_path().string() + " does not exist");
+  }
+
+  // ---- input and tracking (paper §3) ----
+  Result<core::BodyStream> loaded = a.input == "builtin" ? synth::scripted_motion() : io::read_any(a.input);
+  if (!loaded) return fail(loaded.error().message);
+  core::BodyStream input = std::move(*loaded);
+  if (a.max_frames > 0 && input.frames.size() > static_cast<std::size_t>(a.max_frames)) {
+    input.frames.resize(static_cast<std::size_t>(a.max_frames));
+  }
+  if (input.frames.empty()) return fail(input.source + ": no frames");
+  track::TrackerOptions options;
+  auto kind = track::filter_from_name(a.filter);
+  if (!kind) return fail(kind.error().message);
+  options.filter.kind = *kind;
+  track::Tracker tracker(options);
+  if (auto s = tracker.prepare(input); !s) return fail(s.error().message);
+  const bool show = !a.quiet && (isatty(STDERR_FILENO) || input.frames.size() > 300);
+  std::vector<track::TrackedFrame> tracked;
+  tracked.reserve(input.frames.size());
+  for (std::size_t i = 0; i < input.frames.size(); ++i) {
+    tracked.push_back(tracker.update(input.frames[i]));
+    if (i % 50 == 0 || i + 1 == input.frames.size()) progress("tracking ", i, input.frames.size(), show);
+  }
+  const auto main_id = tracker.main_body();
+  if (!main_id) return fail(input.source + ": no body could be tracked");
+  const track::SkeletonModel& skeleton = tracker.bodies().at(*main_id).model();
+
+  // ---- the anatomy: a given model, or the generic one fitted to the tracked bone lengths ----
+  anatomy::AnatomyModel model;
+  if (!a.model_path.empty()) {
+    auto m = anatomy::read_gltf(a.model_path);
+    if (!m) return fail(m.error().message);
+    model = std::move(*m);
+  } else {
+    anatomy::BodyParameters body;
+    body.sex = *sex;
+    anatomy::GenerateOptions go;
+    go.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
+    go.systems = *systems;
+    go.systems[static_cast<int>(anatomy::System::Skin)] = true;  // cheap, and toggled at render time
+    auto m = anatomy::generate_anatomy(body, go, skeleton);
+    if (!m) return fail("generating the anatomy: " + m.error().message);
+    model = std::move(*m);
+  }
+
+  // ---- GPU ----
+  auto context = render::GlContext::create_headless();
+  if (!context) return fail(context.error().message);
+  const core::CameraModel colour_camera = core::kinect_v2_color();
+  const int width = std::max(16, static_cast<int>(std::lround(colour_camera.width * a.scale)) / 2 * 2);
+  const int height = std::max(16, static_cast<int>(std::lround(colour_camera.height * a.scale)) / 2 * 2);
+  auto renderer = render::AnatomyRenderer::create(model, width, height);
+  if (!renderer) return fail(renderer.error().message);
+  render::RenderSettings settings;
+  settings.systems = *systems;
+  settings.skinning = a.skinning == "lbs" ? anatomy::Skinning::Linear : anatomy::Skinning::DualQuaternion;
+  settings.camera = render::scale_camera(colour_camera, width, height);
+  settings.mirror = !a.no_mirror;
+  if (auto s = settings.validate(); !s) return fail(s.error().message);
+  // Recordings carry no colour frames yet (the virtual Kinect adds them): a neutral background
+  // with the tracked skeleton, unless told otherwise.
+  const bool draw_skeleton = !a.no_skeleton;
+
+  // ---- output, written under a temporary name and renamed when complete ----
+  const fs::path tmp_video = out_path.parent_path() / (out_path.stem().string() + ".part.mp4");
+  const double fps = input.nominal_fps > 0 ? input.nominal_fps : 30.0;
+  cv::VideoWriter writer(tmp_video.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(width, height));
+  if (!writer.isOpened()) return fail(a.out + ": cannot open the video for writing (OpenCV videoio, mp4v)");
+
+  render::ImageRGB8 background, composed;
+  render::ImageRGBA8 overlay;
+  neutral_background(background, width, height);
+  cv::Mat bgr(height, width, CV_8UC3);
+  const std::size_t n = tracked.size();
+  std::vector<std::size_t> sheet_frames;
+  for (int k = 0; k < 6; ++k) sheet_frames.push_back(std::min(n - 1, (2 * k + 1) * n / 12));
+  std::vector<cv::Mat> sheet_tiles;
+  int body_frames = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < n; ++i) {
+    const track::TrackedBody* tb = nullptr;
+    for (const auto& b : tracked[i].bodies) {
+      if (b.body.id == *main_id) tb = &b;
+    }
+    if (tb) {
+      ++body_frames;
+      renderer->set_pose(anatomy::skinning_transforms(model, tb->pose));
+      if (auto s = renderer->render(settings); !s) return fail("frame " + std::to_string(i) + ": " + s.error().message);
+      if (draw_skeleton) {
+        if (auto s = renderer->draw_skeleton(core::positions_of(tb->body)); !s) return fail(s.error().message);
+      }
+      if (auto s = renderer->read_combined(overlay); !s) return fail(s.error().message);
+      if (auto s = render::composite_over(background, overlay, static_cast<float>(a.opacity), composed); !s) {
+        return fail(s.error().message);
+      }
+    } else {
+      composed = background;  // a frame without the user: the background alone
+    }
+    cv::Mat rgb(height, width, CV_8UC3, composed.rgb.data());
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    if (!tb) {
+      cv::putText(bgr, "no body tracked", cv::Point(20, 40), cv::FONT_HERSHEY_SIMPLEX, 1.0, cv::Scalar(200, 200, 200), 2);
+    }
+    writer.write(bgr);
+    if (std::find(sheet_frames.begin(), sheet_frames.end(), i) != sheet_frames.end() &&
+        sheet_tiles.size() < sheet_frames.size()) {
+      cv::Mat tile;
+      cv::resize(bgr, tile, cv::Size(480, 480 * height / width), 0, 0, cv::INTER_AREA);
+      char label[64];
+      std::snprintf(label, sizeof label, "frame %zu  t = %.2f s", i, (tracked[i].timestamp_us - tracked[0].timestamp_us) * 1e-6);
+      cv::putText(tile, label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1);
+      sheet_tiles.push_back(tile);
+    }
+    if (i % 10 == 0 || i + 1 == n) progress("rendering", i, n, show);
+  }
+  writer.release();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::error_code ec;
+  fs::rename(tmp_video, out_path, ec);
+  if (ec) return fail(a.out + ": cannot move the finished video into place: " + ec.message());
+
+  // Contact sheet: six frames spread over the take, 3 × 2.
+  while (sheet_tiles.size() < 6) sheet_tiles.push_back(cv::Mat::zeros(sheet_tiles[0].size(), CV_8UC3));
+  cv::Mat row0, row1, sheet;
+  cv::hconcat(std::vector<cv::Mat>{sheet_tiles[0], sheet_tiles[1], sheet_tiles[2]}, row0);
+  cv::hconcat(std::vector<cv::Mat>{sheet_tiles[3], sheet_tiles[4], sheet_tiles[5]}, row1);
+  cv::vconcat(row0, row1, sheet);
+  const fs::path tmp_sheet = sheet_path.parent_path() / (sheet_path.stem().string() + ".part.png");
+  if (!cv::imwrite(tmp_sheet.string(), sheet)) return fail(sheet_path.string() + ": cannot write the contact sheet");
+  fs::rename(tmp_sheet, sheet_path, ec);
+  if (ec) return fail(sheet_path.string() + ": " + ec.message());
+
+  std::printf("%s: %zu frames (%d with the tracked body), model %s with %zu structures, %zu vertices, %zu triangles\n",
+              input.source.c_str(), n, body_frames, model.source.c_str(), model.structures.size(), model.vertex_count(),
+              model.triangle_count());
+  std::printf("rendered %dx%d on %s in %.1f s (%.1f ms per frame incl. video encoding)\n", width, height,
+              (*context)->renderer_name().c_str(), seconds, 1e3 * seconds / static_cast<double>(n));
+  std::printf("wrote %s\nwrote %s\n", fs::absolute(out_path).string().c_str(), fs::absolute(sheet_path).string().c_str());
+  return 0;
+}
+
+}  // namespace
+
+void register_render(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<RenderArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "render", "Track a recording and render the anatomy over it: overlay video (MP4) and a contact sheet (PNG)");
+  cmd->add_option("input", args->input, "recording folder, NTU .skeleton, .bvh, Azure Kinect .csv, or 'builtin'")
+      ->required();
+  cmd->add_option("--out", args->out, "output video (.mp4)")->capture_default_str();
+  cmd->add_option("--sheet", args->sheet, "contact sheet PNG (default: <out>_sheet.png)");
+  cmd->add_option("--systems", args->systems, "systems to show: skin,bone,muscle,organ or all")->capture_default_str();
+  cmd->add_option("--model", args->model_path, "anatomy model (.glb/.gltf from 'anatomirror model'); default: the "
+                                                "generic model fitted to the tracked bone lengths");
+  cmd->add_option("--sex", args->sex, "sex of the generic model: f or m")->capture_default_str();
+  cmd->add_option("--detail", args->detail, "generic model detail: standard or light")->capture_default_str();
+  cmd->add_option("--skinning", args->skinning, "dqs (dual quaternion, Kavan 2008) or lbs (linear blend)")
+      ->capture_default_str();
+  cmd->add_option("--filter", args->filter, "tracking filter: kalman, holt, oneeuro or none")->capture_default_str();
+  cmd->add_option("--opacity", args->opacity, "overlay opacity in [0, 1]")->capture_default_str();
+  cmd->add_option("--scale", args->scale, "output size relative to the 1920x1080 colour camera, in [0.1, 1]")
+      ->capture_default_str();
+  cmd->add_flag("--no-mirror", args->no_mirror, "show the true camera view instead of the mirror view");
+  cmd->add_flag("--no-skeleton", args->no_skeleton, "do not draw the tracked skeleton");
+  cmd->add_option("--max-frames", args->max_frames, "render at most this many frames (0: all)");
+  cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
+  cmd->callback([args, exit_code] { *exit_code = run_render(*args); });
+}
+
+}  // namespace anatomirror::apps
