@@ -12,6 +12,7 @@
 #include <string>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -95,6 +96,14 @@ int run_render(const RenderArgs& a) {
     return fail("--out " + a.out + ": folder " + out_path.parent_path().string() + " does not exist");
   }
 
+  // A given model is read first: a bad file fails before any tracking work.
+  anatomy::AnatomyModel model;
+  if (!a.model_path.empty()) {
+    auto m = anatomy::read_gltf(a.model_path);
+    if (!m) return fail(m.error().message);
+    model = std::move(*m);
+  }
+
   // ---- input and tracking (paper §3) ----
   Result<core::BodyStream> loaded = a.input == "builtin" ? synth::scripted_motion() : io::read_any(a.input);
   if (!loaded) return fail(loaded.error().message);
@@ -121,12 +130,7 @@ int run_render(const RenderArgs& a) {
   const track::SkeletonModel& skeleton = tracker.bodies().at(*main_id).model();
 
   // ---- the anatomy: a given model, or the generic one fitted to the tracked bone lengths ----
-  anatomy::AnatomyModel model;
-  if (!a.model_path.empty()) {
-    auto m = anatomy::read_gltf(a.model_path);
-    if (!m) return fail(m.error().message);
-    model = std::move(*m);
-  } else {
+  if (a.model_path.empty()) {
     anatomy::BodyParameters body;
     body.sex = *sex;
     anatomy::GenerateOptions go;
@@ -170,6 +174,8 @@ int run_render(const RenderArgs& a) {
   std::vector<std::size_t> sheet_frames;
   for (int k = 0; k < 6; ++k) sheet_frames.push_back(std::min(n - 1, (2 * k + 1) * n / 12));
   std::vector<cv::Mat> sheet_tiles;
+  std::vector<std::size_t> sheet_labels;
+  Eigen::AlignedBox2d body_box;  // the body's extent over the sheet's frames, px
   int body_frames = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < n; ++i) {
@@ -199,12 +205,13 @@ int run_render(const RenderArgs& a) {
     writer.write(bgr);
     if (std::find(sheet_frames.begin(), sheet_frames.end(), i) != sheet_frames.end() &&
         sheet_tiles.size() < sheet_frames.size()) {
-      cv::Mat tile;
-      cv::resize(bgr, tile, cv::Size(480, 480 * height / width), 0, 0, cv::INTER_AREA);
-      char label[64];
-      std::snprintf(label, sizeof label, "frame %zu  t = %.2f s", i, (tracked[i].timestamp_us - tracked[0].timestamp_us) * 1e-6);
-      cv::putText(tile, label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1);
-      sheet_tiles.push_back(tile);
+      sheet_tiles.push_back(bgr.clone());
+      sheet_labels.push_back(i);
+      if (tb) {
+        for (const auto& joint : tb->body.joints) {
+          if (auto uv = settings.camera.project(joint.p_D)) body_box.extend(*uv);
+        }
+      }
     }
     if (i % 10 == 0 || i + 1 == n) progress("rendering", i, n, show);
   }
@@ -214,11 +221,33 @@ int run_render(const RenderArgs& a) {
   fs::rename(tmp_video, out_path, ec);
   if (ec) return fail(a.out + ": cannot move the finished video into place: " + ec.message());
 
-  // Contact sheet: six frames spread over the take, 3 × 2.
-  while (sheet_tiles.size() < 6) sheet_tiles.push_back(cv::Mat::zeros(sheet_tiles[0].size(), CV_8UC3));
+  // Contact sheet: six frames spread over the take, 3 × 2, cropped to the body (with a margin
+  // for the limbs' surface) so that it can be judged at a glance.
+  cv::Rect crop(0, 0, width, height);
+  if (!body_box.isEmpty()) {
+    const Eigen::Vector2d c = body_box.center();
+    const double h = std::clamp(1.3 * body_box.sizes().y() + 0.1 * height, 0.2 * height, 1.0 * height);
+    const double w = std::min(1.0 * width, h * 3.0 / 4.0 + 0.5 * body_box.sizes().x());
+    const int x0 = std::clamp(static_cast<int>(c.x() - w / 2), 0, width - static_cast<int>(w));
+    const int y0 = std::clamp(static_cast<int>(c.y() - h / 2), 0, height - static_cast<int>(h));
+    crop = cv::Rect(x0, y0, static_cast<int>(w), static_cast<int>(h)) & cv::Rect(0, 0, width, height);
+  }
+  const int tile_h = 400;
+  const int tile_w = std::max(16, tile_h * crop.width / std::max(1, crop.height));
+  std::vector<cv::Mat> tiles;
+  for (std::size_t k = 0; k < sheet_tiles.size(); ++k) {
+    cv::Mat tile;
+    cv::resize(sheet_tiles[k](crop), tile, cv::Size(tile_w, tile_h), 0, 0, cv::INTER_AREA);
+    char label[64];
+    std::snprintf(label, sizeof label, "frame %zu  t = %.2f s", sheet_labels[k],
+                  (tracked[sheet_labels[k]].timestamp_us - tracked[0].timestamp_us) * 1e-6);
+    cv::putText(tile, label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1);
+    tiles.push_back(tile);
+  }
+  while (tiles.size() < 6) tiles.push_back(cv::Mat::zeros(tile_h, tile_w, CV_8UC3));
   cv::Mat row0, row1, sheet;
-  cv::hconcat(std::vector<cv::Mat>{sheet_tiles[0], sheet_tiles[1], sheet_tiles[2]}, row0);
-  cv::hconcat(std::vector<cv::Mat>{sheet_tiles[3], sheet_tiles[4], sheet_tiles[5]}, row1);
+  cv::hconcat(std::vector<cv::Mat>{tiles[0], tiles[1], tiles[2]}, row0);
+  cv::hconcat(std::vector<cv::Mat>{tiles[3], tiles[4], tiles[5]}, row1);
   cv::vconcat(row0, row1, sheet);
   const fs::path tmp_sheet = sheet_path.parent_path() / (sheet_path.stem().string() + ".part.png");
   if (!cv::imwrite(tmp_sheet.string(), sheet)) return fail(sheet_path.string() + ": cannot write the contact sheet");

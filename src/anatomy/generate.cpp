@@ -30,7 +30,8 @@ std::string shortest(double v) {
 }
 
 /// Joint centres in the rest pose (arms straight down, palms forward), frame A. Ratios to
-/// stature as in synth/scripted_motion.cpp (Drillis & Contini, Winter, de Leva; male), with
+/// stature as in synth/scripted_motion.cpp (Drillis & Contini, Winter, de Leva; male) except
+/// the upper arm, with
 /// the women's forearm, shoulder and hip breadth from the ANSUR II ratios of anchors.md §5.
 core::JointPositions rest_joints(const BodyParameters& body) {
   const double H = body.stature_m;
@@ -39,7 +40,10 @@ core::JointPositions rest_joints(const BodyParameters& body) {
   const double shoulder_half = 0.5 * (0.259 - 2 * 0.030) * H * (f ? 0.224 / 0.237 : 1.0) * body.shoulder_width;
   const double hip_half = 0.5 * 0.52 * 0.191 * H * (f ? 0.217 / 0.197 : 1.0) * body.hip_width;
   const double hip_height = 0.530 * H, thigh = 0.245 * H, shank = 0.246 * H;
-  const double upper_arm = 0.186 * H, hand = 0.108 * H;
+  // Upper arm between joint centres, de Leva 1996 (0.162, anchors.md §5 [R]): the Drillis &
+  // Contini 0.186 of the scripted motion runs from the acromion and made the humerus, which spans
+  // the joint centres, 14% longer than BodyParts3D's.
+  const double upper_arm = 0.162 * H, hand = 0.108 * H;
   core::JointPositions p{};
   auto at = [&p](JointId j) -> Vec3& { return p[core::index(j)]; };
   at(JointId::SpineBase) = Vec3(0, hip_height, 0);

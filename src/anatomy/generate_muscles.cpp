@@ -164,7 +164,8 @@ void add_leg_muscles(Context& c) {
   // deeper and lower, its margins showing on both sides of the gastrocnemius.
   add_limb_muscle(c, "gastrocnemius", false, JointId::KneeRight,
                   {{0.93, -110, 0.011, 0.009, 0.012}, {1.20, -108, 0.026, 0.019, 0.005}, {1.42, -95, 0.030, 0.012, 0.005},
-                   {1.62, -90, 0.013, 0.004, 0.005}, {2.00, -90, 0.008, 0.004, 0.006}});
+                   {1.62, -90, 0.010, 0.004, 0.005}});  // ends where the calcaneal tendon begins
+                                                             // (the tendon is not the muscle)
   add_limb_muscle(c, "soleus", false, JointId::KneeRight,
                   {{1.10, -90, 0.020, 0.010, 0.022}, {1.40, -90, 0.036, 0.013, 0.013}, {1.65, -90, 0.026, 0.008, 0.008},
                    {1.80, -90, 0.010, 0.004, 0.008}});

@@ -68,13 +68,13 @@ void add_brain(Builder& b, const Place& P) {
   // vault 1.1–1.3 cm inside the scalp (scalp ≈ 5 mm, skull ≈ 7 mm). Frontal poles narrower
   // than the occipital-parietal part.
   const double vertex = b.stature();
-  const double half_width = 0.5 * 0.86 * b.dims().head_breadth;  // ≈ 14 cm across the hemispheres
-  const double half_length = 0.5 * 0.84 * b.dims().head_length;  // ≈ 16.7 cm front to back
+  const double half_width = 0.5 * 0.80 * b.dims().head_breadth;  // ≈ 12.5 cm across the hemispheres
+  const double half_length = 0.5 * 0.78 * b.dims().head_length;  // ≈ 15.5 cm front to back
   const Vec3 c(0, vertex - P(0.068), P.z_axis + P(0.010));
   std::vector<Shape> hemispheres;
   for (double s : {1.0, -1.0}) {
     const Vec3 hc = c + Vec3(s * 0.45 * half_width, 0, 0);
-    const Shape main = ellipsoid(hc, Vec3(0.56 * half_width, P(0.054), half_length));
+    const Shape main = ellipsoid(hc, Vec3(0.56 * half_width, P(0.049), half_length));
     // Temporal lobe: below the lateral sulcus, forward and down.
     const Shape temporal = ellipsoid(hc + Vec3(s * 0.12 * half_width, -P(0.032), -P(0.018)),
                                      Vec3(0.36 * half_width, P(0.022), 0.55 * half_length));
@@ -121,7 +121,12 @@ Shape heart_shape(const Place& P) {
   const Shape pulmonary_trunk = round_cone(at(0.15) + Vec3(0, P(0.01), -P(0.012)), P(-0.015, 1.372, -0.010), P(0.013),
                                            P(0.012));
   const Shape svc = capsule(P(0.028, 1.33, 0.000), P(0.030, 1.40, 0.000), P(0.009));
-  return soft::merge({ventricles, atria, pulmonary_trunk, svc}, P(0.008));
+  // The great vessels are not part of the organ "heart" (FMA7088; BodyParts3D's heart is the
+  // walls of the chambers): with them its long axis measured 68% too long. Kept as stubs in
+  // the aorta's structure would be better; left out for now.
+  (void)pulmonary_trunk;
+  (void)svc;
+  return soft::merge({ventricles, atria}, P(0.008));
 }
 
 void add_thorax(Builder& b, const Place& P) {
@@ -249,7 +254,7 @@ void add_lower_abdomen(Builder& b, const Place& P) {
       P(0.070, 0.950, -0.030), P(0.088, 1.000, -0.004), P(0.094, 1.060, 0.010), P(0.090, 1.100, 0.000),
       P(0.055, 1.090, -0.060), P(0.000, 1.070, -0.075), P(-0.055, 1.095, -0.060), P(-0.092, 1.140, 0.010),
       P(-0.096, 1.080, 0.030), P(-0.094, 1.000, 0.025), P(-0.080, 0.950, 0.000), P(-0.040, 0.930, -0.030),
-      P(-0.005, 0.945, -0.010), P(0.000, 0.925, 0.040), P(0.000, 0.880, 0.060), P(0.000, 0.855, 0.040)};
+      P(-0.005, 0.945, -0.010), P(0.000, 0.925, 0.025), P(0.000, 0.885, 0.035), P(0.000, 0.858, 0.025)};
   std::vector<Vec3> beaded;
   std::vector<double> beaded_r;
   for (std::size_t i = 0; i + 1 < colon_path.size(); ++i) {

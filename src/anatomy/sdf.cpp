@@ -121,8 +121,16 @@ class UnionField : public Field {
     // change the union near its surface (its field is at least that far, up to the bound).
     double best_lb = kInf;
     std::size_t first = 0;
-    thread_local std::vector<double> lb;
-    lb.resize(parts_.size());
+    // Bounds on the stack, per call: a union nested in another (directly or through offset,
+    // subtract, scaled) must not overwrite its caller's bounds.
+    constexpr std::size_t kSmall = 64;
+    double lb_small[kSmall];
+    std::vector<double> lb_big;
+    double* lb = lb_small;
+    if (parts_.size() > kSmall) {
+      lb_big.resize(parts_.size());
+      lb = lb_big.data();
+    }
     for (std::size_t i = 0; i < parts_.size(); ++i) {
       lb[i] = exterior_distance(parts_[i]->box, p);
       if (lb[i] < best_lb) {

@@ -214,8 +214,10 @@ inline BodyForm body_form(const Builder& b) {
   const double waist_y = 0.600 * H, rib_y = D.tenth_rib_height, nipple_y = 0.720 * H, axilla_y = 0.770 * H;
   const double shoulder_y = b.j(JointId::ShoulderRight).y(), cervicale_y = 0.835 * H;
   // Women: breasts carry part of the chest depth measured at the nipples.
+  // The trunk's chest sections then lose that depth in front only (centre moved back by half).
   const double breast_depth = f ? 0.030 * H : 0.0;
-  const double chest_b = 0.5 * D.chest_depth - breast_depth;
+  const double chest_b = 0.5 * (D.chest_depth - breast_depth);
+  const double chest_z = 0.5 * breast_depth;
   const double perineum_y = D.crotch_height + 0.018 * H;
   std::vector<Section> trunk = {
       {Vec3(0, perineum_y, zc + 0.005 * H), 0.025 * H, 0.018 * H},
@@ -224,8 +226,8 @@ inline BodyForm body_form(const Builder& b) {
       {Vec3(0, waist_y, zc - 0.002 * H), 0.5 * D.waist_breadth, 0.5 * D.waist_depth},
       {Vec3(0, rib_y, zc - 0.002 * H), 0.5 * (0.45 * D.waist_breadth + 0.55 * D.chest_breadth),
        0.5 * (D.waist_depth + 2 * chest_b) * 0.5},
-      {Vec3(0, nipple_y, zc - 0.003 * H), 0.5 * D.chest_breadth, chest_b},
-      {Vec3(0, axilla_y, zc + 0.001 * H), 0.5 * D.chest_breadth * 1.02, chest_b * 0.94},
+      {Vec3(0, nipple_y, zc + chest_z - 0.003 * H), 0.5 * D.chest_breadth, chest_b},
+      {Vec3(0, axilla_y, zc + chest_z + 0.001 * H), 0.5 * D.chest_breadth * 1.02, chest_b * 0.94},
       {Vec3(0, shoulder_y, zc + 0.006 * H), 0.5 * D.chest_breadth * 0.95, chest_b * 0.72},
       {Vec3(0, cervicale_y, zc + 0.010 * H), 0.045 * H, 0.036 * H}};
   body.trunk = loft(trunk, 0.0);
@@ -262,7 +264,7 @@ inline BodyForm body_form(const Builder& b) {
     if (f) {
       const double nipple_x = 0.052 * H;
       body.extras.push_back(ellipsoid(Vec3(s * nipple_x, nipple_y + 0.006 * H, zc - 0.5 * D.chest_depth + 0.034 * H),
-                                      Vec3(0.036 * H, 0.034 * H, 0.034 * H)));
+                                      Vec3(0.032 * H, 0.034 * H, 0.034 * H)));
     }
     // Buttocks: the gluteal mass behind the hip joints, its fold at the gluteal furrow.
     body.buttock[k] = (ellipsoid(Vec3(s * 0.040 * H, hip_y - 0.012 * H, zc + 0.5 * D.buttock_depth - 0.040 * H),

@@ -85,3 +85,31 @@ TEST(SurfaceNets, EmptyAndDegenerateInputs) {
 
 }  // namespace
 }  // namespace anatomirror::anatomy::detail
+
+namespace anatomirror::anatomy::detail {
+namespace {
+
+// Regression: unions evaluated inside other unions kept their culling bounds in one shared
+// buffer, so the inner union overwrote the outer one's and turned patches inside out.
+TEST(Sdf, NestedUnionsKeepTheirOwnBounds) {
+  std::vector<Shape> inner_parts, outer_parts;
+  for (int i = 0; i < 5; ++i) inner_parts.push_back(sphere(Vec3(0.1 * i, 1.0, 0), 0.04));
+  Shape inner = offset(unite(inner_parts), 0.0);
+  for (int i = 0; i < 8; ++i) outer_parts.push_back(sphere(Vec3(0.0, 0.1 * i, 0), 0.03));
+  outer_parts.insert(outer_parts.begin() + 3, inner);
+  Shape outer = unite(outer_parts);
+  for (double y = -0.2; y < 1.2; y += 0.013) {
+    for (double x = -0.1; x < 0.5; x += 0.017) {
+      const Vec3 p(x, y, 0.01);
+      double expect = 1e9;
+      for (const auto& s : inner_parts) expect = std::min(expect, s->eval(p));
+      for (std::size_t k = 0; k < outer_parts.size(); ++k) {
+        if (k != 3) expect = std::min(expect, outer_parts[k]->eval(p));
+      }
+      ASSERT_EQ(outer->eval(p) < 0, expect < 0) << p.transpose();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace anatomirror::anatomy::detail

@@ -386,6 +386,8 @@ TEST(AnatomyRenderer, GpuSkinningMatchesCpuReference) {
       }
     }
     EXPECT_LT(max_err, 1e-4) << (method == anatomy::Skinning::Linear ? "LBS" : "DQS");
+    std::printf("%s: max |GPU - CPU| = %.3g m over %zu vertices\n",
+                method == anatomy::Skinning::Linear ? "LBS" : "DQS", max_err, gpu.size());
     if (method == anatomy::Skinning::Linear) {
       lbs_gpu = gpu;
     } else {

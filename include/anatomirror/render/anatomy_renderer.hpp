@@ -10,6 +10,12 @@
 /// coordinate (u, v) that core::CameraModel::project returns, so a point projects into pixel
 /// (round(u), round(v)). Colours are premultiplied RGBA (render/image.hpp).
 ///
+/// Per render(): one transform-feedback pass skins every vertex (position and normal) into a
+/// GPU buffer; the five layer passes and the combined pass then draw that buffer with a cheap
+/// projection-only vertex shader, so skinning costs one pass however many targets are drawn.
+/// (Building the combined image by a full-screen depth merge of the layers measured ~4x slower
+/// than drawing the skinned geometry once more on llvmpipe.)
+///
 /// Needs a current GL ≥ 3.3 core context (render/gl_context.hpp) for its whole life: create,
 /// draw, read back and destroy it with the same context current.
 
