@@ -64,7 +64,12 @@ double cross_region_penalty(int j, Region r, const Vector3d& p, const AnatomyMod
     if (joint != (arm ? JointId::SpineShoulder : JointId::SpineBase)) return kInf;
     meet = limb_root(r);
   }
-  return 3.0 * std::max(0.0, (p - m.joints_A[core::index(meet)]).norm() - attach_m);
+  // The thighs touch below the crotch, so the skin there has left- and right-leg vertices side
+  // by side, ~0.11 × stature from the hip joints: the pelvis reaches that far, so both sides blend
+  // through it instead of jumping from one leg to the other.
+  const bool leg = meet == JointId::HipLeft || meet == JointId::HipRight;
+  const double reach = leg ? 1.7 * attach_m : attach_m;
+  return 3.0 * std::max(0.0, (p - m.joints_A[core::index(meet)]).norm() - reach);
 }
 
 double distance_to_link(const Vector3d& p, const Vector3d& a, const Vector3d& b) {

@@ -180,12 +180,14 @@ TEST(Rig, WeightsSumToOneAndAreSmooth) {
         }
         double l1 = 0;
         for (int j = 0; j < core::kJointCount; ++j) l1 += std::abs(wa[j] - wb[j]);
-        const double len = (s.mesh.positions[a] - s.mesh.positions[b]).norm();
+        // Edges shorter than the skin's voxel (~5 mm; simplification leaves some slivers) count
+        // as 5 mm: the rate is of weight per resolvable distance.
+        const double len = std::max(0.005, static_cast<double>((s.mesh.positions[a] - s.mesh.positions[b]).norm()));
         if (len > 1e-4 && s.system == System::Skin) worst_skin = std::max(worst_skin, l1 / len);
         if (len > 1e-4 && l1 / len > worst_rate) {
           worst_rate = l1 / len;
           const auto& q = s.mesh.positions[a];
-          worst = s.name + " at (" + std::to_string(q.x()) + ", " + std::to_string(q.y()) + ", " + std::to_string(q.z()) + ")";
+          worst = s.name + " edge " + std::to_string(len) + " m, L1 " + std::to_string(l1) + " at (" + std::to_string(q.x()) + ", " + std::to_string(q.y()) + ", " + std::to_string(q.z()) + ")";
         }
       }
     }
@@ -206,7 +208,7 @@ TEST(Rig, TheSideOfTheTrunkDoesNotFollowTheArm) {
   for (std::size_t v = 0; v < skin->mesh.positions.size(); ++v) {
     const auto& p = skin->mesh.positions[v];
     // The flank: at elbow height, between the mid-line and the arm, on the trunk.
-    if (std::abs(p.y() - elbow_y) > 0.03 || p.x() < 0.3 * shoulder_x || p.x() > 0.75 * shoulder_x) continue;
+    if (std::abs(p.y() - elbow_y) > 0.05 || p.x() < 0.3 * shoulder_x || p.x() > 0.75 * shoulder_x) continue;
     ++checked;
     for (int k = 0; k < kMaxInfluences; ++k) {
       const Region r = region_of(core::joint_at(skin->weights[v].joint[k]));

@@ -32,9 +32,9 @@ struct RigOptions {
   double attach_fraction = 0.07;
   /// Passes of weight diffusion along the mesh for structures with per-vertex regions (the
   /// skin), so that the weights stay continuous where two regions' vertices meet.
-  int label_smoothing_passes = 30;
+  int label_smoothing_passes = 60;
   /// … applied within this fraction of stature (surface distance) of a region border.
-  double label_border_fraction = 0.04;
+  double label_border_fraction = 0.05;
   Status validate() const;
 };
 
