@@ -155,6 +155,9 @@ int run_render(const RenderArgs& a) {
   settings.skinning = a.skinning == "lbs" ? anatomy::Skinning::Linear : anatomy::Skinning::DualQuaternion;
   settings.camera = render::scale_camera(colour_camera, width, height);
   settings.mirror = !a.no_mirror;
+  // The per-region layers feed the image-space correction (paper §5, a later stage); until it
+  // runs here only the combined image is needed, which saves one geometry pass per frame.
+  settings.draw_layers = false;
   if (auto s = settings.validate(); !s) return fail(s.error().message);
   // Recordings carry no colour frames yet (the virtual Kinect adds them): a neutral background
   // with the tracked skeleton, unless told otherwise.

@@ -10,6 +10,7 @@
 #include <memory>
 #include <random>
 
+#include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/render/anatomy_renderer.hpp"
 #include "anatomirror/render/composite.hpp"
 #include "anatomirror/render/gl_context.hpp"
@@ -280,6 +281,79 @@ void BM_FlipHorizontal1080p(benchmark::State& state) {
 }
 
 // Args: width, height, cull back faces, (readback) with depth.
+/// The project's own anatomy (standard detail, 1.75 m male; bones, muscles and organs, the
+/// systems `render` shows by default) standing 2.5 m in front of the colour camera: one frame of
+/// the AR mirror as `anatomirror render` does it, per stage: pose upload, skinning + drawing
+/// (combined image, and the five region layers when range(2) = 1), readback of the combined
+/// colour, compositing over a 1080p-sized colour frame.
+void BM_GeneratedModelFrame(benchmark::State& state) {
+  const int w = int(state.range(0)), h = int(state.range(1));
+  const bool layers = state.range(2) != 0;
+  if (!context()) {
+    state.SkipWithError("no GL context");
+    return;
+  }
+  static const anatomy::AnatomyModel model = [] {
+    anatomy::GenerateOptions o;
+    o.systems = {false, true, true, true};
+    auto m = anatomy::generate_anatomy(anatomy::BodyParameters{}, o);
+    return m.ok() ? std::move(m).value() : anatomy::AnatomyModel{};
+  }();
+  auto r = render::AnatomyRenderer::create(model, w, h);
+  if (!r) {
+    state.SkipWithError(r.error().message.c_str());
+    return;
+  }
+  track::Pose pose = model.bind_pose;
+  pose.p_root = Eigen::Vector3d(0.0, -0.2, 2.5);  // SpineBase 2.5 m in front of the sensor
+  // Arms forward 40° and a knee bent, so skinning does real work.
+  for (auto [j, angle] : {std::pair{core::JointId::ShoulderRight, 0.7}, std::pair{core::JointId::KneeLeft, -0.6}}) {
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitX()));
+    pose.q_local[core::index(j)] = q * pose.q_local[core::index(j)];
+  }
+  for (core::JointId j : core::topological_order()) {
+    const auto par = core::parent(j);
+    if (par) pose.q_world[core::index(j)] = pose.q_world[core::index(*par)] * pose.q_local[core::index(j)];
+  }
+  render::RenderSettings settings;
+  settings.camera = render::scale_camera(core::kinect_v2_color(), w, h);
+  settings.draw_layers = layers;
+  render::ImageRGBA8 overlay;
+  render::ImageRGB8 frame, out;
+  frame.resize(w, h);
+  std::fill(frame.rgb.begin(), frame.rgb.end(), std::uint8_t{90});
+  double pose_ms = 0, draw_ms = 0, read_ms = 0, comp_ms = 0;
+  auto one = [&] {
+    auto t0 = std::chrono::steady_clock::now();
+    r->set_pose(anatomy::skinning_transforms(model, pose));
+    pose_ms += ms_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    (void)r->render(settings);
+    r->finish();
+    draw_ms += ms_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    (void)r->read_combined(overlay);
+    read_ms += ms_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    (void)render::composite_over(frame, overlay, 0.85f, out);
+    comp_ms += ms_since(t0);
+  };
+  for (int i = 0; i < 3; ++i) one();
+  pose_ms = draw_ms = read_ms = comp_ms = 0;
+  for (auto _ : state) one();
+  const double n = double(state.iterations());
+  state.counters["vertices"] = double(model.vertex_count());
+  state.counters["triangles"] = double(model.triangle_count());
+  state.counters["pose_ms"] = pose_ms / n;
+  state.counters["skin_draw_ms"] = draw_ms / n;
+  state.counters["readback_ms"] = read_ms / n;
+  state.counters["composite_ms"] = comp_ms / n;
+  state.counters["frame_ms"] = (pose_ms + draw_ms + read_ms + comp_ms) / n;
+}
+
+BENCHMARK(BM_GeneratedModelFrame)->Args({1920, 1080, 0})->Args({1920, 1080, 1})->Args({960, 540, 0})
+    ->Args({960, 540, 1})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+
 BENCHMARK(BM_RenderFullFrame)->Args({1920, 1080, 1, 1})->Args({960, 540, 1, 1})->Args({1920, 1080, 0, 1})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_RenderSkinDraw)->Args({192, 108, 1, 0})->Args({1920, 1080, 1, 0})->Args({1920, 1080, 0, 0})->Args({960, 540, 1, 0})

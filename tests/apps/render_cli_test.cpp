@@ -114,6 +114,29 @@ TEST(RenderCli, CorruptModelFileFails) {
   EXPECT_FALSE(fs::exists(dir / "o.mp4"));
 }
 
+TEST(ModelCli, GenerateInfoAndBadArguments) {
+  const fs::path dir = scratch_dir("model_cli");
+  const fs::path glb = dir / "f162.glb";
+  CommandResult r = run("model generate --sex f --stature 1.62 --detail light --out " + glb.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(glb));
+  EXPECT_TRUE(starts_with_bytes(glb, 0, "glTF"));
+  r = run("model info " + glb.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("right femur"), std::string::npos) << r.output;
+  for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
+           {"model generate --stature 3 --out " + (dir / "x.glb").string(), "stature_m = 3"},
+           {"model generate --sex x --out " + (dir / "x.glb").string(), "--sex 'x'"},
+           {"model generate --detail ultra --out " + (dir / "x.glb").string(), "ultra"},
+           {"model info " + (dir / "nothing.glb").string(), "nothing.glb"},
+       }) {
+    r = run(args);
+    EXPECT_NE(r.exit_code, 0) << args;
+    EXPECT_NE(r.output.find(message), std::string::npos) << args << "\n" << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "x.glb"));
+}
+
 TEST(ViewCli, NoDisplayIsAClearError) {
   // Without $DISPLAY the window cannot open: one line, exit 1, no crash.
   const CommandResult r = run("view generic --detail light --screenshot /tmp/x.png < /dev/null");
