@@ -760,8 +760,10 @@ void add_arm_bones(const Skeleton& s, Side side) {
 }
 
 /// A phalanx or metapodial: tapered shaft from base to head with a slightly flattened
-/// section (palmar/plantar side flat) and knobbed ends.
-Shape small_long_bone(const Vec3& a, const Vec3& b, double r_base, double r_head, const Vec3& flat_dir) {
+/// section (palmar/plantar side flat) and knobbed ends. `section` scales (width, length, depth)
+/// about the middle.
+Shape small_long_bone(const Vec3& a, const Vec3& b, double r_base, double r_head, const Vec3& flat_dir,
+                      const Vec3& section = Vec3(1, 1, 1)) {
   const Vec3 along = (b - a).normalized();
   const Mat3 R = basis(along, flat_dir);
   const Vec3 mid = 0.5 * (a + b);
@@ -769,8 +771,22 @@ Shape small_long_bone(const Vec3& a, const Vec3& b, double r_base, double r_head
   Shape sh = unite({round_cone(a, mid, r_base * 0.95, r_shaft), round_cone(mid, b, r_shaft, r_head * 0.9),
                     sphere(b - along * (0.6 * r_head), r_head)},
                    0.35 * r_shaft);
-  return scaled(sh, mid, Vec3(1, 1, 0.8), R);
+  return scaled(sh, mid, Vec3(section.x(), section.y(), 0.8 * section.z()), R);
 }
+
+/// Section scales (width, length, depth) per kind of small long bone, from the comparison with
+/// BodyParts3D (docs/anatomy_comparison.md): the first version's phalanges were 25–45 % too
+/// narrow and thin (mean over each kind, both sides), its distal phalanges 8–15 % too long with
+/// the tuft, its metacarpals 8 % short.
+namespace section {
+const Vec3 kFingerShaft(1.70, 0.97, 1.50);   // proximal and middle phalanges of the fingers
+const Vec3 kFingerDistal(1.55, 0.88, 1.0);
+const Vec3 kMetacarpal(1.62, 1.04, 1.80);
+const Vec3 kToeProximal(1.33, 0.98, 1.40);
+const Vec3 kToeMiddle(1.50, 0.92, 1.38);
+const Vec3 kToeDistal(1.62, 0.94, 1.25);
+const Vec3 kMetatarsal(1.45, 1.0, 1.55);
+}  // namespace section
 
 /// Hand on `side` in the anatomical position (palm forward, −z): eight carpals in two rows,
 /// five metacarpals and fourteen phalanges fanned in the palm plane, the thumb ray aimed at the
@@ -830,7 +846,8 @@ void add_hand(const Skeleton& s, Side side) {
     for (int k = 0; k < 4; ++k) {
       const Vec3 q = p + dir * (len[k] * HL * fit);
       const double scale_r = i == 3 ? 0.85 : 1.0;
-      Shape bone = small_long_bone(p, q, m(rad[k][0] * scale_r), m(rad[k][1] * scale_r), back);
+      Shape bone = small_long_bone(p, q, m(rad[k][0] * scale_r), m(rad[k][1] * scale_r), back,
+                                   k == 0 ? section::kMetacarpal : (k == 3 ? section::kFingerDistal : section::kFingerShaft));
       if (k == 3) bone = unite(bone, sphere(q - dir * m(2), m(3.3 * scale_r)), m(1));  // tuft
       if (k == 0) {
         s.add(sided_name(side, std::string(kMcOrdinal[i + 1]) + " metacarpal bone"), side, wrist_j, bone, kVoxelSmall);
@@ -850,7 +867,8 @@ void add_hand(const Skeleton& s, Side side) {
   const double trad[3][2] = {{6.5, 6.0}, {6.0, 5.0}, {4.8, 3.6}};
   for (int k = 0; k < 3; ++k) {
     const Vec3 q = p + tdir * (tlen[k] * HL * tfit);
-    Shape bone = small_long_bone(p, q, m(trad[k][0]), m(trad[k][1]), (back + f.lat).normalized());
+    Shape bone = small_long_bone(p, q, m(trad[k][0]), m(trad[k][1]), (back + f.lat).normalized(),
+                                 k == 0 ? section::kMetacarpal : (k == 2 ? section::kFingerDistal : section::kFingerShaft));
     if (k == 0) {
       s.add(sided_name(side, "first metacarpal bone"), side, wrist_j, bone, kVoxelSmall);
     } else {
@@ -1052,7 +1070,7 @@ void add_foot(const Skeleton& s, Side side) {
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
     const Vec3 b0 = P(r.bx, r.by, r.bf), h0 = P(r.hx, r.hy, r.hf);
-    Shape mt = small_long_bone(b0, h0, m(r.rb), m(r.rh), -kUp);
+    Shape mt = small_long_bone(b0, h0, m(r.rb), m(r.rh), -kUp, section::kMetatarsal);
     if (i == 4) mt = unite(mt, sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
     s.add(sided_name(side, std::string(kOrd[i]) + " metatarsal bone"), side, ankle_j, mt, kVoxelSmall);
     // Toes run forward and slightly down to the floor.
@@ -1066,7 +1084,8 @@ void add_foot(const Skeleton& s, Side side) {
       if (lens[k] <= 0) continue;  // the big toe has no middle phalanx
       const Vec3 q = p + dir * m(lens[k]);
       std::string toe = sided_name(side, r.toe);
-      s.add(std::string(kinds[k]) + " phalanx of " + toe, side, ankle_j, small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp),
+      s.add(std::string(kinds[k]) + " phalanx of " + toe, side, ankle_j, small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp,
+                            k == 0 ? section::kToeProximal : (k == 1 ? section::kToeMiddle : section::kToeDistal)),
             kVoxelPhalanx);
       p = q + dir * m(2);
     }
