@@ -586,7 +586,7 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
     mid.y() = std::min(e.y(), m_end.y()) - rise * 0.5;
     mid.z() -= s.mm(6);  // bowed forward
     path[n - 1] = {e, mid, m_end};
-    const double r = s.mm(n <= 7 ? 5.5 : 4.5);
+    const double r = 1.2 * s.mm(n <= 7 ? 5.5 : 4.5);  // 1.2: BodyParts3D's were 15–18 % wider and thicker
     const std::string name = sided_name(side, std::string(kOrdinal[n - 1]) + " costal cartilage");
     s.add(name, side, JointId::SpineMid, curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5), kVoxelRib);
   }
