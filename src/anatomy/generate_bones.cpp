@@ -628,7 +628,9 @@ void add_clavicle(const Skeleton& s, Side side) {
                                  ac - Vec3(sx * s.mm(4), 0, -s.mm(2))};
   Shape c = curved_tube(pts, {s.mm(9), s.mm(6.5), s.mm(6), s.mm(7)}, 5);
   const Vec3 lateral = pts[2] + 0.5 * (pts[3] - pts[2]);
-  s.add(sided_name(side, "clavicle"), side, JointId::SpineShoulder, scaled(c, lateral, Vec3(1, 0.85, 1)), kVoxelSmall);
+  // Thickness ×1.4 (was 0.85): BodyParts3D's clavicle was 40 % thicker than the first version
+  // (docs/anatomy_comparison.md); scaling its front–back depth too made it 15 % longer.
+  s.add(sided_name(side, "clavicle"), side, JointId::SpineShoulder, scaled(c, lateral, Vec3(1, 1.4, 1)), kVoxelSmall);
 }
 
 /// Scapula: triangular blade on the back of ribs 2–7 (medial border ~7 cm from the midline,
@@ -1012,7 +1014,10 @@ void add_leg_bones(const Skeleton& s, Side side) {
     p.push_back(tube({head, 0.5 * (head + mall) + Vec3(sx * s.mm(2), 0, s.mm(2)), mall + Vec3(0, s.mm(30), 0)},
                      {s.mm(7.5), s.mm(6.5), s.mm(7)}));
     p.push_back(ellipsoid(mall, Vec3(s.mm(8), s.mm(16), s.mm(10))));
-    s.add(sided_name(side, "fibula"), side, knee_j, unite(p, s.mm(4)), kVoxelLong);
+    // Cross-section ×1.3 about the shaft's middle: the first version was 23–27 % too slender
+    // on both minor extents against BodyParts3D.
+    s.add(sided_name(side, "fibula"), side, knee_j, scaled(unite(p, s.mm(4)), 0.5 * (head + mall), Vec3(1.3, 1, 1.3)),
+          kVoxelLong);
   }
 }
 
