@@ -20,13 +20,13 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
-#include "anatomirror/io/readers.hpp"
 #include "anatomirror/render/anatomy_renderer.hpp"
 #include "anatomirror/render/composite.hpp"
 #include "anatomirror/render/gl_context.hpp"
-#include "anatomirror/synth/scripted_motion.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
+#include "progress.hpp"
+#include "tracked_take.hpp"
 
 namespace anatomirror::apps {
 namespace {
@@ -51,14 +51,6 @@ struct RenderArgs {
   bool quiet = false;
 };
 
-void progress(const char* what, std::size_t i, std::size_t n, bool show) {
-  if (!show) return;
-  const int width = 30;
-  const int filled = n ? static_cast<int>(width * (i + 1) / n) : width;
-  std::fprintf(stderr, "\r%s [%.*s%*s] %zu/%zu frames", what, filled, "==============================",
-               width - filled, "", i + 1, n);
-  if (i + 1 == n) std::fprintf(stderr, "\n");
-}
 
 /// A neutral studio background: a dark vertical gradient, RGB.
 void neutral_background(render::ImageRGB8& img, int w, int h) {
@@ -105,29 +97,15 @@ int run_render(const RenderArgs& a) {
   }
 
   // ---- input and tracking (paper §3) ----
-  Result<core::BodyStream> loaded = a.input == "builtin" ? synth::scripted_motion() : io::read_any(a.input);
-  if (!loaded) return fail(loaded.error().message);
-  core::BodyStream input = std::move(*loaded);
-  if (a.max_frames > 0 && input.frames.size() > static_cast<std::size_t>(a.max_frames)) {
-    input.frames.resize(static_cast<std::size_t>(a.max_frames));
-  }
-  if (input.frames.empty()) return fail(input.source + ": no frames");
   track::TrackerOptions options;
   auto kind = track::filter_from_name(a.filter);
   if (!kind) return fail(kind.error().message);
   options.filter.kind = *kind;
-  track::Tracker tracker(options);
-  if (auto s = tracker.prepare(input); !s) return fail(s.error().message);
+  auto take = track_take(a.input, options, a.max_frames, a.quiet);
+  if (!take) return fail(take.error().message);
+  const core::BodyStream& input = take->input;
+  const std::vector<track::TrackedFrame>& tracked = take->frames;
   const bool show = !a.quiet && (isatty(STDERR_FILENO) || input.frames.size() > 300);
-  std::vector<track::TrackedFrame> tracked;
-  tracked.reserve(input.frames.size());
-  for (std::size_t i = 0; i < input.frames.size(); ++i) {
-    tracked.push_back(tracker.update(input.frames[i]));
-    if (i % 50 == 0 || i + 1 == input.frames.size()) progress("tracking ", i, input.frames.size(), show);
-  }
-  const auto main_id = tracker.main_body();
-  if (!main_id) return fail(input.source + ": no body could be tracked");
-  const track::SkeletonModel& skeleton = tracker.bodies().at(*main_id).model();
 
   // ---- the anatomy: a given model, or the generic one fitted to the tracked bone lengths ----
   if (a.model_path.empty()) {
@@ -137,7 +115,7 @@ int run_render(const RenderArgs& a) {
     go.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
     go.systems = *systems;
     go.systems[static_cast<int>(anatomy::System::Skin)] = true;  // cheap, and toggled at render time
-    auto m = anatomy::generate_anatomy(body, go, skeleton);
+    auto m = anatomy::generate_anatomy(body, go, take->skeleton);
     if (!m) return fail("generating the anatomy: " + m.error().message);
     model = std::move(*m);
   }
@@ -182,10 +160,7 @@ int run_render(const RenderArgs& a) {
   int body_frames = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < n; ++i) {
-    const track::TrackedBody* tb = nullptr;
-    for (const auto& b : tracked[i].bodies) {
-      if (b.body.id == *main_id) tb = &b;
-    }
+    const track::TrackedBody* tb = take->main_body(i);
     if (tb) {
       ++body_frames;
       renderer->set_pose(anatomy::skinning_transforms(model, tb->pose));

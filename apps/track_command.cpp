@@ -17,6 +17,7 @@
 #include "anatomirror/synth/scripted_motion.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
+#include "progress.hpp"
 
 namespace anatomirror::apps {
 namespace {
@@ -93,14 +94,6 @@ json truth_json(const metrics::TruthComparison& c) {
 
 json vec3(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-void progress(std::size_t i, std::size_t n, bool show) {
-  if (!show) return;
-  const int width = 30;
-  const int filled = n ? static_cast<int>(width * (i + 1) / n) : width;
-  std::fprintf(stderr, "\rtracking [%.*s%*s] %zu/%zu frames", filled, "==============================",
-               width - filled, "", i + 1, n);
-  if (i + 1 == n) std::fprintf(stderr, "\n");
-}
 
 int run_track(const TrackArgs& a) {
   auto fail = [](const std::string& msg) {
@@ -172,7 +165,7 @@ int run_track(const TrackArgs& a) {
     for (const auto& b : tf.bodies) f.bodies.push_back(b.body);
     body_frames += static_cast<int>(f.bodies.size());
     output.frames.push_back(std::move(f));
-    if (i % 50 == 0 || i + 1 == input.frames.size()) progress(i, input.frames.size(), show);
+    if (i % 50 == 0 || i + 1 == input.frames.size()) progress("tracking", i, input.frames.size(), show);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto main_id = tracker.main_body();

@@ -22,12 +22,11 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
-#include "anatomirror/io/readers.hpp"
 #include "anatomirror/render/anatomy_renderer.hpp"
 #include "anatomirror/render/gl_context.hpp"
-#include "anatomirror/synth/scripted_motion.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
+#include "tracked_take.hpp"
 
 namespace anatomirror::apps {
 namespace {
@@ -75,8 +74,8 @@ int run_view(const ViewArgs& a) {
 
   // What to show: a model file, the generic model, or a recording (tracked + fitted model).
   anatomy::AnatomyModel model;
-  std::vector<track::TrackedFrame> tracked;
-  std::optional<std::uint64_t> main_id;
+  TrackedTake take;  // empty for a model
+  const std::vector<track::TrackedFrame>& tracked = take.frames;
   double fps = 30;
   const std::string ext = fs::path(a.input).extension().string();
   anatomy::BodyParameters body;
@@ -92,16 +91,11 @@ int run_view(const ViewArgs& a) {
     if (!m) return fail(m.error().message);
     model = std::move(*m);
   } else {
-    auto loaded = a.input == "builtin" ? synth::scripted_motion() : io::read_any(a.input);
-    if (!loaded) return fail(loaded.error().message);
-    if (loaded->frames.empty()) return fail(loaded->source + ": no frames");
-    fps = loaded->nominal_fps > 0 ? loaded->nominal_fps : 30.0;
-    track::Tracker tracker{track::TrackerOptions{}};
-    if (auto s = tracker.prepare(*loaded); !s) return fail(s.error().message);
-    for (const auto& f : loaded->frames) tracked.push_back(tracker.update(f));
-    main_id = tracker.main_body();
-    if (!main_id) return fail(loaded->source + ": no body could be tracked");
-    auto m = anatomy::generate_anatomy(body, go, tracker.bodies().at(*main_id).model());
+    auto tracked = track_take(a.input, track::TrackerOptions{});
+    if (!tracked) return fail(tracked.error().message);
+    take = std::move(*tracked);
+    fps = take.input.nominal_fps > 0 ? take.input.nominal_fps : 30.0;
+    auto m = anatomy::generate_anatomy(body, go, take.skeleton);
     if (!m) return fail(m.error().message);
     model = std::move(*m);
   }
@@ -147,9 +141,7 @@ int run_view(const ViewArgs& a) {
     if (!tracked.empty()) {
       if (playing) frame_clock += dt;
       frame_index = static_cast<int>(frame_clock * fps) % static_cast<int>(tracked.size());
-      for (const auto& b : tracked[frame_index].bodies) {
-        if (b.body.id == *main_id) tb = &b;
-      }
+      tb = take.main_body(static_cast<std::size_t>(frame_index));
     }
     renderer->set_pose(anatomy::skinning_transforms(model, tb ? tb->pose : bind));
 

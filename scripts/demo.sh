@@ -17,4 +17,4 @@ echo "  $out/tracked.json        tracked skeleton, 25 joints per frame (docs/for
 echo "  $out/report.json         raw vs filtered quality, error against the ground truth"
 echo "  $out/overlay.mp4         the anatomy skinned to the tracked motion (bones, muscles, organs)"
 echo "  $out/overlay_sheet.png   six frames of it"
-echo "  $out/generic.glb         the generic anatomy, glTF 2.0 with skin (opens in Blender)"
+echo "  $out/generic.glb         the generic anatomy, glTF 2.0 with skin (for Blender and other glTF viewers)"

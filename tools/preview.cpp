@@ -42,7 +42,6 @@ cv::Mat plate(const anatomy::AnatomyModel& m, int view, double x0, double x1, do
   const int width = static_cast<int>(std::ceil((x1 - x0) * scale));
   cv::Mat img(height, width, CV_8UC3, cv::Scalar(40, 40, 40));
   std::vector<float> zbuf(static_cast<std::size_t>(width) * height, std::numeric_limits<float>::infinity());
-  const Eigen::Vector3f light = Eigen::Vector3f(-0.3f, 0.5f, -1.0f).normalized();
   auto to_view = [&](const Eigen::Vector3f& p) -> Eigen::Vector3f {  // (u, v, depth), depth: smaller is nearer
     float a, d;
     if (view == 0) { a = -p.x(); d = p.z(); }
@@ -55,8 +54,7 @@ cv::Mat plate(const anatomy::AnatomyModel& m, int view, double x0, double x1, do
     if (view == 1) return {-n.z(), n.y(), n.x()};
     return {n.x(), n.y(), n.z()};
   };
-  const Eigen::Vector3f L(0.3f, 0.5f, 1.0f);
-  (void)light;
+  const Eigen::Vector3f L = Eigen::Vector3f(0.3f, 0.5f, 1.0f).normalized();  // light, view axes
   for (std::size_t si = 0; si < m.structures.size(); ++si) {
     const auto& s = m.structures[si];
     const cv::Vec3f base = colour_of(s, si);
@@ -66,7 +64,7 @@ cv::Mat plate(const anatomy::AnatomyModel& m, int view, double x0, double x1, do
       const Eigen::Vector3f n = view_normal((s.mesh.positions[t[1]] - s.mesh.positions[t[0]])
                                                 .cross(s.mesh.positions[t[2]] - s.mesh.positions[t[0]])
                                                 .normalized());
-      const float shade = 0.25f + 0.75f * std::max(0.0f, n.dot(L.normalized()));
+      const float shade = 0.25f + 0.75f * std::max(0.0f, n.dot(L));
       const int minx = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
       const int maxx = std::min(width - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
       const int miny = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));

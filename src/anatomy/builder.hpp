@@ -76,6 +76,7 @@ class Builder {
 
   std::vector<Structure>& structures() { return structures_; }
   bool wants(System s) const { return options_.systems[static_cast<int>(s)]; }
+  Detail detail() const { return options_.detail; }
 
  private:
   BodyParameters body_;

@@ -212,23 +212,11 @@ inline Structure mirrored_left(const Structure& right, const std::string& left_n
 inline bool add_simplified(Builder& b, const std::string& name, System system, Side side, core::JointId segment,
                            const Shape& shape, double h, std::size_t max_vertices, const std::string& fma_id = "",
                            std::optional<Region> region = std::nullopt) {
-  if (!b.wants(system) || !shape) return false;
-  Structure s;
-  s.name = name;
-  s.fma_id = fma_id;
-  s.system = system;
-  s.side = side;
-  s.segment = segment;
-  s.region = region.value_or(region_of(segment));
-  s.rigid = false;
-  // Builder::voxel's rule (clamp, Light doubles), from a thickness of six voxels.
-  const double voxel = b.voxel(6.0 * h);
-  s.mesh = mesh_shape(shape, voxel, 1);
-  if (s.mesh.triangles.empty()) return false;
-  // Light detail (Builder::voxel doubled) keeps a quarter, as GenerateOptions promises.
-  const bool light = b.voxel(0.012) > 0.003;
-  decimate(s.mesh, light ? max_vertices / 4 : max_vertices, shape, voxel);
-  b.structures().push_back(std::move(s));
+  // Builder::add meshes at Builder::voxel(thickness), a sixth of it: six voxels of h.
+  if (!b.add(name, system, side, segment, shape, 6.0 * h, /*rigid=*/false, fma_id, region)) return false;
+  // Light detail keeps a quarter, as GenerateOptions promises.
+  const std::size_t budget = b.detail() == Detail::Light ? max_vertices / 4 : max_vertices;
+  decimate(b.structures().back().mesh, budget, shape, b.voxel(6.0 * h));
   return true;
 }
 

@@ -74,17 +74,31 @@ TEST(Generate, MetadataIsConsistent) {
   for (const auto& s : light_male().structures) {
     const std::string padded = " " + s.name + " ";
     const bool right = padded.find(" right ") != std::string::npos, left = padded.find(" left ") != std::string::npos;
-    if (right) EXPECT_EQ(s.side, Side::Right) << s.name;
-    if (left) EXPECT_EQ(s.side, Side::Left) << s.name;
-    if (!right && !left) EXPECT_EQ(s.side, Side::None) << s.name;
+    if (right) {
+      EXPECT_EQ(s.side, Side::Right) << s.name;
+    }
+    if (left) {
+      EXPECT_EQ(s.side, Side::Left) << s.name;
+    }
+    if (!right && !left) {
+      EXPECT_EQ(s.side, Side::None) << s.name;
+    }
     // A structure's region is its side's (or the head and torso).
-    if (s.side == Side::Right) EXPECT_TRUE(s.region == Region::RightArm || s.region == Region::RightLeg || s.region == Region::HeadTorso) << s.name;
-    if (s.side == Side::Left) EXPECT_TRUE(s.region == Region::LeftArm || s.region == Region::LeftLeg || s.region == Region::HeadTorso) << s.name;
+    if (s.side == Side::Right) {
+      EXPECT_TRUE(s.region == Region::RightArm || s.region == Region::RightLeg || s.region == Region::HeadTorso) << s.name;
+    }
+    if (s.side == Side::Left) {
+      EXPECT_TRUE(s.region == Region::LeftArm || s.region == Region::LeftLeg || s.region == Region::HeadTorso) << s.name;
+    }
     EXPECT_EQ(s.rigid, s.system == System::Bone) << s.name;
     // Paired structures lie on their side of the mid-sagittal plane (x > 0 is the right).
     const Eigen::Vector3f c = s.mesh.bounds().center();
-    if (s.side == Side::Right) EXPECT_GT(c.x(), 0.0f) << s.name;
-    if (s.side == Side::Left) EXPECT_LT(c.x(), 0.0f) << s.name;
+    if (s.side == Side::Right) {
+      EXPECT_GT(c.x(), 0.0f) << s.name;
+    }
+    if (s.side == Side::Left) {
+      EXPECT_LT(c.x(), 0.0f) << s.name;
+    }
   }
 }
 
@@ -213,7 +227,9 @@ TEST(Rig, TheSideOfTheTrunkDoesNotFollowTheArm) {
     for (int k = 0; k < kMaxInfluences; ++k) {
       const Region r = region_of(core::joint_at(skin->weights[v].joint[k]));
       const bool arm = r == Region::RightArm || r == Region::LeftArm;
-      if (arm) EXPECT_LT(skin->weights[v].weight[k], 0.02f) << "vertex " << v << " at " << p.transpose();
+      if (arm) {
+        EXPECT_LT(skin->weights[v].weight[k], 0.02f) << "vertex " << v << " at " << p.transpose();
+      }
     }
   }
   EXPECT_GT(checked, 5);

@@ -8,8 +8,8 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
 
+#include "support/cli.hpp"
 #include "support/data.hpp"
 
 namespace anatomirror::test {
@@ -17,23 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-CommandResult run(const std::string& args) {
-  const std::string cmd = std::string(ANATOMIRROR_BINARY) + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128;
-  return r;
-}
 
 bool starts_with_bytes(const fs::path& p, std::size_t offset, const std::string& magic) {
   std::ifstream in(p, std::ios::binary);
@@ -149,17 +132,11 @@ TEST(ViewCli, NoDisplayIsAClearError) {
 TEST(ViewCli, ScreenshotUnderXvfb) {
   if (std::system("command -v xvfb-run > /dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed";
   const fs::path dir = scratch_dir("view_shot");
-  const std::string cmd = "xvfb-run -a -s '-screen 0 1280x800x24' " + std::string(ANATOMIRROR_BINARY) +
-                          " view builtin --detail light --width 640 --height 400 --frames 3 --screenshot " +
-                          (dir / "view.png").string() + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string output;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
-  const int status = pclose(p);
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
+  const CommandResult r = run_shell("xvfb-run -a -s '-screen 0 1280x800x24' " + std::string(ANATOMIRROR_BINARY) +
+                                    " view builtin --detail light --width 640 --height 400 --frames 3 --screenshot " +
+                                    (dir / "view.png").string());
+  const std::string& output = r.output;
+  ASSERT_EQ(r.exit_code, 0) << output;
   ASSERT_TRUE(fs::exists(dir / "view.png")) << output;
   EXPECT_TRUE(starts_with_bytes(dir / "view.png", 1, "PNG"));
 }

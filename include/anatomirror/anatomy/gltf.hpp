@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// glTF 2.0 export and import of a rigged AnatomyModel (Khronos glTF 2.0 specification, §3.7
-/// skins), so the anatomy opens in Blender and comes back unchanged.
+/// skins), so the anatomy can be opened in glTF viewers such as Blender and comes back unchanged.
 ///
 /// Layout written: a root node "A_to_gltf" (a half turn about +y: frame A faces −z, glTF wants
 /// the asset facing +z; both have +y up and metres) holding

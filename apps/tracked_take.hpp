@@ -1,0 +1,60 @@
+#pragma once
+// The first step `render` and `view` share: read a recording (or the built-in motion), track
+// every frame (paper §3, offline: skeleton estimated from the whole take first) and name the
+// main body.
+#include <cstdint>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "anatomirror/core/result.hpp"
+#include "anatomirror/io/readers.hpp"
+#include "anatomirror/synth/scripted_motion.hpp"
+#include "anatomirror/track/tracker.hpp"
+#include "progress.hpp"
+
+namespace anatomirror::apps {
+
+struct TrackedTake {
+  core::BodyStream input;
+  std::vector<track::TrackedFrame> frames;  ///< one per input frame
+  std::uint64_t main_id = 0;
+  track::SkeletonModel skeleton;  ///< the main body's
+  /// The main body in frame i, or nullptr where it was not tracked.
+  const track::TrackedBody* main_body(std::size_t i) const {
+    for (const auto& b : frames[i].bodies) {
+      if (b.body.id == main_id) return &b;
+    }
+    return nullptr;
+  }
+};
+
+/// `input`: a file or folder for io::read_any, or "builtin". At most `max_frames` frames (0: all).
+/// A progress bar unless `quiet` (and only on a terminal or for long takes).
+inline Result<TrackedTake> track_take(const std::string& input, const track::TrackerOptions& options,
+                                      int max_frames = 0, bool quiet = true) {
+  Result<core::BodyStream> loaded = input == "builtin" ? synth::scripted_motion() : io::read_any(input);
+  if (!loaded) return loaded.error();
+  TrackedTake t;
+  t.input = std::move(*loaded);
+  if (max_frames > 0 && t.input.frames.size() > static_cast<std::size_t>(max_frames)) {
+    t.input.frames.resize(static_cast<std::size_t>(max_frames));
+  }
+  if (t.input.frames.empty()) return make_error(t.input.source, ": no frames");
+  track::Tracker tracker(options);
+  if (auto s = tracker.prepare(t.input); !s) return s.error();
+  const std::size_t n = t.input.frames.size();
+  const bool show = !quiet && (isatty(STDERR_FILENO) || n > 300);
+  t.frames.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    t.frames.push_back(tracker.update(t.input.frames[i]));
+    if (i % 50 == 0 || i + 1 == n) progress("tracking ", i, n, show);
+  }
+  const auto main_id = tracker.main_body();
+  if (!main_id) return make_error(t.input.source, ": no body could be tracked");
+  t.main_id = *main_id;
+  t.skeleton = tracker.bodies().at(*main_id).model();
+  return t;
+}
+
+}  // namespace anatomirror::apps
