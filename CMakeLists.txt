@@ -38,9 +38,10 @@ include(cmake/dependencies.cmake)
 
 # The library, one target per module, following the data (see docs/architecture.md).
 anatomirror_module(core    PUBLIC Eigen3::Eigen)
-anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohmann_json)
-anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io)
+anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohmann_json
+                   opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio)
 anatomirror_module(track   PUBLIC anatomirror_core)
+anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io anatomirror_track)
 anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track)
 anatomirror_module(anatomy PUBLIC anatomirror_core anatomirror_track anatomirror_synth
                    PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
@@ -55,10 +56,15 @@ add_custom_command(OUTPUT "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp"
   DEPENDS ${anatomirror_shaders} "${CMAKE_SOURCE_DIR}/shaders/embed.cmake"
   COMMENT "Embedding shaders" VERBATIM)
 target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp")
+# The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
+anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
+                   anatomirror_track anatomirror_metrics
+                   PRIVATE nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs)
 
 add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp
-               apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp)
-target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track
+               apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp apps/synth_command.cpp
+               apps/inspect_command.cpp)
+target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track anatomirror_kinect
                       anatomirror_metrics anatomirror_anatomy anatomirror_render CLI11::CLI11
                       nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs
                       opencv::videoio glfw OpenGL::OpenGL PkgConfig::IMGUI)

@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   anatomirror::apps::register_model(app, &exit_code);
   anatomirror::apps::register_render(app, &exit_code);
   anatomirror::apps::register_view(app, &exit_code);
+  anatomirror::apps::register_synth(app, &exit_code);
+  anatomirror::apps::register_inspect(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -19,5 +19,9 @@ void register_render(CLI::App& app, int* exit_code);
 
 /// `anatomirror view INPUT|MODEL`: the live window (GLFW + Dear ImGui)
 void register_view(CLI::App& app, int* exit_code);
+/// `anatomirror synth --out DIR …`: the virtual Kinect (apps/synth_command.cpp)
+void register_synth(CLI::App& app, int* exit_code);
+/// `anatomirror inspect INPUT --frame N --out frame.png` (apps/inspect_command.cpp)
+void register_inspect(CLI::App& app, int* exit_code);
 
 }  // namespace anatomirror::apps

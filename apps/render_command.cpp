@@ -47,6 +47,7 @@ struct RenderArgs {
   double scale = 1.0;
   bool no_mirror = false;
   bool no_skeleton = false;
+  bool skeleton = false;
   int max_frames = 0;
   bool quiet = false;
 };
@@ -123,7 +124,10 @@ int run_render(const RenderArgs& a) {
   // ---- GPU ----
   auto context = render::GlContext::create_headless();
   if (!context) return fail(context.error().message);
-  const core::CameraModel colour_camera = core::kinect_v2_color();
+  io::FrameSource& source = *take->source;
+  const bool has_colour = source.info().has_colour;
+  // The recording's own colour camera (the virtual Kinect's has its baseline explicit).
+  const core::CameraModel colour_camera = has_colour ? source.info().colour_camera : core::kinect_v2_color();
   const int width = std::max(16, static_cast<int>(std::lround(colour_camera.width * a.scale)) / 2 * 2);
   const int height = std::max(16, static_cast<int>(std::lround(colour_camera.height * a.scale)) / 2 * 2);
   auto renderer = render::AnatomyRenderer::create(model, width, height);
@@ -137,9 +141,13 @@ int run_render(const RenderArgs& a) {
   // runs here only the combined image is needed, which saves one geometry pass per frame.
   settings.draw_layers = false;
   if (auto s = settings.validate(); !s) return fail(s.error().message);
-  // Recordings carry no colour frames yet (the virtual Kinect adds them): a neutral background
-  // with the tracked skeleton, unless told otherwise.
-  const bool draw_skeleton = !a.no_skeleton;
+  // Without colour frames: a neutral background with the tracked skeleton (unless told
+  // otherwise); over colour frames the anatomy alone, as the mirror shows it (--skeleton adds it).
+  const bool draw_skeleton = has_colour ? a.skeleton : !a.no_skeleton;
+  if (has_colour) {
+    if (auto s = source.rewind(); !s) return fail(s.error().message);
+  }
+  core::SensorFrame sensor_frame;
 
   // ---- output, written under a temporary name and renamed when complete ----
   const fs::path tmp_video = out_path.parent_path() / (out_path.stem().string() + ".part.mp4");
@@ -161,6 +169,24 @@ int run_render(const RenderArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < n; ++i) {
     const track::TrackedBody* tb = take->main_body(i);
+    if (has_colour) {
+      auto got = source.next(sensor_frame);
+      if (!got) return fail(got.error().message);
+      if (!*got) return fail(source.info().source + ": ended after " + std::to_string(i) + " colour frames");
+      if (auto s = (*context)->make_current(); !s) return fail(s.error().message);  // the source may render too
+      if (sensor_frame.colour.empty()) {
+        neutral_background(background, width, height);
+      } else if (sensor_frame.colour.width == width && sensor_frame.colour.height == height) {
+        background.resize(width, height);
+        std::swap(background.rgb, sensor_frame.colour.rgb);
+      } else {
+        background.resize(width, height);
+        const cv::Mat src(sensor_frame.colour.height, sensor_frame.colour.width, CV_8UC3, sensor_frame.colour.rgb.data());
+        cv::Mat dst(height, width, CV_8UC3, background.rgb.data());
+        cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
+      }
+      if (a.no_mirror) render::flip_horizontal(background);
+    }
     if (tb) {
       ++body_frames;
       renderer->set_pose(anatomy::skinning_transforms(model, tb->pose));
@@ -247,7 +273,8 @@ void register_render(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<RenderArgs>();
   CLI::App* cmd = app.add_subcommand(
       "render", "Track a recording and render the anatomy over it: overlay video (MP4) and a contact sheet (PNG)");
-  cmd->add_option("input", args->input, "recording folder, NTU .skeleton, .bvh, Azure Kinect .csv, or 'builtin'")
+  cmd->add_option("input", args->input, "recording folder, NTU .skeleton, .bvh, Azure Kinect .csv, 'builtin[:seed=N;...]' (the "
+                                    "virtual Kinect) or 'scripted'")
       ->required();
   cmd->add_option("--out", args->out, "output video (.mp4)")->capture_default_str();
   cmd->add_option("--sheet", args->sheet, "contact sheet PNG (default: <out>_sheet.png)");
@@ -263,7 +290,8 @@ void register_render(CLI::App& app, int* exit_code) {
   cmd->add_option("--scale", args->scale, "output size relative to the 1920x1080 colour camera, in [0.1, 1]")
       ->capture_default_str();
   cmd->add_flag("--no-mirror", args->no_mirror, "show the true camera view instead of the mirror view");
-  cmd->add_flag("--no-skeleton", args->no_skeleton, "do not draw the tracked skeleton");
+  cmd->add_flag("--no-skeleton", args->no_skeleton, "do not draw the tracked skeleton (input without colour)");
+  cmd->add_flag("--skeleton", args->skeleton, "draw the tracked skeleton over colour frames too");
   cmd->add_option("--max-frames", args->max_frames, "render at most this many frames (0: all)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->callback([args, exit_code] { *exit_code = run_render(*args); });

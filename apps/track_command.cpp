@@ -18,6 +18,8 @@
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
 #include "progress.hpp"
+#include "report_html.hpp"
+#include "tracked_take.hpp"
 
 namespace anatomirror::apps {
 namespace {
@@ -29,6 +31,7 @@ struct TrackArgs {
   std::string input;
   std::string out = "tracked.json";
   std::string report = "report.json";
+  std::string html;
   std::string filter = "kalman";
   std::string holt_preset = "default";
   double kalman_accel_scale = -1;
@@ -101,16 +104,25 @@ int run_track(const TrackArgs& a) {
     return 1;
   };
   // Input: a file or folder, or "builtin" (the project's scripted motion, anchors §5 body).
-  Result<core::BodyStream> loaded = Error{};
-  if (a.input == "builtin") {
-    loaded = synth::scripted_motion();
-  } else {
-    loaded = io::read_any(a.input);
-  }
+  auto source = open_input(a.input);
+  if (!source) return fail(source.error().message);
+  Result<core::BodyStream> loaded = bodies_of(**source);
   if (!loaded) return fail(loaded.error().message);
   core::BodyStream truth = std::move(*loaded);
-  const bool has_truth = a.add_noise;
   core::BodyStream input = truth;
+  // Ground truth: --add-noise makes the input the truth; a virtual-Kinect recording brings its own.
+  std::optional<kinect::GroundTruth> ground_truth;
+  if (!a.add_noise && !(*source)->ground_truth_file().empty()) {
+    auto gt = kinect::read_ground_truth((*source)->ground_truth_file());
+    if (!gt) return fail(gt.error().message);
+    if (gt->joints.frames.size() != input.frames.size()) {
+      return fail(gt->joints.source + ": " + std::to_string(gt->joints.frames.size()) + " frames, the recording " +
+                  std::to_string(input.frames.size()));
+    }
+    truth = gt->joints;
+    ground_truth = std::move(*gt);
+  }
+  const bool has_truth = a.add_noise || ground_truth.has_value();
   synth::NoiseLog noise_log;
   if (a.add_noise) {
     synth::NoiseOptions no;
@@ -213,6 +225,22 @@ int run_track(const TrackArgs& a) {
         injected += noise_log.swapped[i] && (i == 0 || !noise_log.swapped[i - 1]);
       }
       b["truth"]["swaps_injected"] = injected;
+      if (ground_truth) {
+        json bl = json::object();
+        double sum = 0.0, worst = 0.0;
+        for (const core::Bone& bone : core::bones()) {
+          const double t = ground_truth->bone_length_m[core::index(bone.child)];
+          const double e = bt.model().length_m[core::index(bone.child)];
+          const double pct = 100.0 * std::abs(e - t) / t;
+          sum += pct;
+          worst = std::max(worst, pct);
+          bl[kinect::bone_name(bone)] = {{"true_m", t}, {"estimated_m", e}, {"error_pct", pct}};
+        }
+        b["truth"]["bone_lengths"] = bl;
+        b["truth"]["bone_length_error_pct_mean"] = sum / core::kBoneCount;
+        b["truth"]["bone_length_error_pct_max"] = worst;
+        b["truth"]["stature_m"] = ground_truth->stature_m;
+      }
     }
     if (id == *main_id) {
       for (const char* key : {"raw", "filtered", "swaps_detected", "flips_detected", "swapped_frames",
@@ -254,6 +282,10 @@ int run_track(const TrackArgs& a) {
   }
   if (auto s = write_file_atomic(a.out, tracked.dump()); !s) return fail(s.error().message);
   if (auto s = write_file_atomic(a.report, report.dump(2) + "\n"); !s) return fail(s.error().message);
+  if (!a.html.empty()) {
+    const std::string page = report_html(report, input, output, has_truth ? truth : core::BodyStream{}, *main_id);
+    if (auto s = write_file_atomic(a.html, page); !s) return fail(s.error().message);
+  }
 
   const json& r = report;
   std::cout << "tracked " << input.frames.size() << " frames of " << input.source << " (" << tracker.bodies().size()
@@ -282,10 +314,12 @@ void register_track(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("track", "Track a body stream with fixed bone lengths, Kalman filtering and "
                                               "anatomical joint limits (paper §3)");
   cmd->add_option("input", args->input,
-                  "NTU .skeleton, .bvh, Azure Kinect .csv, a recording folder, or 'builtin' (scripted motion)")
+                  "NTU .skeleton, .bvh, Azure Kinect .csv, a recording folder, 'builtin[:seed=N;...]' (the virtual "
+                  "Kinect, live) or 'scripted' (the GL-free scripted skeleton motion)")
       ->required();
   cmd->add_option("--out", args->out, "tracked stream (JSON)");
   cmd->add_option("--report", args->report, "quality report (JSON, docs/formats.md)");
+  cmd->add_option("--html", args->html, "also write the report as an HTML page with plots");
   cmd->add_option("--filter", args->filter, "position filter: kalman, holt, oneeuro or none");
   cmd->add_option("--holt-preset", args->holt_preset, "Holt preset: default, smoothed, very-smooth, v2-port");
   cmd->add_flag("--no-constraints", args->no_constraints, "skip the anatomical joint limits (§3.2)");

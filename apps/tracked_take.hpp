@@ -8,14 +8,36 @@
 #include <vector>
 
 #include "anatomirror/core/result.hpp"
+#include <memory>
+
+#include "anatomirror/io/frame_source.hpp"
 #include "anatomirror/io/readers.hpp"
+#include "anatomirror/kinect/session.hpp"
 #include "anatomirror/synth/scripted_motion.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "progress.hpp"
 
 namespace anatomirror::apps {
 
+/// Opens any input as a FrameSource: a recording folder, a skeleton file, "builtin[:…]" (the
+/// virtual Kinect, kinect/session.hpp) or "scripted" (the GL-free scripted skeleton motion).
+inline Result<std::unique_ptr<io::FrameSource>> open_input(const std::string& input) {
+  if (input == "scripted") {
+    auto s = synth::scripted_motion();
+    if (!s) return s.error();
+    return io::body_stream_source(std::move(*s));
+  }
+  return kinect::open_any_source(input);
+}
+
+/// Every body frame of a source, without decoding its images where it can.
+inline Result<core::BodyStream> bodies_of(io::FrameSource& source) {
+  if (auto b = source.body_stream()) return std::move(*b);
+  return io::read_bodies(source);
+}
+
 struct TrackedTake {
+  std::unique_ptr<io::FrameSource> source;  ///< the input, for its images
   core::BodyStream input;
   std::vector<track::TrackedFrame> frames;  ///< one per input frame
   std::uint64_t main_id = 0;
@@ -29,13 +51,16 @@ struct TrackedTake {
   }
 };
 
-/// `input`: a file or folder for io::read_any, or "builtin". At most `max_frames` frames (0: all).
+/// `input`: see open_input. At most `max_frames` frames (0: all).
 /// A progress bar unless `quiet` (and only on a terminal or for long takes).
 inline Result<TrackedTake> track_take(const std::string& input, const track::TrackerOptions& options,
                                       int max_frames = 0, bool quiet = true) {
-  Result<core::BodyStream> loaded = input == "builtin" ? synth::scripted_motion() : io::read_any(input);
+  auto source = open_input(input);
+  if (!source) return source.error();
+  Result<core::BodyStream> loaded = bodies_of(**source);
   if (!loaded) return loaded.error();
   TrackedTake t;
+  t.source = std::move(*source);
   t.input = std::move(*loaded);
   if (max_frames > 0 && t.input.frames.size() > static_cast<std::size_t>(max_frames)) {
     t.input.frames.resize(static_cast<std::size_t>(max_frames));

@@ -1,20 +1,24 @@
 #!/usr/bin/env bash
-# make demo: track the built-in scripted motion (a person of 1.75 m, 8 s, with Kinect v2
-# noise from anchors.md §2), render the generic anatomy fitted to it over the frames, write
-# the generic model as glTF, and say where the outputs are.
+# make demo: the virtual Kinect records a synthetic subject doing the calibration poses, a
+# squat and hand crossing (depth, colour, body index, an SDK-like noisy skeleton, ground
+# truth); then the pipeline runs on that recording as on a real one: tracking (paper §3),
+# compared with the truth, and the anatomy rendered over the colour video.
 set -euo pipefail
 bin=${1:-build/anatomirror}
 out=${2:-out/demo}
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 export GLIBC_TUNABLES=${GLIBC_TUNABLES:-glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=1073741824}
-"$bin" track builtin --add-noise --out "$out/tracked.json" --report "$out/report.json"
-"$bin" render builtin --out "$out/overlay.mp4" --systems bone,muscle,organ
-"$bin" model generate --out "$out/generic.glb"
+start=$(date +%s)
+"$bin" synth --out "$out/recording" --seed 1 --motion calibration,squat,hand_crossing
+"$bin" track "$out/recording" --out "$out/tracked.json" --report "$out/report.json" --html "$out/report.html"
+"$bin" render "$out/recording" --out "$out/overlay.mp4" --systems bone,muscle,organ
+end=$(date +%s)
 echo
-echo "demo outputs:"
-echo "  $out/tracked.json        tracked skeleton, 25 joints per frame (docs/formats.md)"
-echo "  $out/report.json         raw vs filtered quality, error against the ground truth"
-echo "  $out/overlay.mp4         the anatomy skinned to the tracked motion (bones, muscles, organs)"
+echo "demo finished in $((end - start)) s; outputs:"
+echo "  $out/recording/          the virtual Kinect's recording (docs/formats.md) with ground_truth.json"
+echo "  $out/report.html         bone lengths true vs estimated, error and jitter before and after tracking"
+echo "  $out/report.json         the same figures as JSON"
+echo "  $out/tracked.json        tracked skeleton, 25 joints per frame"
+echo "  $out/overlay.mp4         the anatomy fitted to the tracked skeleton over the colour video"
 echo "  $out/overlay_sheet.png   six frames of it"
-echo "  $out/generic.glb         the generic anatomy, glTF 2.0 with skin (for Blender and other glTF viewers)"

@@ -3,19 +3,24 @@
 // row with an empty body_id for a frame with nobody in view, so empty frames survive a round
 // trip. Doubles are written as the shortest text that reads back to the same bits
 // (std::to_chars), so read_recording(write_recording(s)) reproduces positions exactly.
+// Version 2 adds image streams to the manifest; their frames are read and written in
+// frame_source.cpp, which shares the manifest and bodies.csv code here (recording_format.hpp).
 
 #include "anatomirror/io/recording.hpp"
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <system_error>
 #include <vector>
 
+#include "io/recording_format.hpp"
 #include "io/text.hpp"
 
 #ifndef ANATOMIRROR_VERSION
@@ -25,15 +30,21 @@
 namespace anatomirror::io {
 namespace {
 namespace fs = std::filesystem;
+using detail::kBodiesName;
+using detail::kManifestName;
 using detail::Record;
+using detail::RecordingManifest;
+using Manifest = detail::RecordingManifest;
 using nlohmann::json;
 using nlohmann::ordered_json;
 
 constexpr std::string_view kFormatName = "anatomirror-recording";
-constexpr std::string_view kManifestName = "manifest.json";
-constexpr std::string_view kBodiesName = "bodies.csv";
 constexpr std::string_view kFrameDescription =
     "Kinect v2 camera space: +x toward a facing person's right, +y up, +z away from the sensor";
+// The placeholder of a per-frame file pattern: the frame index, zero-padded to six digits.
+constexpr std::string_view kFramePlaceholder = "%06d";
+// Image sides beyond this are not sensor frames (Kinect v2 colour is 1920 wide).
+constexpr int kMaxImageSide = 16384;
 
 // Per joint: position (m), orientation w x y z, tracking state code.
 constexpr std::array<std::string_view, 8> kJointColumns = {"x",  "y",  "z",  "qw",
@@ -55,133 +66,14 @@ ordered_json camera_json(const core::CameraModel& c) {
                       {"fy", c.fy},       {"cx", c.cx},         {"cy", c.cy}};
 }
 
-// ---------------------------------------------------------------------------------------
-// Writing
-
-// Everything read_recording would reject, checked before a byte is written.
-Status validate_for_writing(const fs::path& folder, const core::BodyStream& stream) {
-  for (std::size_t f = 0; f < stream.frames.size(); ++f) {
-    const core::BodyFrame& frame = stream.frames[f];
-    const std::string where = folder.string() + ": frame " + std::to_string(f);
-    if (f > 0 && frame.timestamp_us <= stream.frames[f - 1].timestamp_us) {
-      return make_error(where, ": timestamp does not increase (got ",
-                        std::to_string(frame.timestamp_us), " us, expected more than ",
-                        std::to_string(stream.frames[f - 1].timestamp_us), ")");
-    }
-    for (std::size_t b = 0; b < frame.bodies.size(); ++b) {
-      for (int j = 0; j < core::kJointCount; ++j) {
-        const core::Joint& joint = frame.bodies[b].joints[static_cast<std::size_t>(j)];
-        const std::string who = where + ", body " + std::to_string(b) + ", joint " +
-                                std::string(core::joint_name(core::joint_at(j)));
-        if (!joint.p_D.allFinite() || !joint.q_DJ.coeffs().allFinite()) {
-          return make_error(who,
-                            ": position or orientation is not finite (expected finite values)");
-        }
-        double norm = 0;
-        const Eigen::Quaterniond& q = joint.q_DJ;
-        if (!detail::quaternion_from_wxyz(q.w(), q.x(), q.y(), q.z(), norm)) {
-          return make_error(
-              who, ": orientation is not a unit quaternion (got |q| = ", detail::format_brief(norm),
-              ", expected 1 within ", detail::format_brief(detail::kUnitQuaternionTolerance), ")");
-        }
-        if (!detail::tracking_state_from_code(static_cast<int>(joint.state))) {
-          return make_error(who, ": tracking state is invalid (got ", static_cast<int>(joint.state),
-                            ", expected 0, 1 or 2)");
-        }
-      }
-    }
-  }
-  return {};
-}
-
-std::string bodies_csv(const core::BodyStream& stream) {
-  std::string out;
-  // About 8 fields of ~10 characters per joint.
-  std::size_t rows = 0;
-  for (const core::BodyFrame& f : stream.frames) rows += std::max<std::size_t>(1, f.bodies.size());
-  out.reserve(4096 + rows * core::kJointCount * 80);
-
-  const std::vector<std::string> header = bodies_header();
-  for (std::size_t i = 0; i < header.size(); ++i) {
-    if (i > 0) out += ',';
-    out += header[i];
-  }
-  out += '\n';
-  for (std::size_t f = 0; f < stream.frames.size(); ++f) {
-    const core::BodyFrame& frame = stream.frames[f];
-    const std::string lead = std::to_string(f) + ',' + std::to_string(frame.timestamp_us) + ',';
-    if (frame.bodies.empty()) {
-      out += lead;
-      out.append(kColumnCount - kLeadColumns, ',');
-      out += '\n';
-      continue;
-    }
-    for (const core::Body& body : frame.bodies) {
-      out += lead;
-      out += std::to_string(body.id);
-      for (const core::Joint& j : body.joints) {
-        for (double v :
-             {j.p_D.x(), j.p_D.y(), j.p_D.z(), j.q_DJ.w(), j.q_DJ.x(), j.q_DJ.y(), j.q_DJ.z()}) {
-          out += ',';
-          out += detail::format_double(v);
-        }
-        out += ',';
-        out += std::to_string(static_cast<int>(j.state));
-      }
-      out += '\n';
-    }
-  }
-  return out;
-}
-
-ordered_json manifest_json(const core::BodyStream& stream) {
-  ordered_json joints = ordered_json::array();
-  for (int j = 0; j < core::kJointCount; ++j)
-    joints.push_back(std::string(core::joint_name(core::joint_at(j))));
-  return ordered_json{
-      {"format", kFormatName},
-      {"version", kRecordingFormatVersion},
-      {"software_version", ANATOMIRROR_VERSION},
-      {"source", stream.source},
-      {"nominal_fps", stream.nominal_fps},
-      {"frame_count", stream.frames.size()},
-      {"units", {{"position", "m"}, {"time", "us"}, {"frame", kFrameDescription}}},
-      {"cameras",
-       {{"depth", camera_json(core::kinect_v2_depth())},
-        {"color", camera_json(core::kinect_v2_color())}}},
-      {"joints", joints},
-      {"streams",
-       {{"bodies", kBodiesName}, {"depth", nullptr}, {"color", nullptr}, {"body_index", nullptr}}},
-  };
-}
-
-// Writes through a temporary file and a rename, so a reader never sees half a file.
-Status write_text(const fs::path& file, std::string_view text) {
-  fs::path tmp = file;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return make_error(tmp.string(), ": cannot open for writing");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.close();
-    if (!out) return make_error(tmp.string(), ": write failed (disk full?)");
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  if (ec) return make_error(file.string(), ": cannot replace (", ec.message(), ")");
-  return {};
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
 }
 
 // ---------------------------------------------------------------------------------------
 // Reading
-
-// The parts of the manifest the reader uses.
-struct Manifest {
-  std::string source;
-  double nominal_fps = 30.0;
-  std::int64_t frame_count = 0;
-  fs::path bodies;
-};
 
 // A JSON value as a short one-line string for messages.
 std::string brief(const json& v) {
@@ -204,6 +96,91 @@ const json& member(const fs::path& file, const json& obj, const char* key,
   return *it;
 }
 
+// True for a relative path that stays inside the folder: no root, no "..".
+bool stays_inside(const fs::path& rel) {
+  if (rel.empty() || !rel.is_relative() || rel.has_root_name() || rel.has_root_directory())
+    return false;
+  for (const fs::path& part : rel) {
+    if (part == "..") return false;
+  }
+  return true;
+}
+
+// A file name inside the folder from streams.<key>; `example` is quoted in the message.
+fs::path stream_file(const fs::path& file, const json& streams, const char* key,
+                     std::string_view example) {
+  const json& value = member(file, streams, key, "a file name such as " + std::string(example));
+  const fs::path rel = value.is_string() ? fs::path(value.get<std::string>()) : fs::path();
+  if (!value.is_string() || !stays_inside(rel) || !rel.has_filename()) {
+    manifest_fail(
+        file, "\"streams\".\"" + std::string(key) + "\" is not a file inside the recording folder",
+        brief(value), "a relative file name such as " + std::string(example));
+  }
+  return rel;
+}
+
+// The width and height of images.<key>.
+void image_size(const fs::path& file, const json& j, const char* key, detail::ImageStream& s) {
+  const std::string where = "\"images\".\"" + std::string(key) + "\"";
+  const json& images = member(file, j, "images", "the image sizes of the streams");
+  if (!images.is_object())
+    manifest_fail(file, "\"images\" is not an object", brief(images), "an object");
+  const json& entry = member(file, images, key, "{\"width\": ..., \"height\": ...}");
+  if (!entry.is_object())
+    manifest_fail(file, where + " is not an object", brief(entry), "an object");
+  for (auto [name, out] : {std::pair{"width", &s.width}, std::pair{"height", &s.height}}) {
+    const json& v = member(file, entry, name, "a size in px");
+    if (!v.is_number_integer() || v.get<std::int64_t>() < 1 ||
+        v.get<std::int64_t>() > kMaxImageSide) {
+      manifest_fail(file, where + ".\"" + name + "\" is not an image size", brief(v),
+                    "an integer from 1 to " + std::to_string(kMaxImageSide) + " px");
+    }
+    *out = static_cast<int>(v.get<std::int64_t>());
+  }
+}
+
+// An image stream of version 2: null (absent) or a file pattern with one %06d in the file
+// name and one of `extensions`; for colour also a single .mp4 file.
+detail::ImageStream image_stream(const fs::path& file, const json& j, const json& streams,
+                                 const char* key,
+                                 std::initializer_list<std::string_view> extensions,
+                                 bool video_allowed) {
+  detail::ImageStream s;
+  auto it = streams.find(key);
+  if (it == streams.end() || it->is_null()) return s;
+  std::string expected = std::string("null or a file pattern such as \"") + key + "/%06d" +
+                         std::string(*extensions.begin()) + "\"";
+  if (video_allowed) expected += " or \"color.mp4\"";
+  const std::string where = "\"streams\".\"" + std::string(key) + "\"";
+  if (!it->is_string()) manifest_fail(file, where + " is not a file name", brief(*it), expected);
+  const std::string path = it->get<std::string>();
+  const fs::path rel(path);
+  if (!stays_inside(rel) || !rel.has_filename()) {
+    manifest_fail(file, where + " is not a file inside the recording folder", brief(*it), expected);
+  }
+  const std::string ext = lower(rel.extension().string());
+  s.path = path;
+  if (video_allowed && ext == ".mp4" && path.find('%') == std::string::npos) {
+    image_size(file, j, key, s);
+    return s;
+  }
+  // Exactly one '%', the one of "%06d", and in the file name (the folders are fixed).
+  const std::size_t pct = path.find('%');
+  const bool one_placeholder =
+      pct != std::string::npos &&
+      path.compare(pct, kFramePlaceholder.size(), kFramePlaceholder) == 0 &&
+      path.find('%', pct + 1) == std::string::npos &&
+      rel.filename().string().find('%') != std::string::npos;
+  const bool known_ext =
+      std::find(extensions.begin(), extensions.end(), std::string_view(ext)) != extensions.end();
+  if (!one_placeholder || !known_ext) {
+    manifest_fail(file, where + " is not a supported file pattern", brief(*it),
+                  expected + " (one %06d, in the file name)");
+  }
+  image_size(file, j, key, s);
+  return s;
+}
+
 Manifest parse_manifest(const fs::path& file, const json& j) {
   if (!j.is_object()) manifest_fail(file, "manifest is not a JSON object", brief(j), "an object");
   Manifest m;
@@ -213,11 +190,14 @@ Manifest parse_manifest(const fs::path& file, const json& j) {
     manifest_fail(file, "\"format\" is not an anatomirror recording", brief(format),
                   "\"anatomirror-recording\"");
   }
-  const json& version = member(file, j, "version", std::to_string(kRecordingFormatVersion));
-  if (!version.is_number_integer() || version.get<std::int64_t>() != kRecordingFormatVersion) {
-    manifest_fail(file, "\"version\" is not supported", brief(version),
-                  std::to_string(kRecordingFormatVersion));
+  const std::string versions =
+      std::to_string(kRecordingOldestVersion) + " or " + std::to_string(kRecordingFormatVersion);
+  const json& version = member(file, j, "version", versions);
+  if (!version.is_number_integer() || version.get<std::int64_t>() < kRecordingOldestVersion ||
+      version.get<std::int64_t>() > kRecordingFormatVersion) {
+    manifest_fail(file, "\"version\" is not supported", brief(version), versions);
   }
+  m.version = static_cast<int>(version.get<std::int64_t>());
   const json& frames = member(file, j, "frame_count", "a non-negative integer");
   if (!frames.is_number_integer() || frames.get<std::int64_t>() < 0) {
     manifest_fail(file, "\"frame_count\" is not a non-negative integer", brief(frames),
@@ -266,15 +246,26 @@ Manifest parse_manifest(const fs::path& file, const json& j) {
   const json& streams = member(file, j, "streams", "an object with \"bodies\": \"bodies.csv\"");
   if (!streams.is_object())
     manifest_fail(file, "\"streams\" is not an object", brief(streams), "an object");
-  const json& bodies = member(file, streams, "bodies", "a file name such as \"bodies.csv\"");
-  const fs::path rel = bodies.is_string() ? fs::path(bodies.get<std::string>()) : fs::path();
-  bool inside = bodies.is_string() && !rel.empty() && rel.is_relative();
-  for (const fs::path& part : rel) inside = inside && part != "..";
-  if (!inside) {
-    manifest_fail(file, "\"streams\".\"bodies\" is not a file inside the recording folder",
-                  brief(bodies), "a relative file name such as \"bodies.csv\"");
+  m.bodies = stream_file(file, streams, "bodies", "\"bodies.csv\"");
+  if (m.version < 2) return m;  // version 1 reserves the image streams: ignored
+
+  m.depth = image_stream(file, j, streams, "depth", {".png"}, false);
+  m.colour = image_stream(file, j, streams, "color", {".jpg", ".jpeg", ".png"}, true);
+  m.body_index = image_stream(file, j, streams, "body_index", {".png"}, false);
+  if (auto it = streams.find("body_slots"); it != streams.end() && !it->is_null()) {
+    if (!m.body_index.present()) {
+      manifest_fail(file, "\"streams\".\"body_slots\" is given without a body index", brief(*it),
+                    "null when \"streams\".\"body_index\" is null");
+    }
+    m.body_slots = stream_file(file, streams, "body_slots", "\"body_slots.csv\"");
   }
-  m.bodies = rel;
+  if (m.depth.present() && m.body_index.present() &&
+      (m.depth.width != m.body_index.width || m.depth.height != m.body_index.height)) {
+    manifest_fail(file, "\"images\".\"body_index\" differs in size from the depth images",
+                  std::to_string(m.body_index.width) + " x " + std::to_string(m.body_index.height),
+                  std::to_string(m.depth.width) + " x " + std::to_string(m.depth.height) +
+                      " (the body index lies on the depth grid)");
+  }
   return m;
 }
 
@@ -410,49 +401,219 @@ class BodiesParser {
 
 }  // namespace
 
+namespace detail {
+
+bool ImageStream::is_video() const {
+  return lower(fs::path(path).extension().string()) == ".mp4" &&
+         path.find('%') == std::string::npos;
+}
+
+std::string frame_file_name(std::string_view pattern, std::int64_t index) {
+  const std::size_t at = pattern.find(kFramePlaceholder);
+  if (at == std::string_view::npos) return std::string(pattern);
+  std::string digits = std::to_string(index);
+  if (digits.size() < 6) digits.insert(0, 6 - digits.size(), '0');
+  std::string out(pattern.substr(0, at));
+  out += digits;
+  out += pattern.substr(at + kFramePlaceholder.size());
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Writing
+
+Status validate_body_frame(std::string_view where, const core::BodyFrame& frame,
+                           const core::BodyFrame* previous) {
+  if (previous != nullptr && frame.timestamp_us <= previous->timestamp_us) {
+    return make_error(where, ": timestamp does not increase (got ",
+                      std::to_string(frame.timestamp_us), " us, expected more than ",
+                      std::to_string(previous->timestamp_us), ")");
+  }
+  for (std::size_t b = 0; b < frame.bodies.size(); ++b) {
+    for (int j = 0; j < core::kJointCount; ++j) {
+      const core::Joint& joint = frame.bodies[b].joints[static_cast<std::size_t>(j)];
+      const std::string who = std::string(where) + ", body " + std::to_string(b) + ", joint " +
+                              std::string(core::joint_name(core::joint_at(j)));
+      if (!joint.p_D.allFinite() || !joint.q_DJ.coeffs().allFinite()) {
+        return make_error(who, ": position or orientation is not finite (expected finite values)");
+      }
+      double norm = 0;
+      const Eigen::Quaterniond& q = joint.q_DJ;
+      if (!quaternion_from_wxyz(q.w(), q.x(), q.y(), q.z(), norm)) {
+        return make_error(who,
+                          ": orientation is not a unit quaternion (got |q| = ", format_brief(norm),
+                          ", expected 1 within ", format_brief(kUnitQuaternionTolerance), ")");
+      }
+      if (!tracking_state_from_code(static_cast<int>(joint.state))) {
+        return make_error(who, ": tracking state is invalid (got ", static_cast<int>(joint.state),
+                          ", expected 0, 1 or 2)");
+      }
+    }
+  }
+  return {};
+}
+
+std::string bodies_csv(const core::BodyStream& stream) {
+  std::string out;
+  // About 8 fields of ~10 characters per joint.
+  std::size_t rows = 0;
+  for (const core::BodyFrame& f : stream.frames) rows += std::max<std::size_t>(1, f.bodies.size());
+  out.reserve(4096 + rows * core::kJointCount * 80);
+
+  const std::vector<std::string> header = bodies_header();
+  for (std::size_t i = 0; i < header.size(); ++i) {
+    if (i > 0) out += ',';
+    out += header[i];
+  }
+  out += '\n';
+  for (std::size_t f = 0; f < stream.frames.size(); ++f) {
+    const core::BodyFrame& frame = stream.frames[f];
+    const std::string lead = std::to_string(f) + ',' + std::to_string(frame.timestamp_us) + ',';
+    if (frame.bodies.empty()) {
+      out += lead;
+      out.append(kColumnCount - kLeadColumns, ',');
+      out += '\n';
+      continue;
+    }
+    for (const core::Body& body : frame.bodies) {
+      out += lead;
+      out += std::to_string(body.id);
+      for (const core::Joint& j : body.joints) {
+        for (double v :
+             {j.p_D.x(), j.p_D.y(), j.p_D.z(), j.q_DJ.w(), j.q_DJ.x(), j.q_DJ.y(), j.q_DJ.z()}) {
+          out += ',';
+          out += format_double(v);
+        }
+        out += ',';
+        out += std::to_string(static_cast<int>(j.state));
+      }
+      out += '\n';
+    }
+  }
+  return out;
+}
+
+std::string manifest_text(const core::BodyStream& stream, const RecordingManifest& layout) {
+  ordered_json joints = ordered_json::array();
+  for (int j = 0; j < core::kJointCount; ++j)
+    joints.push_back(std::string(core::joint_name(core::joint_at(j))));
+  auto path_or_null = [](const std::string& p) {
+    return p.empty() ? ordered_json() : ordered_json(p);
+  };
+  ordered_json streams = {{"bodies", layout.bodies.generic_string()},
+                          {"depth", path_or_null(layout.depth.path)},
+                          {"color", path_or_null(layout.colour.path)},
+                          {"body_index", path_or_null(layout.body_index.path)}};
+  ordered_json m{
+      {"format", kFormatName},
+      {"version", layout.version},
+      {"software_version", ANATOMIRROR_VERSION},
+      {"source", stream.source},
+      {"nominal_fps", stream.nominal_fps},
+      {"frame_count", stream.frames.size()},
+      {"units", {{"position", "m"}, {"time", "us"}, {"frame", kFrameDescription}}},
+      {"cameras",
+       {{"depth", camera_json(core::kinect_v2_depth())},
+        {"color", camera_json(core::kinect_v2_color())}}},
+      {"joints", joints},
+  };
+  if (layout.version >= 2) {
+    streams["body_slots"] = path_or_null(layout.body_slots.generic_string());
+    ordered_json images = ordered_json::object();
+    for (auto [key, s] : {std::pair{"depth", &layout.depth}, std::pair{"color", &layout.colour},
+                          std::pair{"body_index", &layout.body_index}}) {
+      if (s->present()) images[key] = {{"width", s->width}, {"height", s->height}};
+    }
+    m["streams"] = streams;
+    m["images"] = images;
+  } else {
+    m["streams"] = streams;  // version 1: the image streams are reserved, null
+  }
+  return m.dump(2) + "\n";
+}
+
+Status write_text(const fs::path& file, std::string_view text) {
+  fs::path tmp = file;
+  tmp += ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return make_error(tmp.string(), ": cannot open for writing");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.close();
+    if (!out) return make_error(tmp.string(), ": write failed (disk full?)");
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) return make_error(file.string(), ": cannot replace (", ec.message(), ")");
+  return {};
+}
+
+// ---------------------------------------------------------------------------------------
+// Reading
+
+RecordingManifest read_manifest(const fs::path& folder) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(folder, ec);
+  if (!fs::exists(st)) throw ParseError{make_error(folder.string(), ": no such file or directory")};
+  if (!fs::is_directory(st)) {
+    throw ParseError{make_error(folder.string(),
+                                ": not a recording folder (expected a folder with ", kManifestName,
+                                " and ", kBodiesName, ")")};
+  }
+  const fs::path manifest_file = folder / kManifestName;
+  if (!fs::exists(manifest_file, ec)) {
+    throw ParseError{make_error(manifest_file.string(),
+                                ": missing (expected the manifest of an anatomirror recording)")};
+  }
+  Result<std::string> manifest_text = read_file(manifest_file);
+  if (!manifest_text) throw ParseError{manifest_text.error()};
+  json j;
+  try {
+    j = json::parse(*manifest_text);
+  } catch (const json::parse_error& e) {
+    throw ParseError{make_error(manifest_file.string(), ": invalid JSON at byte ",
+                                std::to_string(e.byte), " (", e.what(), ")")};
+  }
+  return parse_manifest(manifest_file, j);
+}
+
+core::BodyStream read_bodies_csv(const fs::path& folder, const RecordingManifest& manifest) {
+  const fs::path bodies_file = folder / manifest.bodies;
+  Result<std::string> bodies_text = read_file(bodies_file);
+  if (!bodies_text) throw ParseError{bodies_text.error()};
+  return BodiesParser(bodies_file, *bodies_text, manifest).parse();
+}
+
+}  // namespace detail
+
 Status write_recording(const fs::path& folder, const core::BodyStream& stream) {
   return detail::guarded(folder, [&]() -> Status {
-    if (Status valid = validate_for_writing(folder, stream); !valid) return valid;
+    for (std::size_t f = 0; f < stream.frames.size(); ++f) {
+      const std::string where = folder.string() + ": frame " + std::to_string(f);
+      const Status valid = detail::validate_body_frame(where, stream.frames[f],
+                                                       f > 0 ? &stream.frames[f - 1] : nullptr);
+      if (!valid) return valid;
+    }
     std::error_code ec;
     fs::create_directories(folder, ec);
     if (ec || !fs::is_directory(folder, ec)) {
       return make_error(folder.string(), ": cannot create the recording folder (",
                         ec ? ec.message() : std::string("a file of that name exists"), ")");
     }
-    if (Status s = write_text(folder / kBodiesName, bodies_csv(stream)); !s) return s;
+    if (Status s = detail::write_text(folder / kBodiesName, detail::bodies_csv(stream)); !s)
+      return s;
+    RecordingManifest layout;
+    layout.version = kRecordingFormatVersion;  // with every image stream absent
+    layout.bodies = kBodiesName;
     // The manifest last: a folder whose manifest is present is complete.
-    return write_text(folder / kManifestName, manifest_json(stream).dump(2) + "\n");
+    return detail::write_text(folder / kManifestName, detail::manifest_text(stream, layout));
   });
 }
 
 Result<core::BodyStream> read_recording(const fs::path& folder) {
   return detail::guarded(folder, [&]() -> Result<core::BodyStream> {
-    std::error_code ec;
-    const fs::file_status st = fs::status(folder, ec);
-    if (!fs::exists(st)) return make_error(folder.string(), ": no such file or directory");
-    if (!fs::is_directory(st)) {
-      return make_error(folder.string(), ": not a recording folder (expected a folder with ",
-                        kManifestName, " and ", kBodiesName, ")");
-    }
-    const fs::path manifest_file = folder / kManifestName;
-    if (!fs::exists(manifest_file, ec)) {
-      return make_error(manifest_file.string(),
-                        ": missing (expected the manifest of an anatomirror recording)");
-    }
-    Result<std::string> manifest_text = detail::read_file(manifest_file);
-    if (!manifest_text) return manifest_text.error();
-    json j;
-    try {
-      j = json::parse(*manifest_text);
-    } catch (const json::parse_error& e) {
-      return make_error(manifest_file.string(), ": invalid JSON at byte ", std::to_string(e.byte),
-                        " (", e.what(), ")");
-    }
-    const Manifest manifest = parse_manifest(manifest_file, j);
-    const fs::path bodies_file = folder / manifest.bodies;
-    Result<std::string> bodies_text = detail::read_file(bodies_file);
-    if (!bodies_text) return bodies_text.error();
-    return BodiesParser(bodies_file, *bodies_text, manifest).parse();
+    const RecordingManifest manifest = detail::read_manifest(folder);
+    return detail::read_bodies_csv(folder, manifest);
   });
 }
 

@@ -93,6 +93,14 @@ Status RenderSettings::validate() const {
       }
     }
   }
+  for (std::size_t i = 0; i < structure_colours.size(); ++i) {
+    for (int c = 0; c < 4; ++c) {
+      if (!in_unit(structure_colours[i][c])) {
+        return make_error("RenderSettings::structure_colours[", i, "][", c, "] = ", structure_colours[i][c],
+                          ". Violated constraint: in [0, 1]");
+      }
+    }
+  }
   if (camera.width <= 0 || camera.height <= 0 || !(camera.fx > 0) || !(camera.fy > 0)) {
     return make_error("RenderSettings::camera: ", camera.width, " x ", camera.height, " px, fx = ", camera.fx,
                       ", fy = ", camera.fy, ". Violated constraint: all > 0");
@@ -133,6 +141,7 @@ struct AnatomyRenderer::Impl {
   Texture colour_texture;
   std::array<Rgba, kSystemCount> uploaded_colours{};
   float uploaded_variation = -1.0f;
+  std::vector<Rgba> uploaded_structure_colours;
 
   // Pose
   std::array<float, core::kJointCount * 16> X_DA{};
@@ -195,7 +204,10 @@ struct AnatomyRenderer::Impl {
   }
 
   void update_colours(const RenderSettings& s) {
-    if (s.colours == uploaded_colours && s.variation == uploaded_variation) return;
+    if (s.colours == uploaded_colours && s.variation == uploaded_variation &&
+        s.structure_colours == uploaded_structure_colours) {
+      return;
+    }
     std::vector<float> rgba(structures.size() * 4);
     const Rgba brown{0.50f, 0.27f, 0.18f, 1.0f};
     for (std::size_t i = 0; i < structures.size(); ++i) {
@@ -211,6 +223,9 @@ struct AnatomyRenderer::Impl {
         rgba[i * 4 + c] = std::clamp(v, 0.0f, 1.0f);
       }
       rgba[i * 4 + 3] = base[3];
+      if (i < s.structure_colours.size()) {
+        for (int c = 0; c < 4; ++c) rgba[i * 4 + c] = s.structure_colours[i][c];
+      }
     }
     glBindBuffer(GL_TEXTURE_BUFFER, colour_buffer.get());
     glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(std::max<std::size_t>(rgba.size(), 4) * sizeof(float)),
@@ -218,6 +233,7 @@ struct AnatomyRenderer::Impl {
     glBindBuffer(GL_TEXTURE_BUFFER, 0);
     uploaded_colours = s.colours;
     uploaded_variation = s.variation;
+    uploaded_structure_colours = s.structure_colours;
   }
 
   void set_camera(const RenderSettings& s) {
@@ -624,6 +640,10 @@ Status AnatomyRenderer::render(const RenderSettings& settings) {
   if (settings.camera.width != r.width || settings.camera.height != r.height) {
     return make_error("AnatomyRenderer::render: camera is ", settings.camera.width, " x ", settings.camera.height,
                       " px, the renderer ", r.width, " x ", r.height, " (use scale_camera)");
+  }
+  if (!settings.structure_colours.empty() && settings.structure_colours.size() != r.structures.size()) {
+    return make_error("AnatomyRenderer::render: structure_colours has ", settings.structure_colours.size(),
+                      " entries, the model ", r.structures.size(), " structures");
   }
   r.update_colours(settings);
   r.set_camera(settings);

@@ -78,6 +78,12 @@ void release_current_glfw() {
 
 }  // namespace
 
+bool has_current_context() {
+  if (eglGetCurrentContext() != EGL_NO_CONTEXT) return true;
+  std::lock_guard lock(glfw_mutex);
+  return glfw_windows > 0 && glfwGetCurrentContext() != nullptr;
+}
+
 struct GlContext::Impl {
   // Headless (EGL)
   EGLDisplay display = EGL_NO_DISPLAY;

@@ -125,9 +125,9 @@ TEST_F(Cli, TruncatedBvh) {
 }
 
 TEST_F(Cli, UnknownFilterAndBadOutputPath) {
-  expect_failure(run("track builtin --filter median -q --out " + out_.string() + " --report " + report_.string()),
+  expect_failure(run("track scripted --filter median -q --out " + out_.string() + " --report " + report_.string()),
                  "median", "", "unknown filter");
-  const CommandResult r = run("track builtin -q --out " + (dir_ / "no" / "such" / "dir.json").string() + " --report " +
+  const CommandResult r = run("track scripted -q --out " + (dir_ / "no" / "such" / "dir.json").string() + " --report " +
                     report_.string());
   expect_failure(r, "dir.json", "", "cannot open");
 }
@@ -141,7 +141,7 @@ TEST_F(Cli, FailureLeavesExistingOutputsAlone) {
 }
 
 TEST_F(Cli, ReportHasTheDocumentedFields) {
-  const CommandResult r = track("builtin", "--add-noise");
+  const CommandResult r = track("scripted", "--add-noise");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto report = nlohmann::json::parse(read(report_));
   for (const char* side : {"raw", "filtered"}) {
@@ -211,7 +211,7 @@ namespace anatomirror::test {
 
 TEST(CliOnline, LiveModeTracksAfterTheWarmUp) {
   const auto dir = scratch_dir("online");
-  const auto r = run("track builtin --online --add-noise -q --out " + (dir / "t.json").string() + " --report " +
+  const auto r = run("track scripted --online --add-noise -q --out " + (dir / "t.json").string() + " --report " +
                      (dir / "r.json").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::ifstream in(dir / "t.json");

@@ -27,11 +27,11 @@ bool starts_with_bytes(const fs::path& p, std::size_t offset, const std::string&
 
 TEST(RenderCli, BuiltinWritesVideoAndContactSheet) {
   const fs::path dir = scratch_dir("render_builtin");
-  const CommandResult r = run("render builtin --max-frames 12 --scale 0.25 --detail light -q --out " +
+  const CommandResult r = run("render builtin:detail=light --max-frames 12 --scale 0.25 --detail light -q --out " +
                               (dir / "overlay.mp4").string());
   if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("12 frames (12 with the tracked body)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("12 frames (10 with the tracked body)"), std::string::npos) << r.output;
   ASSERT_TRUE(fs::exists(dir / "overlay.mp4"));
   EXPECT_GT(fs::file_size(dir / "overlay.mp4"), 1000u);
   EXPECT_TRUE(starts_with_bytes(dir / "overlay.mp4", 4, "ftyp")) << "not an MP4";
@@ -133,7 +133,7 @@ TEST(ViewCli, ScreenshotUnderXvfb) {
   if (std::system("command -v xvfb-run > /dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed";
   const fs::path dir = scratch_dir("view_shot");
   const CommandResult r = run_shell("xvfb-run -a -s '-screen 0 1280x800x24' " + std::string(ANATOMIRROR_BINARY) +
-                                    " view builtin --detail light --width 640 --height 400 --frames 3 --screenshot " +
+                                    " view scripted --detail light --width 640 --height 400 --frames 3 --screenshot " +
                                     (dir / "view.png").string());
   const std::string& output = r.output;
   ASSERT_EQ(r.exit_code, 0) << output;

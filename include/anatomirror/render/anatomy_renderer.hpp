@@ -56,6 +56,10 @@ struct RenderSettings {
   /// brightness, by up to this fraction (a stable hash of the structure index), so neighbours
   /// stay distinguishable.
   float variation = 0.35f;
+  /// Optional colour per structure (straight RGBA, one per model structure, in model order):
+  /// when given it replaces the system colours and the variation (translucency is still
+  /// decided by the system colour's alpha). Empty: colour by system.
+  std::vector<Rgba> structure_colours;
   /// The camera the image is rendered for; its width and height must equal the renderer's
   /// (use scale_camera for other sizes). Points are given in its depth frame D.
   core::CameraModel camera = core::kinect_v2_color();

@@ -47,4 +47,7 @@ class GlContext {
   std::unique_ptr<Impl> impl_;
 };
 
+/// True when the calling thread has a current GL context (a GlContext's, headless or window).
+bool has_current_context();
+
 }  // namespace anatomirror::render

@@ -30,7 +30,8 @@ struct NoiseLog {
   int inferred = 0;
 };
 
-/// `truth` with noise added to every body. Frames, ids and timestamps are kept.
+/// `truth` with noise added to every body. Joints Inferred in `truth` (e.g. hidden by the body
+/// in the virtual Kinect's rendering) come out Inferred, pulled toward their parent, σ × 4. Frames, ids and timestamps are kept.
 core::BodyStream add_kinect_noise(const core::BodyStream& truth, const NoiseOptions& options,
                                   NoiseLog* log = nullptr);
 

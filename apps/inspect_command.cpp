@@ -1,0 +1,98 @@
+// `anatomirror inspect INPUT --frame N --out frame.png`: one frame of a recording (or the live
+// virtual Kinect) as a picture: the colour image, the depth (colour-mapped, holes black) and
+// the body index with the skeleton drawn on the depth grid, side by side.
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "commands.hpp"
+#include "tracked_take.hpp"
+
+namespace anatomirror::apps {
+namespace {
+
+struct InspectArgs {
+  std::string input;
+  std::string out = "frame.png";
+  long long frame = 0;
+};
+
+int run_inspect(const InspectArgs& a) {
+  auto fail = [](const std::string& msg) {
+    std::cerr << "anatomirror inspect: error: " << msg << "\n";
+    return 1;
+  };
+  if (a.frame < 0) return fail("--frame " + std::to_string(a.frame) + ": expected >= 0");
+  auto source = open_input(a.input);
+  if (!source) return fail(source.error().message);
+  io::FrameSource& src = **source;
+  core::SensorFrame f;
+  for (long long k = 0; k <= a.frame; ++k) {
+    auto got = src.next(f);
+    if (!got) return fail(got.error().message);
+    if (!*got) return fail(src.info().source + ": has " + std::to_string(k) + " frames, no frame " + std::to_string(a.frame));
+  }
+  const int H = 424;
+  std::vector<cv::Mat> tiles;
+  if (!f.colour.empty()) {
+    cv::Mat rgb(f.colour.height, f.colour.width, CV_8UC3, f.colour.rgb.data()), bgr, small;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    cv::resize(bgr, small, cv::Size(H * f.colour.width / f.colour.height, H), 0, 0, cv::INTER_AREA);
+    tiles.push_back(small);
+  }
+  const core::CameraModel& D = src.info().depth_camera;
+  if (!f.depth.empty()) {
+    cv::Mat mm(f.depth.height, f.depth.width, CV_16UC1, f.depth.mm.data()), grey, jet;
+    mm.convertTo(grey, CV_8UC1, 255.0 / 4500.0);
+    cv::applyColorMap(255 - grey, jet, cv::COLORMAP_JET);
+    jet.setTo(cv::Scalar(0, 0, 0), mm == 0);
+    tiles.push_back(jet);
+  }
+  cv::Mat index_tile(H, 512, CV_8UC3, cv::Scalar(30, 30, 30));
+  if (!f.body_index.empty()) {
+    cv::Mat idx(f.body_index.height, f.body_index.width, CV_8UC1, f.body_index.index.data());
+    cv::resize(index_tile, index_tile, idx.size());
+    index_tile.setTo(cv::Scalar(200, 200, 200), idx != core::BodyIndexImage::kNoBody);
+  }
+  for (const core::Body& b : f.bodies.bodies) {
+    for (const core::Bone& bone : core::bones()) {
+      const auto p = D.project(b[bone.parent].p_D), c = D.project(b[bone.child].p_D);
+      if (p && c) cv::line(index_tile, cv::Point2d(p->x(), p->y()), cv::Point2d(c->x(), c->y()), cv::Scalar(0, 160, 255), 1);
+    }
+    for (const core::Joint& j : b.joints) {
+      const auto uv = D.project(j.p_D);
+      if (!uv) continue;
+      const cv::Scalar c = j.state == core::TrackingState::Tracked ? cv::Scalar(0, 200, 0) : cv::Scalar(0, 0, 255);
+      cv::circle(index_tile, cv::Point2d(uv->x(), uv->y()), 3, c, -1);
+    }
+  }
+  if (index_tile.rows != H) cv::resize(index_tile, index_tile, cv::Size(index_tile.cols * H / index_tile.rows, H));
+  tiles.push_back(index_tile);
+  cv::Mat sheet;
+  cv::hconcat(tiles, sheet);
+  char label[128];
+  std::snprintf(label, sizeof label, "frame %lld  t = %.3f s  bodies %zu", a.frame, f.bodies.timestamp_us * 1e-6,
+                f.bodies.bodies.size());
+  cv::putText(sheet, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1);
+  if (!cv::imwrite(a.out, sheet)) return fail(a.out + ": cannot write");
+  std::printf("wrote %s (%s%s%sbody index and skeleton: green Tracked, red Inferred)\n", a.out.c_str(),
+              f.colour.empty() ? "" : "colour, ", f.depth.empty() ? "" : "depth 0-4.5 m, ", "");
+  return 0;
+}
+
+}  // namespace
+
+void register_inspect(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<InspectArgs>();
+  CLI::App* cmd = app.add_subcommand("inspect", "One frame of a recording as a PNG: colour, depth, body index, skeleton");
+  cmd->add_option("input", args->input, "recording folder, skeleton file, 'builtin[:...]' or 'scripted'")->required();
+  cmd->add_option("--frame", args->frame, "frame number, from 0")->capture_default_str();
+  cmd->add_option("--out", args->out, "output PNG")->capture_default_str();
+  cmd->callback([args, exit_code] { *exit_code = run_inspect(*args); });
+}
+
+}  // namespace anatomirror::apps

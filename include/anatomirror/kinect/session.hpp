@@ -1,0 +1,105 @@
+#pragma once
+/// \file
+/// A virtual-Kinect session: a subject (kinect/subject.hpp) performing a chain of motions
+/// (synth/motion.hpp) in front of the virtual sensor (kinect/sensor.hpp), with the skeleton as
+/// the Kinect SDK would report it (synth/kinect_noise.hpp: per-subject offsets, jitter,
+/// outliers, left/right swaps; joints hidden by the body become Inferred; the skeleton lags
+/// the images by `latency_frames`). Written as a recording (io/frame_source.hpp) plus
+/// `ground_truth.json` and the true silhouettes, or played live as a FrameSource.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "anatomirror/core/body.hpp"
+#include "anatomirror/core/result.hpp"
+#include "anatomirror/io/frame_source.hpp"
+#include "anatomirror/kinect/sensor.hpp"
+#include "anatomirror/kinect/subject.hpp"
+#include "anatomirror/synth/kinect_noise.hpp"
+#include "anatomirror/synth/motion.hpp"
+
+namespace anatomirror::kinect {
+
+/// The default session of `make demo` and `builtin`: calibration poses, squat, hand crossing.
+inline constexpr const char* kDefaultMotions = "calibration,squat,hand_crossing";
+
+struct SessionOptions {
+  std::uint64_t seed = 1;
+  SubjectOptions subject;                 ///< its seed is replaced by `seed`
+  std::vector<synth::MotionSpec> motions; ///< empty: kDefaultMotions
+  double distance_m = 2.5;                ///< subject in front of the sensor
+  double speed = 1.0;
+  synth::NoiseOptions skeleton_noise;     ///< its seed is derived from `seed`
+  /// Frames the skeleton lags behind depth and colour (Kinect v2: body tracking ≈ 120 ms end
+  /// to end, images ≈ 60 ms, anchors.md §2: 2 frames at 30 Hz).
+  int latency_frames = 2;
+  SensorOptions sensor;                   ///< its seed is derived from `seed`
+  Status validate() const;
+};
+
+/// Everything decided before any image is rendered.
+struct Session {
+  SessionOptions options;
+  Subject subject;
+  synth::PoseTrack poses;
+  core::BodyStream truth;      ///< true joints (all Tracked), timestamps of the images
+  core::BodyStream measured;   ///< what the SDK reports
+  std::vector<std::array<bool, core::kJointCount>> hidden;  ///< per frame, from the rendered depth
+  synth::NoiseLog noise_log;
+};
+
+/// Builds the subject and the motion, renders the depth of every frame once to find hidden
+/// joints, and adds the skeleton noise. Needs a current GL context.
+Result<Session> plan_session(const SessionOptions& options);
+
+/// `progress(done, total)` is called after each frame written.
+using Progress = std::function<void(std::int64_t, std::int64_t)>;
+
+struct WriteOptions {
+  io::RecordingWriterOptions recording;
+  bool write_silhouettes = true;  ///< truth/silhouette/%06d.png (the noiseless body index)
+  bool write_anatomy = true;      ///< truth/subject.glb: the subject's true anatomy
+};
+
+/// Renders every frame and writes the recording to `folder` (atomically, see RecordingWriter),
+/// with ground_truth.json and truth/ inside. Needs a current GL context.
+Status write_session(const Session& session, const std::filesystem::path& folder, const WriteOptions& options,
+                     const Progress& progress = {});
+
+/// The ground truth document (docs/formats.md, "ground_truth.json").
+std::string ground_truth_json(const Session& session);
+
+/// What a consumer reads back from ground_truth.json.
+struct GroundTruth {
+  std::uint64_t seed = 0;
+  double stature_m = 0.0;
+  double shoulder_width_m = 0.0;  ///< ShoulderLeft–ShoulderRight joint distance
+  double hip_width_m = 0.0;       ///< HipLeft–HipRight joint distance
+  std::array<double, core::kJointCount> bone_length_m{};  ///< by child joint (0 for the root)
+  core::BodyStream joints;        ///< true joints per frame (body id as in the recording)
+  std::vector<std::string> motion;  ///< per frame
+  std::vector<bool> held;           ///< per frame: a calibration pose is held
+};
+
+/// Reads `file` (ground_truth.json); errors name the file and the key or frame.
+Result<GroundTruth> read_ground_truth(const std::filesystem::path& file);
+
+/// Bone name of the 25-joint topology, "<parent>-<child>" in SDK names, e.g. "ShoulderLeft-ElbowLeft".
+std::string bone_name(const core::Bone& bone);
+
+/// Plays the session live, rendering each frame on demand (the `builtin` input). Creates a
+/// headless GL context when none is current at open; it must stay on the opening thread.
+Result<std::unique_ptr<io::FrameSource>> open_session_source(const SessionOptions& options);
+
+/// `spec` "builtin" or "builtin:seed=N" (more keys: sex, stature, clothing, motion; separated
+/// by ';'), e.g. "builtin:seed=3;clothing=loose". Fails naming the bad key or value.
+Result<SessionOptions> parse_builtin(const std::string& spec);
+
+/// Any input: "builtin…" through open_session_source, everything else io::open_source.
+Result<std::unique_ptr<io::FrameSource>> open_any_source(const std::string& input);
+
+}  // namespace anatomirror::kinect

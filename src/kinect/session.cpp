@@ -1,0 +1,496 @@
+/// \file
+/// Virtual-Kinect sessions: planning, writing and live playback (kinect/session.hpp).
+
+#include "anatomirror/kinect/session.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <optional>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/render/gl_context.hpp"
+#include "kinect/random.hpp"
+
+namespace anatomirror::kinect {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using core::JointId;
+
+/// Kinect v2 tracking ids are large 64-bit numbers; keep that look.
+constexpr std::uint64_t kBodyIdBase = 72057594037927936ULL;
+
+std::string frame_file(const char* dir, std::int64_t index, const char* ext) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%s/%06lld.%s", dir, static_cast<long long>(index), ext);
+  return buf;
+}
+
+json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+/// Whole-session noise seeds, separated from the subject's.
+std::uint64_t derived_seed(std::uint64_t seed, std::uint64_t stream) {
+  return detail::splitmix64(seed ^ detail::splitmix64(stream));
+}
+
+}  // namespace
+
+std::string bone_name(const core::Bone& bone) {
+  return std::string(core::joint_name(bone.parent)) + "-" + std::string(core::joint_name(bone.child));
+}
+
+Status SessionOptions::validate() const {
+  if (Status s = subject.validate(); !s) return s;
+  if (!(std::isfinite(distance_m) && distance_m >= 1.0 && distance_m <= 4.0)) {
+    return make_error("distance ", distance_m, " m: the virtual Kinect tracks between 1 and 4 m");
+  }
+  if (!(std::isfinite(speed) && speed >= 0.25 && speed <= 4.0)) {
+    return make_error("speed ", speed, ": violated constraint 0.25 <= speed <= 4");
+  }
+  if (latency_frames < 0 || latency_frames > 30) {
+    return make_error("latency_frames ", latency_frames, ": violated constraint 0 <= latency_frames <= 30");
+  }
+  if (Status s = skeleton_noise.validate(); !s) return s;
+  return sensor.validate();
+}
+
+Result<Session> plan_session(const SessionOptions& options_in) {
+  if (Status s = options_in.validate(); !s) return s.error();
+  Session session;
+  session.options = options_in;
+  SessionOptions& o = session.options;
+  if (o.motions.empty()) {
+    auto m = synth::parse_motions(kDefaultMotions);
+    if (!m) return m.error();
+    o.motions = m.value();
+  }
+  o.subject.seed = o.seed;
+  o.skeleton_noise.seed = derived_seed(o.seed, 0x5e1e);
+  o.sensor.seed = derived_seed(o.seed, 0xdee7);
+
+  auto subject = make_subject(o.subject);
+  if (!subject) return subject.error();
+  session.subject = std::move(subject.value());
+  const anatomy::AnatomyModel& A = session.subject.anatomy;
+
+  synth::MotionOptions mo;
+  mo.fps = 30.0;
+  mo.distance_m = o.distance_m;
+  mo.sensor_height_m = o.sensor.sensor_height_m;
+  mo.root_height_m = A.joints_A[core::index(JointId::SpineBase)].y();
+  mo.ankle_height_m =
+      0.5 * (A.joints_A[core::index(JointId::AnkleLeft)].y() + A.joints_A[core::index(JointId::AnkleRight)].y());
+  mo.speed = o.speed;
+  auto poses = synth::make_session(o.motions, A.skeleton, mo);
+  if (!poses) return poses.error();
+  session.poses = std::move(poses.value());
+  const std::size_t n = session.poses.poses.size();
+  if (n == 0) return make_error("the motion list produced no frames");
+
+  // Truth, and which joints the body hides (a depth-only render per frame).
+  SensorOptions depth_only = o.sensor;
+  depth_only.colour = false;
+  auto sensor = VirtualKinect::create(session.subject, depth_only);
+  if (!sensor) return sensor.error();
+  FrameTruth truth;
+  const std::uint64_t id = kBodyIdBase + o.seed % 100000;
+  session.truth.source = "virtual Kinect, seed " + std::to_string(o.seed);
+  session.truth.nominal_fps = mo.fps;
+  session.truth.frames.resize(n);
+  session.hidden.resize(n);
+  core::BodyStream observed_truth;  // the truth with hidden joints Inferred: the noise's input
+  observed_truth.nominal_fps = mo.fps;
+  observed_truth.frames.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (Status s = sensor.value().truth_only(session.poses.poses[k], truth); !s) {
+      return make_error("frame ", k, ": ", s.error().message);
+    }
+    core::BodyFrame& f = session.truth.frames[k];
+    f.timestamp_us = std::llround(static_cast<double>(k) * 1e6 / mo.fps);
+    core::Body b;
+    b.id = id;
+    for (int j = 0; j < core::kJointCount; ++j) {
+      b.joints[j].p_D = truth.p_D[j];
+      b.joints[j].q_DJ = session.poses.poses[k].q_world[j];
+      b.joints[j].state = core::TrackingState::Tracked;
+    }
+    f.bodies = {b};
+    session.hidden[k] = truth.hidden;
+    for (int j = 0; j < core::kJointCount; ++j) {
+      if (truth.hidden[j]) b.joints[j].state = core::TrackingState::Inferred;
+    }
+    observed_truth.frames[k].timestamp_us = f.timestamp_us;
+    observed_truth.frames[k].bodies = {b};
+  }
+  const core::BodyStream noisy = synth::add_kinect_noise(observed_truth, o.skeleton_noise, &session.noise_log);
+  // The SDK reports positions; its orientations are not simulated (identity, as NTU leaves).
+  session.measured.source = session.truth.source + " (Kinect v2 SDK skeleton)";
+  session.measured.nominal_fps = mo.fps;
+  session.measured.frames.resize(n);
+  const auto L = static_cast<std::size_t>(o.latency_frames);
+  for (std::size_t k = 0; k < n; ++k) {
+    core::BodyFrame& f = session.measured.frames[k];
+    f.timestamp_us = session.truth.frames[k].timestamp_us;
+    if (k < L) continue;  // the body is not reported yet
+    f.bodies = noisy.frames[k - L].bodies;
+    for (core::Body& b : f.bodies) {
+      for (core::Joint& j : b.joints) j.q_DJ = Eigen::Quaterniond::Identity();
+    }
+  }
+  return session;
+}
+
+std::string ground_truth_json(const Session& session) {
+  const Subject& s = session.subject;
+  const anatomy::AnatomyModel& A = s.anatomy;
+  json j;
+  j["format"] = "anatomirror-ground-truth";
+  j["version"] = 1;
+  j["seed"] = session.options.seed;
+  j["body_id"] = std::to_string(kBodyIdBase + session.options.seed % 100000);
+  j["stature_m"] = A.stature_m;
+  json lengths = json::object();
+  for (const core::Bone& bone : core::bones()) lengths[bone_name(bone)] = A.skeleton.length_m[core::index(bone.child)];
+  j["bone_lengths"] = lengths;
+  auto dist = [&](JointId a, JointId b) { return (A.joints_A[core::index(a)] - A.joints_A[core::index(b)]).norm(); };
+  j["shoulder_width_m"] = dist(JointId::ShoulderLeft, JointId::ShoulderRight);
+  j["hip_width_m"] = dist(JointId::HipLeft, JointId::HipRight);
+  json subject;
+  subject["sex"] = std::string(anatomy::name(s.body.sex));
+  subject["stature_m"] = A.stature_m;
+  subject["mass_kg"] = s.mass_kg;
+  subject["bmi"] = s.bmi;
+  subject["clothing"] = std::string(name(s.clothing));
+  subject["generator"] = {{"stature_m", s.body.stature_m}, {"shoulder_width", s.body.shoulder_width},
+                          {"hip_width", s.body.hip_width}, {"girth", s.body.girth},
+                          {"muscle_bulk", s.body.muscle_bulk}};
+  json scale = json::object(), tissue = json::object();
+  for (int k = 0; k < core::kJointCount; ++k) {
+    const std::string nm(core::joint_name(core::joint_at(k)));
+    if (k > 0) scale[nm] = s.bone_scale[k];
+    tissue[nm] = s.tissue_offset_m[k];
+  }
+  subject["bone_scale_by_child_joint"] = scale;
+  subject["tissue_offset_m_by_segment"] = tissue;
+  json garments = json::array();
+  for (const Garment& g : s.garments) {
+    garments.push_back({{"name", g.name}, {"thickness_m", g.thickness_m},
+                        {"colour", {g.colour[0], g.colour[1], g.colour[2]}}});
+  }
+  subject["garments"] = garments;
+  j["subject"] = subject;
+  json joints_A = json::object();
+  for (int k = 0; k < core::kJointCount; ++k) joints_A[std::string(core::joint_name(core::joint_at(k)))] = vec(A.joints_A[k]);
+  j["rest_joints_A"] = joints_A;
+  json motions = json::array();
+  for (const synth::MotionSpec& m : session.options.motions) {
+    motions.push_back(m.kind == synth::MotionKind::Bvh ? "bvh:" + m.bvh.string() : synth::motion_name(m.kind));
+  }
+  j["motions"] = motions;
+  const SessionOptions& o = session.options;
+  j["sensor"] = {{"latency_frames", o.latency_frames},
+                 {"depth_noise_scale", o.sensor.depth_noise_scale},
+                 {"depth_sigma_mm", "0.8 + 0.25 * z_m^2"},
+                 {"flying_pixel_rate", o.sensor.flying_pixel_rate},
+                 {"hole_rate", o.sensor.hole_rate},
+                 {"edge_jitter_rate", o.sensor.edge_jitter_rate},
+                 {"wall_distance_m", o.sensor.wall_distance_m},
+                 {"sensor_height_m", o.sensor.sensor_height_m},
+                 {"colour_camera_t_KD_m", vec(o.sensor.colour_camera.t_KD)}};
+  int injected_swaps = 0;
+  const auto& sw = session.noise_log.swapped;
+  for (std::size_t k = 0; k < sw.size(); ++k) injected_swaps += sw[k] && (k == 0 || !sw[k - 1]);
+  j["skeleton_noise"] = {{"offset_scale", o.skeleton_noise.offset_scale},
+                         {"jitter_scale", o.skeleton_noise.jitter_scale},
+                         {"outlier_rate", o.skeleton_noise.outlier_rate},
+                         {"inferred_burst_rate", o.skeleton_noise.inferred_burst_rate},
+                         {"swap_rate", o.skeleton_noise.swap_rate},
+                         {"outliers_injected", session.noise_log.outliers},
+                         {"inferred_injected", session.noise_log.inferred},
+                         {"swaps_injected", injected_swaps}};
+  j["silhouettes"] = "truth/silhouette/%06d.png";
+  j["anatomy"] = "truth/subject.glb";
+  json frames = json::array();
+  for (std::size_t k = 0; k < session.truth.frames.size(); ++k) {
+    const core::Body& b = session.truth.frames[k].bodies.front();
+    json joints = json::array(), hidden = json::array();
+    for (int q = 0; q < core::kJointCount; ++q) {
+      joints.push_back(vec(b.joints[q].p_D));
+      if (session.hidden[k][q]) hidden.push_back(std::string(core::joint_name(core::joint_at(q))));
+    }
+    const bool swapped = k >= static_cast<std::size_t>(o.latency_frames) &&
+                         session.noise_log.swapped[k - static_cast<std::size_t>(o.latency_frames)];
+    frames.push_back({{"index", k},
+                      {"timestamp_us", session.truth.frames[k].timestamp_us},
+                      {"motion", session.poses.motion[k]},
+                      {"held", static_cast<bool>(session.poses.held[k])},
+                      {"joints_m", joints},
+                      {"hidden", hidden},
+                      {"skeleton_swapped", swapped}});
+  }
+  j["frames"] = frames;
+  return j.dump(1);
+}
+
+Result<GroundTruth> read_ground_truth(const fs::path& file) {
+  std::FILE* f = std::fopen(file.string().c_str(), "rb");
+  if (!f) return make_error(file.string(), ": cannot open");
+  std::string text;
+  char buf[65536];
+  for (std::size_t got; (got = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, got);
+  std::fclose(f);
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::exception& e) {
+    return make_error(file.string(), ": invalid JSON: ", e.what());
+  }
+  const std::string where = file.string() + ": ";
+  try {
+    if (j.value("format", std::string()) != "anatomirror-ground-truth") {
+      return make_error(where, "format is not \"anatomirror-ground-truth\"");
+    }
+    if (j.at("version").get<int>() != 1) return make_error(where, "version ", j.at("version").dump(), " (expected 1)");
+    GroundTruth gt;
+    gt.seed = j.at("seed").get<std::uint64_t>();
+    gt.stature_m = j.at("stature_m").get<double>();
+    gt.shoulder_width_m = j.at("shoulder_width_m").get<double>();
+    gt.hip_width_m = j.at("hip_width_m").get<double>();
+    const json& bl = j.at("bone_lengths");
+    for (const core::Bone& bone : core::bones()) {
+      const std::string key = bone_name(bone);
+      if (!bl.contains(key)) return make_error(where, "bone_lengths has no \"", key, "\"");
+      const double v = bl.at(key).get<double>();
+      if (!(std::isfinite(v) && v > 0)) return make_error(where, "bone_lengths.", key, " = ", v, " (expected > 0)");
+      gt.bone_length_m[core::index(bone.child)] = v;
+    }
+    const std::string id_text = j.at("body_id").get<std::string>();
+    std::uint64_t id = 0;
+    const auto [p, ec] = std::from_chars(id_text.data(), id_text.data() + id_text.size(), id);
+    if (ec != std::errc{} || p != id_text.data() + id_text.size()) return make_error(where, "body_id '", id_text, "'");
+    gt.joints.source = file.string() + " (ground truth)";
+    gt.joints.nominal_fps = 30.0;
+    std::int64_t last_t = 0;
+    for (const json& fr : j.at("frames")) {
+      const std::size_t k = gt.joints.frames.size();
+      core::BodyFrame frame;
+      frame.timestamp_us = fr.at("timestamp_us").get<std::int64_t>();
+      if (k > 0 && frame.timestamp_us <= last_t) return make_error(where, "frame ", k, ": timestamp does not increase");
+      last_t = frame.timestamp_us;
+      const json& joints = fr.at("joints_m");
+      if (!joints.is_array() || joints.size() != core::kJointCount) {
+        return make_error(where, "frame ", k, ": joints_m must hold 25 positions");
+      }
+      core::Body b;
+      b.id = id;
+      for (int q = 0; q < core::kJointCount; ++q) {
+        const json& p3 = joints[static_cast<std::size_t>(q)];
+        if (!p3.is_array() || p3.size() != 3) return make_error(where, "frame ", k, ": joint ", q, " is not [x, y, z]");
+        for (int c = 0; c < 3; ++c) {
+          const double v = p3[static_cast<std::size_t>(c)].get<double>();
+          if (!std::isfinite(v)) return make_error(where, "frame ", k, ": joint ", q, " is not finite");
+          b.joints[q].p_D[c] = v;
+        }
+        b.joints[q].state = core::TrackingState::Tracked;
+      }
+      frame.bodies.push_back(b);
+      gt.joints.frames.push_back(std::move(frame));
+      gt.motion.push_back(fr.value("motion", std::string()));
+      gt.held.push_back(fr.value("held", false));
+    }
+    return gt;
+  } catch (const json::exception& e) {
+    return make_error(where, e.what());
+  }
+}
+
+Status write_session(const Session& session, const fs::path& folder, const WriteOptions& options,
+                     const Progress& progress) {
+  io::RecordingWriterOptions ro = options.recording;
+  ro.source = session.truth.source;
+  ro.nominal_fps = session.truth.nominal_fps;
+  auto writer = io::RecordingWriter::open(folder, ro);
+  if (!writer) return writer.error();
+  auto sensor = VirtualKinect::create(session.subject, session.options.sensor);
+  if (!sensor) return sensor.error();
+  const fs::path partial = writer.value().partial_folder();
+  std::error_code ec;
+  if (options.write_silhouettes) {
+    fs::create_directories(partial / "truth" / "silhouette", ec);
+    if (ec) return make_error(partial.string(), "/truth/silhouette: cannot create: ", ec.message());
+  } else {
+    fs::create_directories(partial / "truth", ec);
+  }
+  core::SensorFrame frame;
+  FrameTruth truth;
+  const std::int64_t n = static_cast<std::int64_t>(session.poses.poses.size());
+  const std::vector<int> png{cv::IMWRITE_PNG_COMPRESSION, 1};
+  for (std::int64_t k = 0; k < n; ++k) {
+    if (Status s = sensor.value().capture(session.poses.poses[static_cast<std::size_t>(k)], k, frame, &truth); !s) {
+      return make_error("frame ", k, ": ", s.error().message);
+    }
+    frame.bodies = session.measured.frames[static_cast<std::size_t>(k)];
+    frame.body_slot.assign(frame.bodies.bodies.size(), 0);
+    if (Status s = writer.value().write(frame); !s) return s;
+    if (options.write_silhouettes) {
+      const cv::Mat m(truth.silhouette.height, truth.silhouette.width, CV_8UC1, truth.silhouette.index.data());
+      const std::string file = (partial / frame_file("truth/silhouette", k, "png")).string();
+      if (!cv::imwrite(file, m, png)) return make_error(file, ": cannot write the true silhouette");
+    }
+    if (progress) progress(k + 1, n);
+  }
+  {
+    const fs::path gt = partial / "ground_truth.json";
+    std::FILE* f = std::fopen(gt.string().c_str(), "wb");
+    if (!f) return make_error(gt.string(), ": cannot write");
+    const std::string text = ground_truth_json(session);
+    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    if (std::fclose(f) != 0 || !ok) return make_error(gt.string(), ": write failed (disk full?)");
+  }
+  if (options.write_anatomy) {
+    if (Status s = anatomy::write_gltf(session.subject.anatomy, (partial / "truth" / "subject.glb").string()); !s) {
+      return s;
+    }
+  }
+  return writer.value().finish();
+}
+
+namespace {
+
+class SessionSource final : public io::FrameSource {
+ public:
+  SessionSource(Session session, VirtualKinect sensor, std::unique_ptr<render::GlContext> context)
+      : session_(std::move(session)), sensor_(std::move(sensor)), context_(std::move(context)) {
+    info_.source = session_.truth.source;
+    info_.nominal_fps = session_.truth.nominal_fps;
+    info_.frame_count = static_cast<std::int64_t>(session_.poses.poses.size());
+    info_.has_depth = session_.options.sensor.depth;
+    info_.has_body_index = session_.options.sensor.depth;
+    info_.has_colour = session_.options.sensor.colour;
+    info_.depth_camera = session_.options.sensor.depth_camera;
+    info_.colour_camera = session_.options.sensor.colour_camera;
+  }
+  ~SessionSource() override {
+    // GL objects go before the context that owns them.
+    if (context_) (void)context_->make_current();
+    sensor_ = std::nullopt;
+  }
+  const io::SourceInfo& info() const override { return info_; }
+  Result<bool> next(core::SensorFrame& frame) override {
+    if (next_ >= info_.frame_count) return false;
+    if (context_) {
+      if (Status s = context_->make_current(); !s) return s.error();
+    }
+    const auto k = static_cast<std::size_t>(next_);
+    if (Status s = sensor_->capture(session_.poses.poses[k], next_, frame, nullptr); !s) {
+      return make_error(info_.source, ": frame ", next_, ": ", s.error().message);
+    }
+    frame.bodies = session_.measured.frames[k];
+    frame.body_slot.assign(frame.bodies.bodies.size(), 0);
+    ++next_;
+    return true;
+  }
+  Status rewind() override {
+    next_ = 0;
+    return {};
+  }
+  std::optional<core::BodyStream> body_stream() const override { return session_.measured; }
+
+ private:
+  Session session_;
+  std::optional<VirtualKinect> sensor_;
+  std::unique_ptr<render::GlContext> context_;
+  io::SourceInfo info_;
+  std::int64_t next_ = 0;
+};
+
+
+}  // namespace
+
+Result<std::unique_ptr<io::FrameSource>> open_session_source(const SessionOptions& options) {
+  std::unique_ptr<render::GlContext> context;
+  if (!render::has_current_context()) {
+    auto c = render::GlContext::create_headless();
+    if (!c) return make_error("virtual Kinect needs OpenGL: ", c.error().message);
+    context = std::move(c.value());
+  }
+  auto session = plan_session(options);
+  if (!session) return session.error();
+  auto sensor = VirtualKinect::create(session.value().subject, session.value().options.sensor);
+  if (!sensor) return sensor.error();
+  return std::unique_ptr<io::FrameSource>(
+      new SessionSource(std::move(session.value()), std::move(sensor.value()), std::move(context)));
+}
+
+Result<SessionOptions> parse_builtin(const std::string& spec) {
+  SessionOptions o;
+  if (spec == "builtin") return o;
+  const std::string prefix = "builtin:";
+  if (spec.rfind(prefix, 0) != 0) return make_error(spec, ": not a builtin input (expected builtin or builtin:key=value;...)");
+  std::string rest = spec.substr(prefix.size());
+  std::size_t start = 0;
+  while (start <= rest.size()) {
+    const std::size_t end = std::min(rest.find(';', start), rest.size());
+    const std::string item = rest.substr(start, end - start);
+    start = end + 1;
+    if (item.empty()) continue;
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos) return make_error(spec, ": '", item, "' is not key=value");
+    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+    auto number = [&](double& out) -> Status {
+      const char* b = value.data();
+      const auto [p, ec] = std::from_chars(b, b + value.size(), out);
+      if (ec != std::errc{} || p != b + value.size() || !std::isfinite(out)) {
+        return make_error(spec, ": ", key, " = '", value, "' is not a number");
+      }
+      return {};
+    };
+    if (key == "seed") {
+      std::uint64_t seed = 0;
+      const auto [p, ec] = std::from_chars(value.data(), value.data() + value.size(), seed);
+      if (ec != std::errc{} || p != value.data() + value.size()) return make_error(spec, ": seed = '", value, "' is not an unsigned integer");
+      o.seed = seed;
+    } else if (key == "sex") {
+      auto sex = anatomy::parse_sex(value);
+      if (!sex) return make_error(spec, ": sex = '", value, "' (expected f or m)");
+      o.subject.sex = *sex;
+    } else if (key == "stature") {
+      double v = 0;
+      if (Status s = number(v); !s) return s.error();
+      o.subject.stature_m = v;
+    } else if (key == "clothing") {
+      auto c = parse_clothing(value);
+      if (!c) return make_error(spec, ": clothing = '", value, "' (expected tight, normal or loose)");
+      o.subject.clothing = *c;
+    } else if (key == "motion") {
+      auto m = synth::parse_motions(value);
+      if (!m) return make_error(spec, ": ", m.error().message);
+      o.motions = m.value();
+    } else if (key == "detail") {
+      if (value == "light") o.subject.detail = anatomy::Detail::Light;
+      else if (value == "standard") o.subject.detail = anatomy::Detail::Standard;
+      else return make_error(spec, ": detail = '", value, "' (expected light or standard)");
+    } else {
+      return make_error(spec, ": unknown key '", key, "' (known: seed, sex, stature, clothing, motion, detail)");
+    }
+  }
+  if (Status s = o.validate(); !s) return make_error(spec, ": ", s.error().message);
+  return o;
+}
+
+Result<std::unique_ptr<io::FrameSource>> open_any_source(const std::string& input) {
+  if (input == "builtin" || input.rfind("builtin:", 0) == 0) {
+    auto o = parse_builtin(input);
+    if (!o) return o.error();
+    return open_session_source(o.value());
+  }
+  return io::open_source(input);
+}
+
+}  // namespace anatomirror::kinect
