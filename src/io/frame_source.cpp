@@ -280,6 +280,8 @@ class RecordingSource final : public FrameSource {
     info_.has_depth = m_.depth.present();
     info_.has_colour = m_.colour.present();
     info_.has_body_index = m_.body_index.present();
+    info_.depth_camera = m_.depth_camera;
+    info_.colour_camera = m_.colour_camera;
     if (m_.colour.is_video()) video_file_ = folder_ / m_.colour.path;
   }
 
@@ -780,6 +782,8 @@ Result<RecordingWriter> RecordingWriter::open(const fs::path& folder,
     impl->options = options;
     impl->layout.version = kRecordingFormatVersion;
     impl->layout.bodies = detail::kBodiesName;
+    impl->layout.depth_camera = options.depth_camera;
+    impl->layout.colour_camera = options.colour_camera;
     impl->bodies.source = options.source;
     impl->bodies.nominal_fps = options.nominal_fps;
     impl->png_params = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression};

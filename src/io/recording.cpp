@@ -62,8 +62,13 @@ std::vector<std::string> bodies_header() {
 }
 
 ordered_json camera_json(const core::CameraModel& c) {
+  ordered_json R = ordered_json::array();
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) R.push_back(c.R_KD(r, k));
+  }
   return ordered_json{{"width", c.width}, {"height", c.height}, {"fx", c.fx},
-                      {"fy", c.fy},       {"cx", c.cx},         {"cy", c.cy}};
+                      {"fy", c.fy},       {"cx", c.cx},         {"cy", c.cy},
+                      {"R_KD", R},        {"t_KD_m", {c.t_KD.x(), c.t_KD.y(), c.t_KD.z()}}};
 }
 
 std::string lower(std::string s) {
@@ -249,6 +254,50 @@ Manifest parse_manifest(const fs::path& file, const json& j) {
   m.bodies = stream_file(file, streams, "bodies", "\"bodies.csv\"");
   if (m.version < 2) return m;  // version 1 reserves the image streams: ignored
 
+  if (auto cams = j.find("cameras"); cams != j.end()) {
+    if (!cams->is_object()) manifest_fail(file, "\"cameras\" is not an object", brief(*cams), "an object");
+    for (auto [key, out] : {std::pair{"depth", &m.depth_camera}, std::pair{"color", &m.colour_camera}}) {
+      auto c = cams->find(key);
+      if (c == cams->end()) continue;
+      const std::string where = "\"cameras\".\"" + std::string(key) + "\"";
+      if (!c->is_object()) manifest_fail(file, where + " is not an object", brief(*c), "an object");
+      auto number = [&](const char* name, bool positive) {
+        const json& v = member(file, *c, name, "a number");
+        if (!v.is_number() || !std::isfinite(v.get<double>()) || (positive && !(v.get<double>() > 0))) {
+          manifest_fail(file, where + ".\"" + name + "\" is not a valid number", brief(v),
+                        positive ? "a finite number > 0" : "a finite number");
+        }
+        return v.get<double>();
+      };
+      core::CameraModel cam;
+      cam.width = static_cast<int>(number("width", true));
+      cam.height = static_cast<int>(number("height", true));
+      cam.fx = number("fx", true);
+      cam.fy = number("fy", true);
+      cam.cx = number("cx", false);
+      cam.cy = number("cy", false);
+      if (auto R = c->find("R_KD"); R != c->end()) {
+        if (!R->is_array() || R->size() != 9) manifest_fail(file, where + ".\"R_KD\" is not 9 numbers", brief(*R), "a row-major 3x3 rotation");
+        for (int k = 0; k < 9; ++k) {
+          const json& v = (*R)[static_cast<std::size_t>(k)];
+          if (!v.is_number() || !std::isfinite(v.get<double>())) manifest_fail(file, where + ".\"R_KD\" has a non-number", brief(v), "finite numbers");
+          cam.R_KD(k / 3, k % 3) = v.get<double>();
+        }
+        if (!((cam.R_KD * cam.R_KD.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-6)) {
+          manifest_fail(file, where + ".\"R_KD\" is not a rotation", brief(*R), "an orthonormal matrix");
+        }
+      }
+      if (auto t = c->find("t_KD_m"); t != c->end()) {
+        if (!t->is_array() || t->size() != 3) manifest_fail(file, where + ".\"t_KD_m\" is not 3 numbers", brief(*t), "[x, y, z] in m");
+        for (int k = 0; k < 3; ++k) {
+          const json& v = (*t)[static_cast<std::size_t>(k)];
+          if (!v.is_number() || !std::isfinite(v.get<double>())) manifest_fail(file, where + ".\"t_KD_m\" has a non-number", brief(v), "finite numbers");
+          cam.t_KD[k] = v.get<double>();
+        }
+      }
+      *out = cam;
+    }
+  }
   m.depth = image_stream(file, j, streams, "depth", {".png"}, false);
   m.colour = image_stream(file, j, streams, "color", {".jpg", ".jpeg", ".png"}, true);
   m.body_index = image_stream(file, j, streams, "body_index", {".png"}, false);
@@ -513,8 +562,8 @@ std::string manifest_text(const core::BodyStream& stream, const RecordingManifes
       {"frame_count", stream.frames.size()},
       {"units", {{"position", "m"}, {"time", "us"}, {"frame", kFrameDescription}}},
       {"cameras",
-       {{"depth", camera_json(core::kinect_v2_depth())},
-        {"color", camera_json(core::kinect_v2_color())}}},
+       {{"depth", camera_json(layout.depth_camera)},
+        {"color", camera_json(layout.colour_camera)}}},
       {"joints", joints},
   };
   if (layout.version >= 2) {

@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "anatomirror/core/body.hpp"
+#include "anatomirror/core/camera.hpp"
 #include "anatomirror/core/result.hpp"
 
 namespace anatomirror::io::detail {
@@ -41,6 +42,10 @@ struct RecordingManifest {
   ImageStream colour;                ///< version 2: MP4 or 8-bit JPEG/PNG per frame
   ImageStream body_index;            ///< version 2: 8-bit grey PNG, slot or 255
   std::filesystem::path body_slots;  ///< version 2, relative; empty when absent
+  /// The cameras (version 2 reads them, with the extrinsics R_KD/t_KD if given; version 1's
+  /// are informational and these stay the Kinect v2 defaults).
+  core::CameraModel depth_camera = core::kinect_v2_depth();
+  core::CameraModel colour_camera = core::kinect_v2_color();
 };
 
 /// Reads and checks `folder`/manifest.json: a missing folder or manifest, invalid JSON and

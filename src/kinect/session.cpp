@@ -72,6 +72,7 @@ Result<Session> plan_session(const SessionOptions& options_in) {
   }
   o.subject.seed = o.seed;
   o.skeleton_noise.seed = derived_seed(o.seed, 0x5e1e);
+  o.skeleton_noise.inferred_in_truth_are_hidden = true;
   o.sensor.seed = derived_seed(o.seed, 0xdee7);
 
   auto subject = make_subject(o.subject);
@@ -315,6 +316,8 @@ Status write_session(const Session& session, const fs::path& folder, const Write
   io::RecordingWriterOptions ro = options.recording;
   ro.source = session.truth.source;
   ro.nominal_fps = session.truth.nominal_fps;
+  ro.depth_camera = session.options.sensor.depth_camera;
+  ro.colour_camera = session.options.sensor.colour_camera;
   auto writer = io::RecordingWriter::open(folder, ro);
   if (!writer) return writer.error();
   auto sensor = VirtualKinect::create(session.subject, session.options.sensor);

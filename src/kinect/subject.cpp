@@ -34,12 +34,13 @@
 /// Clothes: the skin offset along its normals by each garment's thickness, blended by the
 /// skinning weights so hems taper instead of cracking, with low-frequency wrinkles (±25 % tight,
 /// ±45 % loose). Thickness (m): tight shirt 0.003, trousers 0.004; normal 0.010, 0.014; loose
-/// 0.028, 0.034; shoes 0.012; hair 0.012; each ×U(0.8, 1.2). Short sleeves; trousers to the ankle.
+/// 0.035, 0.038; shoes 0.012; hair 0.012; each ×U(0.8, 1.2). Short sleeves; trousers to the ankle.
 
 #include "anatomirror/kinect/subject.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "kinect/random.hpp"
@@ -148,8 +149,9 @@ std::optional<Clothing> parse_clothing(std::string_view s) {
 
 Status SubjectOptions::validate() const {
   if (stature_m && !(std::isfinite(*stature_m) && *stature_m >= kMinStature_m && *stature_m <= kMaxStature_m)) {
-    return make_error("stature ", *stature_m, " m is outside the virtual Kinect's range: ", kMinStature_m,
-                      " <= stature <= ", kMaxStature_m, " m");
+    char text[32];
+    std::snprintf(text, sizeof text, "%g", *stature_m);
+    return make_error("stature ", text, " m is outside the virtual Kinect's range: 1.5 <= stature <= 1.95 m");
   }
   return {};
 }
@@ -275,7 +277,7 @@ Result<Subject> make_subject(const SubjectOptions& options) {
 
   // ── What the sensor sees: the skin dressed, as garment pieces ───────────────────────────
   const double thickness_scale[3][kGarmentCount] = {
-      {0.0, 0.012, 0.003, 0.004, 0.012}, {0.0, 0.012, 0.010, 0.014, 0.012}, {0.0, 0.012, 0.028, 0.034, 0.012}};
+      {0.0, 0.012, 0.003, 0.004, 0.012}, {0.0, 0.012, 0.010, 0.014, 0.012}, {0.0, 0.012, 0.035, 0.038, 0.012}};
   const double wrinkle_amplitude = subject.clothing == Clothing::Loose ? 0.45 : 0.25;
   std::array<double, kGarmentCount> thickness{};
   for (int g = 0; g < kGarmentCount; ++g) {

@@ -18,8 +18,8 @@
 /// |                      | U{2..10} frames starts; the limb's distal joints (wrist, hand, hand    |
 /// |                      | tip, thumb; or ankle, foot) are Inferred, pulled 30% of the way toward |
 /// |                      | their parent joint (truth positions) and jitter with σ × 4             |
-/// | hidden joints        | joints Inferred in the truth (the virtual Kinect marks those hidden by  |
-/// |                      | the body) are treated like a burst: pulled toward the parent, σ × 4     |
+/// | hidden joints        | with inferred_in_truth_are_hidden, joints Inferred in the truth (the    |
+/// |                      | virtual Kinect's hidden ones) are treated like a burst                   |
 /// | left/right swaps     | per frame, probability swap_rate that a swap of U{1..7} frames starts; |
 /// |                      | every Left/Right pair (core::mirror) exchanges position, orientation   |
 /// |                      | and state, after all other noise                                       |
@@ -217,7 +217,7 @@ bool noisy_body(core::Body& body, const core::Body& truth, BodyNoise& state, con
     double sigma = o.jitter_scale * base_sigma_m(joint);
     const double z = t.p_D.z();
     if (z > kJitterFlatUntil_m) sigma *= (z / kJitterFlatUntil_m) * (z / kJitterFlatUntil_m);
-    if (inferred[j] || t.state == core::TrackingState::Inferred) {  // a burst, or hidden in the truth
+    if (inferred[j] || (o.inferred_in_truth_are_hidden && t.state == core::TrackingState::Inferred)) {
       const std::optional<JointId> parent = core::parent(joint);
       if (parent) p += kInferredPull * (truth[*parent].p_D - p);
       sigma *= kInferredSigmaFactor;

@@ -255,9 +255,9 @@ TEST_F(RecordingErrors, WrongFormatName) {
 }
 
 TEST_F(RecordingErrors, UnsupportedVersion) {
-  manifest_["version"] = 2;
+  manifest_["version"] = 3;
   const auto r = with_manifest(manifest_);
-  expect_error(r, manifest_file(), 0, "\"version\" is not supported (got 2, expected 1)");
+  expect_error(r, manifest_file(), 0, "\"version\" is not supported (got 3, expected 1 or 2)");
   manifest_["version"] = "1";
   expect_error(with_manifest(manifest_), manifest_file(), 0, "\"version\" is not supported");
 }

@@ -68,6 +68,9 @@ struct RecordingWriterOptions {
   int png_compression = 1;      ///< 0..9 (zlib level; 1 is fast)
   std::string source;           ///< manifest `source`
   double nominal_fps = 30.0;
+  /// The cameras the frames were taken with, written to the manifest (with R_KD, t_KD).
+  core::CameraModel depth_camera = core::kinect_v2_depth();
+  core::CameraModel colour_camera = core::kinect_v2_color();
   Status validate() const;
 };
 

@@ -20,6 +20,10 @@ struct NoiseOptions {
   double outlier_rate = 0.02;         ///< fraction of joint-frames replaced by an outlier (±0.1–0.3 m)
   double inferred_burst_rate = 0.01;  ///< per limb-frame chance that a 2–10 frame inferred burst starts
   double swap_rate = 0.003;           ///< per-frame chance that a 1–7 frame left/right swap starts
+  /// Treat joints Inferred in the truth as hidden (the virtual Kinect marks the joints the body
+  /// hides so): pulled toward the parent with σ × 4, like a burst. Off: they keep their state
+  /// and get the ordinary noise.
+  bool inferred_in_truth_are_hidden = false;
   Status validate() const;
 };
 
@@ -30,8 +34,7 @@ struct NoiseLog {
   int inferred = 0;
 };
 
-/// `truth` with noise added to every body. Joints Inferred in `truth` (e.g. hidden by the body
-/// in the virtual Kinect's rendering) come out Inferred, pulled toward their parent, σ × 4. Frames, ids and timestamps are kept.
+/// `truth` with noise added to every body (see NoiseOptions::inferred_in_truth_are_hidden). Frames, ids and timestamps are kept.
 core::BodyStream add_kinect_noise(const core::BodyStream& truth, const NoiseOptions& options,
                                   NoiseLog* log = nullptr);
 
