@@ -32,6 +32,7 @@ struct SynthArgs {
   std::string colour = "mp4";
   bool no_silhouettes = false;
   bool no_anatomy = false;
+  bool skeleton_only = false;
   bool quiet = false;
 };
 
@@ -88,6 +89,7 @@ int run_synth(const SynthArgs& a) {
   else if (a.colour != "mp4") return fail("--colour '" + a.colour + "': expected mp4 or jpeg");
   w.write_silhouettes = !a.no_silhouettes;
   w.write_anatomy = !a.no_anatomy;
+  w.skeleton_only = a.skeleton_only;
   if (Status s = w.recording.validate(); !s) return fail(s.error().message);
   if (Status s = check_writable(a.out); !s) return fail(s.error().message);
 
@@ -133,6 +135,8 @@ void register_synth(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_flag("--no-silhouettes", args->no_silhouettes, "do not write the true silhouettes (truth/silhouette/)");
   cmd->add_flag("--no-anatomy", args->no_anatomy, "do not write the subject's true anatomy (truth/subject.glb)");
+  cmd->add_flag("--skeleton-only", args->skeleton_only,
+                "write only the skeleton stream and the ground truth (no depth, colour or body index)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->callback([args, exit_code] { *exit_code = run_synth(*args); });
 }

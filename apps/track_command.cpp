@@ -78,6 +78,9 @@ json quality_json(const metrics::StreamQuality& q) {
               {"bone_length_cv_max", q.bone_length_cv_max},
               {"bone_length_cv_max_bone", q.bone_length_cv_max_bone},
               {"jitter_mm_median", q.jitter_mm_median},
+              {"bone_length_cv_median", q.bone_length_cv_median},
+              {"jitter_mm_robust", q.jitter_mm_robust},
+              {"inferred_fraction", q.inferred_fraction},
               {"limit_violations", q.limit_violations},
               {"joint_frames_checked", q.joint_frames_checked}};
 }

@@ -320,7 +320,9 @@ Status write_session(const Session& session, const fs::path& folder, const Write
   ro.colour_camera = session.options.sensor.colour_camera;
   auto writer = io::RecordingWriter::open(folder, ro);
   if (!writer) return writer.error();
-  auto sensor = VirtualKinect::create(session.subject, session.options.sensor);
+  SensorOptions sensor_options = session.options.sensor;
+  if (options.skeleton_only) sensor_options.depth = sensor_options.colour = false;
+  auto sensor = VirtualKinect::create(session.subject, sensor_options);
   if (!sensor) return sensor.error();
   const fs::path partial = writer.value().partial_folder();
   std::error_code ec;

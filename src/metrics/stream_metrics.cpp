@@ -52,10 +52,16 @@ StreamQuality measure_quality(const BodySeries& series, const track::SkeletonMod
   std::array<int, core::kJointCount> acc_n{};
   track::PoseSolveOptions po;
   po.constrain = false;
+  std::array<std::vector<double>, core::kJointCount> second_diff;
+  long present_samples = 0, inferred_samples = 0;
   for (size_t t = 0; t < series.size(); ++t) {
     if (!series[t]) continue;
     const core::Body& b = *series[t];
     ++q.frames;
+    for (const core::Joint& j : b.joints) {
+      present_samples += present(j);
+      inferred_samples += j.state == core::TrackingState::Inferred;
+    }
     for (const core::Bone& bone : core::bones()) {
       if (!present(b[bone.parent]) || !present(b[bone.child])) continue;
       const double l = (b[bone.child].p_D - b[bone.parent].p_D).norm();
@@ -70,6 +76,7 @@ StreamQuality measure_quality(const BodySeries& series, const track::SkeletonMod
         if (!present(a) || !present(m) || !present(c)) continue;
         acc2[i] += (c.p_D - 2 * m.p_D + a.p_D).squaredNorm();
         ++acc_n[i];
+        second_diff[static_cast<std::size_t>(i)].push_back((c.p_D - 2 * m.p_D + a.p_D).norm());
       }
     }
     const track::Pose pose = track::solve_pose(core::positions_of(b), model, limits, po);
@@ -91,11 +98,24 @@ StreamQuality measure_quality(const BodySeries& series, const track::SkeletonMod
       q.bone_length_cv_max_bone = std::string(core::joint_name(bone.child));
     }
   }
-  std::vector<double> jitter;
+  std::vector<double> jitter, robust, cvs;
   for (int i = 0; i < core::kJointCount; ++i) {
     if (acc_n[i] > 0) jitter.push_back(std::sqrt(acc2[i] / acc_n[i]) * 1000.0);
+    if (!second_diff[static_cast<std::size_t>(i)].empty()) {
+      robust.push_back(median_of(second_diff[static_cast<std::size_t>(i)]) * 1000.0);
+    }
+  }
+  for (const core::Bone& bone : core::bones()) {
+    const int i = core::index(bone.child);
+    if (n[i] < 2) continue;
+    const double mean = sum[i] / n[i];
+    const double var = std::max(0.0, sum2[i] / n[i] - mean * mean);
+    if (mean > 0) cvs.push_back(std::sqrt(var) / mean);
   }
   q.jitter_mm_median = median_of(jitter);
+  q.jitter_mm_robust = median_of(robust);
+  q.bone_length_cv_median = median_of(cvs);
+  q.inferred_fraction = present_samples > 0 ? static_cast<double>(inferred_samples) / present_samples : 0.0;
   return q;
 }
 

@@ -9,7 +9,7 @@
 /// |----------------------|-----------------------------------------------------------------------|
 /// | systematic offset    | per body and joint, constant over the stream: uniform random direction, |
 /// |                      | magnitude U(20, 60) mm, hips (HipLeft/Right) U(40, 80) mm; × offset_scale |
-/// | white jitter         | N(0, σ²) per axis, σ at ≤ 3 m by joint group (below); beyond 3 m       |
+/// | jitter               | N(0, σ²) per axis (AR(1) with jitter_correlation ρ when > 0), σ at ≤ 3 m by joint group (below); beyond 3 m       |
 /// |                      | σ·(z / 3 m)² ("grows ∝ z² beyond 3 m"); × jitter_scale                 |
 /// | outliers             | each joint-frame with probability outlier_rate: truth + offset + a     |
 /// |                      | displacement in a uniform random direction, ‖d‖ ~ U(0.1, 0.3) m; the    |
@@ -55,7 +55,6 @@ using Eigen::Vector3d;
 constexpr double kMm = 1e-3;
 constexpr double kJitterFlatUntil_m = 3.0;
 constexpr double kInferredSigmaFactor = 4.0;
-constexpr double kInferredPull = 0.3;
 constexpr double kOutlierMin_m = 0.1, kOutlierMax_m = 0.3;
 constexpr int kBurstMin = 2, kBurstMax = 10;
 constexpr int kSwapMin = 1, kSwapMax = 7;
@@ -155,6 +154,7 @@ class Rng {
 /// What persists per body over the stream.
 struct BodyNoise {
   explicit BodyNoise(const NoiseOptions& o, std::uint64_t id) : rng(o.seed, id) {
+    jitter_state.fill(Vector3d::Zero());
     for (int j = 0; j < core::kJointCount; ++j) {
       const JointId joint = core::joint_at(j);
       const double mm = is_hip(joint) ? rng.uniform(40, 80) : rng.uniform(20, 60);
@@ -164,6 +164,8 @@ struct BodyNoise {
   Rng rng;
   std::array<Vector3d, core::kJointCount> offset;
   std::array<int, kLimbs.size()> burst_left{};  ///< frames of the running burst still to come
+  std::array<Vector3d, core::kJointCount> jitter_state;  ///< AR(1) state, unit variance
+  bool jitter_started = false;  ///< the first frame takes the stationary draw itself
   int swap_left = 0;
 };
 
@@ -175,8 +177,10 @@ NoiseOptions sanitized(NoiseOptions o) {
   o.outlier_rate = rate(o.outlier_rate);
   o.inferred_burst_rate = rate(o.inferred_burst_rate);
   o.swap_rate = rate(o.swap_rate);
+  o.inferred_pull = rate(o.inferred_pull);
   o.offset_scale = scale(o.offset_scale);
   o.jitter_scale = scale(o.jitter_scale);
+  o.jitter_correlation = std::isfinite(o.jitter_correlation) ? std::clamp(o.jitter_correlation, 0.0, 0.99) : 0.0;
   return o;
 }
 
@@ -207,7 +211,12 @@ bool noisy_body(core::Body& body, const core::Body& truth, BodyNoise& state, con
     const JointId joint = core::joint_at(j);
     const core::Joint& t = truth.joints[j];
     // Draw for every joint, tracked or not, so the sequence does not depend on states.
-    const Vector3d jitter = rng.normal3();
+    Vector3d jitter = rng.normal3();
+    if (o.jitter_correlation > 0.0 && state.jitter_started) {  // AR(1): unit variance kept
+      const double rho = o.jitter_correlation;
+      jitter = rho * state.jitter_state[j] + std::sqrt(1.0 - rho * rho) * jitter;
+    }
+    state.jitter_state[j] = jitter;
     const bool outlier = rng.chance(o.outlier_rate);
     const Vector3d outlier_d = rng.uniform(kOutlierMin_m, kOutlierMax_m) * rng.direction();
     if (t.state == core::TrackingState::NotTracked) continue;
@@ -219,7 +228,7 @@ bool noisy_body(core::Body& body, const core::Body& truth, BodyNoise& state, con
     if (z > kJitterFlatUntil_m) sigma *= (z / kJitterFlatUntil_m) * (z / kJitterFlatUntil_m);
     if (inferred[j] || (o.inferred_in_truth_are_hidden && t.state == core::TrackingState::Inferred)) {
       const std::optional<JointId> parent = core::parent(joint);
-      if (parent) p += kInferredPull * (truth[*parent].p_D - p);
+      if (parent) p += o.inferred_pull * (truth[*parent].p_D - p);
       sigma *= kInferredSigmaFactor;
       out.state = core::TrackingState::Inferred;
       if (log) ++log->inferred;
@@ -234,6 +243,7 @@ bool noisy_body(core::Body& body, const core::Body& truth, BodyNoise& state, con
     out.p_D = p;
   }
 
+  state.jitter_started = true;
   if (swap) {
     const core::Body unswapped = body;
     for (int j = 0; j < core::kJointCount; ++j) body.joints[j] = unswapped[core::mirror(core::joint_at(j))];
@@ -251,6 +261,12 @@ Status NoiseOptions::validate() const {
       {"outlier_rate", outlier_rate}, {"inferred_burst_rate", inferred_burst_rate}, {"swap_rate", swap_rate}}};
   for (const auto& [name, v] : rates) {
     if (!(v >= 0.0 && v <= 1.0)) return violated(name, v, std::string("0 <= ") + name + " <= 1");
+  }
+  if (!(inferred_pull >= 0.0 && inferred_pull <= 1.0)) {
+    return violated("inferred_pull", inferred_pull, "0 <= inferred_pull <= 1");
+  }
+  if (!(jitter_correlation >= 0.0 && jitter_correlation < 1.0)) {
+    return violated("jitter_correlation", jitter_correlation, "0 <= jitter_correlation < 1");
   }
   const std::array<std::pair<const char*, double>, 2> scales = {{
       {"offset_scale", offset_scale}, {"jitter_scale", jitter_scale}}};

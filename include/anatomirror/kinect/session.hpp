@@ -27,13 +27,28 @@ namespace anatomirror::kinect {
 /// The default session of `make demo` and `builtin`: calibration poses, squat, hand crossing.
 inline constexpr const char* kDefaultMotions = "calibration,squat,hand_crossing";
 
+/// The skeleton noise of the virtual Kinect: anchors.md §2's model (synth/kinect_noise.hpp)
+/// with the jitter correlated frame to frame, as the SDK's smoothing leaves it.
+inline synth::NoiseOptions virtual_kinect_noise() {
+  synth::NoiseOptions o;
+  o.jitter_scale = 0.8;
+  o.jitter_correlation = 0.85;
+  o.outlier_rate = 0.002;
+  o.inferred_burst_rate = 0.06;
+  o.inferred_pull = 0.1;
+  o.swap_rate = 0.0005;
+  return o;
+}
+
 struct SessionOptions {
   std::uint64_t seed = 1;
   SubjectOptions subject;                 ///< its seed is replaced by `seed`
   std::vector<synth::MotionSpec> motions; ///< empty: kDefaultMotions
   double distance_m = 2.5;                ///< subject in front of the sensor
   double speed = 1.0;
-  synth::NoiseOptions skeleton_noise;     ///< its seed is derived from `seed`
+  /// Its seed is derived from `seed`. Defaults tuned so the raw stream's statistics match the
+  /// real NTU RGB+D files (scripts/realism_table.py, docs/BENCHMARKS.md): see virtual_kinect_noise().
+  synth::NoiseOptions skeleton_noise = virtual_kinect_noise();
   /// Frames the skeleton lags behind depth and colour (Kinect v2: body tracking ≈ 120 ms end
   /// to end, images ≈ 60 ms, anchors.md §2: 2 frames at 30 Hz).
   int latency_frames = 2;
@@ -63,6 +78,7 @@ struct WriteOptions {
   io::RecordingWriterOptions recording;
   bool write_silhouettes = true;  ///< truth/silhouette/%06d.png (the noiseless body index)
   bool write_anatomy = true;      ///< truth/subject.glb: the subject's true anatomy
+  bool skeleton_only = false;     ///< no depth, colour or body index: the skeleton and the truth
 };
 
 /// Renders every frame and writes the recording to `folder` (atomically, see RecordingWriter),

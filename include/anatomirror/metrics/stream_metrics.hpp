@@ -26,6 +26,10 @@ struct StreamQuality {
   double bone_length_cv_max = 0.0;  ///< largest CV (std/mean) of a bone's length, fraction
   std::string bone_length_cv_max_bone;  ///< that bone's child joint
   double jitter_mm_median = 0.0;    ///< median over joints of the RMS second difference, mm
+  /// Robust figures, for comparing streams whose outliers differ (virtual vs real Kinect):
+  double bone_length_cv_median = 0.0;  ///< median over the 24 bones of the length CV, fraction
+  double jitter_mm_robust = 0.0;    ///< median over joints of the median |second difference|, mm
+  double inferred_fraction = 0.0;   ///< Inferred joint samples / present joint samples
   int limit_violations = 0;         ///< joint-frames outside the anatomical limits
   int joint_frames_checked = 0;     ///< joint-frames the limits were checked on
   std::array<int, core::kJointCount> violations_by_joint{};  ///< limit_violations split by joint
