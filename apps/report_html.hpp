@@ -172,6 +172,10 @@ inline std::string report_html(const nlohmann::json& report, const core::BodyStr
       100 * r["filtered"].value("bone_length_cv_max", NAN), 2);
   row("jitter, median over joints (mm)", r["raw"].value("jitter_mm_median", NAN),
       r["filtered"].value("jitter_mm_median", NAN), 2);
+  row("jitter, robust: median over joints of the median |second difference| (mm)",
+      r["raw"].value("jitter_mm_robust", NAN), r["filtered"].value("jitter_mm_robust", NAN), 2);
+  row("Inferred joint samples (%)", 100 * r["raw"].value("inferred_fraction", NAN),
+      100 * r["filtered"].value("inferred_fraction", NAN), 1);
   row("joint-limit violations", r["raw"].value("limit_violations", 0), r["filtered"].value("limit_violations", 0), 0);
   if (has_truth) {
     const auto& t = r["truth"];

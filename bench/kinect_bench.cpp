@@ -119,6 +119,6 @@ void BM_LongSessionMemory(benchmark::State& state) {
   state.counters["rss_mb_end"] = rss_mb();
   state.counters["frames"] = static_cast<double>(frames);
 }
-BENCHMARK(BM_LongSessionMemory)->Arg(900)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_LongSessionMemory)->Arg(900)->Arg(9000)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 }  // namespace

@@ -20,3 +20,4 @@ foreach(module core imgproc imgcodecs videoio)
     IMPORTED_LOCATION "${OPENCV_${module}_LIBRARY}"
     INTERFACE_INCLUDE_DIRECTORIES "${OPENCV_INCLUDE_DIR}")
 endforeach()
+find_package(Threads REQUIRED)

@@ -4,9 +4,13 @@
 #include "anatomirror/kinect/session.hpp"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 #include <optional>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
@@ -332,24 +336,73 @@ Status write_session(const Session& session, const fs::path& folder, const Write
   } else {
     fs::create_directories(partial / "truth", ec);
   }
-  core::SensorFrame frame;
-  FrameTruth truth;
+  // Two frames in flight: this thread renders frame k+1 while a writer thread encodes frame k
+  // (PNG, video), so the two cores are both busy. Slots are allocated once and reused.
   const std::int64_t n = static_cast<std::int64_t>(session.poses.poses.size());
   const std::vector<int> png{cv::IMWRITE_PNG_COMPRESSION, 1};
-  for (std::int64_t k = 0; k < n; ++k) {
-    if (Status s = sensor.value().capture(session.poses.poses[static_cast<std::size_t>(k)], k, frame, &truth); !s) {
-      return make_error("frame ", k, ": ", s.error().message);
+  struct Slot {
+    core::SensorFrame frame;
+    FrameTruth truth;
+    bool full = false;
+  };
+  std::array<Slot, 2> slots;
+  std::mutex mutex;
+  std::condition_variable changed;
+  Status write_status;   // the writer thread's first error (guarded by mutex)
+  bool failed = false;   // guarded by mutex
+  std::thread encoder([&] {
+    for (std::int64_t k = 0; k < n; ++k) {
+      Slot& slot = slots[static_cast<std::size_t>(k % 2)];
+      {
+        std::unique_lock lock(mutex);
+        changed.wait(lock, [&] { return slot.full || failed; });
+        if (failed) return;
+      }
+      Status st = writer.value().write(slot.frame);
+      if (st && options.write_silhouettes) {
+        const FrameTruth& t = slot.truth;
+        const cv::Mat m(t.silhouette.height, t.silhouette.width, CV_8UC1,
+                        const_cast<std::uint8_t*>(t.silhouette.index.data()));
+        const std::string file = (partial / frame_file("truth/silhouette", k, "png")).string();
+        if (!cv::imwrite(file, m, png)) st = make_error(file, ": cannot write the true silhouette");
+      }
+      std::lock_guard lock(mutex);
+      if (!st) {
+        write_status = st;
+        failed = true;
+      }
+      slot.full = false;
+      changed.notify_all();
+      if (failed) return;
     }
-    frame.bodies = session.measured.frames[static_cast<std::size_t>(k)];
-    frame.body_slot.assign(frame.bodies.bodies.size(), 0);
-    if (Status s = writer.value().write(frame); !s) return s;
-    if (options.write_silhouettes) {
-      const cv::Mat m(truth.silhouette.height, truth.silhouette.width, CV_8UC1, truth.silhouette.index.data());
-      const std::string file = (partial / frame_file("truth/silhouette", k, "png")).string();
-      if (!cv::imwrite(file, m, png)) return make_error(file, ": cannot write the true silhouette");
+  });
+  Status render_status;
+  for (std::int64_t k = 0; k < n; ++k) {
+    Slot& slot = slots[static_cast<std::size_t>(k % 2)];
+    {
+      std::unique_lock lock(mutex);
+      changed.wait(lock, [&] { return !slot.full || failed; });
+      if (failed) break;
+    }
+    if (Status st = sensor.value().capture(session.poses.poses[static_cast<std::size_t>(k)], k, slot.frame, &slot.truth); !st) {
+      render_status = make_error("frame ", k, ": ", st.error().message);
+      std::lock_guard lock(mutex);
+      failed = true;
+      changed.notify_all();
+      break;
+    }
+    slot.frame.bodies = session.measured.frames[static_cast<std::size_t>(k)];
+    slot.frame.body_slot.assign(slot.frame.bodies.bodies.size(), 0);
+    {
+      std::lock_guard lock(mutex);
+      slot.full = true;
+      changed.notify_all();
     }
     if (progress) progress(k + 1, n);
   }
+  encoder.join();
+  if (!render_status) return render_status;
+  if (!write_status) return write_status;
   {
     const fs::path gt = partial / "ground_truth.json";
     std::FILE* f = std::fopen(gt.string().c_str(), "wb");

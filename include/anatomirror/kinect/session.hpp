@@ -31,6 +31,7 @@ inline constexpr const char* kDefaultMotions = "calibration,squat,hand_crossing"
 /// with the jitter correlated frame to frame, as the SDK's smoothing leaves it.
 inline synth::NoiseOptions virtual_kinect_noise() {
   synth::NoiseOptions o;
+  o.offset_scale = 0.5;
   o.jitter_scale = 0.8;
   o.jitter_correlation = 0.85;
   o.outlier_rate = 0.002;
