@@ -53,11 +53,6 @@ using core::JointId;
 using Eigen::Vector3d;
 using Eigen::Vector3f;
 
-struct Population {
-  double stature_mean, stature_sd, bmi_mean, bmi_sd;
-  double upper_arm_cv, forearm_cv, hand_cv, thigh_cv, shank_cv, foot_cv, trunk_cv;
-  double shoulder_cv, hip_cv;
-};
 constexpr Population kMen{1.756, 0.069, 27.7, 4.0, 0.006 / 0.191, 0.006 / 0.153, 0.004 / 0.110, 0.012 / 0.233,
                           0.008 / 0.225, 0.005 / 0.154, 0.015 / 0.306, 0.010 / 0.237, 0.013 / 0.197};
 constexpr Population kWomen{1.628, 0.064, 25.5, 3.5, 0.006 / 0.191, 0.007 / 0.148, 0.005 / 0.111, 0.011 / 0.233,
@@ -130,6 +125,8 @@ render::Rgba rgb(double r, double g, double b) {
 }
 
 }  // namespace
+
+const Population& population(anatomy::Sex sex) { return sex == anatomy::Sex::Male ? kMen : kWomen; }
 
 std::string_view name(Clothing c) {
   switch (c) {

@@ -419,3 +419,85 @@ TEST(Session, UnreadableBvhIsReported) {
 
 }  // namespace
 }  // namespace anatomirror::kinect
+
+#include "anatomirror/io/ansur.hpp"
+#include "anatomirror/synth/anthropometry.hpp"
+#include "support/data.hpp"
+
+namespace anatomirror::kinect {
+namespace {
+
+TEST(Subject, PopulationStatisticsAreAnsurIIs) {
+  const fs::path dir = test::shared_data() / "ansur2";
+  ANATOMIRROR_REQUIRE_DATA(dir);
+  for (const auto& [file, sex, gender] : {std::tuple{"ANSUR_II_MALE_Public.csv", anatomy::Sex::Male, "Male"},
+                                          std::tuple{"ANSUR_II_FEMALE_Public.csv", anatomy::Sex::Female, "Female"}}) {
+    auto subjects = io::read_ansur_csv(dir / file);
+    ASSERT_TRUE(subjects) << subjects.error().message;
+    double sum = 0, sum2 = 0;
+    for (const auto& s : *subjects) {
+      const double h = s.dimension_m.at("stature");
+      sum += h;
+      sum2 += h * h;
+    }
+    const double n = static_cast<double>(subjects->size());
+    const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+    const Population& p = population(sex);
+    EXPECT_NEAR(p.stature_mean, mean, 0.001) << gender;
+    EXPECT_NEAR(p.stature_sd, sd, 0.001) << gender;
+    auto ratios = synth::segment_ratios(*subjects, gender);
+    ASSERT_TRUE(ratios) << ratios.error().message;
+    for (const auto& r : *ratios) {
+      double cv = -1;
+      if (r.name == "upper arm") cv = p.upper_arm_cv;
+      if (r.name == "forearm") cv = p.forearm_cv;
+      if (r.name == "hand") cv = p.hand_cv;
+      if (r.name == "thigh") cv = p.thigh_cv;
+      if (r.name == "shank") cv = p.shank_cv;
+      if (r.name == "foot") cv = p.foot_cv;
+      if (r.name == "trunk") cv = p.trunk_cv;
+      if (r.name == "biacromial breadth") cv = p.shoulder_cv;
+      if (r.name == "hip breadth") cv = p.hip_cv;
+      if (cv < 0) continue;
+      EXPECT_NEAR(cv, r.sd / r.mean, 0.004) << gender << " " << r.name;
+    }
+  }
+}
+
+TEST(Session, SkeletonNoiseHasTheConfiguredSizes) {
+  REQUIRE_GL();
+  SessionOptions o = short_session(4);
+  o.speed = 1.0;  // a T-pose held 2.5 s
+  o.skeleton_noise.swap_rate = 0.0;
+  auto s = plan_session(o);
+  ASSERT_TRUE(s) << s.error().message;
+  const std::size_t n = s->poses.poses.size(), L = static_cast<std::size_t>(o.latency_frames);
+  // Per joint: the error e_k = measured_k − truth_{k−L}. Its mean over frames is the joint's
+  // systematic offset (U(20, 60) mm × offset_scale; hips U(40, 80) mm × offset_scale); its
+  // spread, robustly, the jitter σ (spine 3 mm × jitter_scale, ×√3 for the 3-D norm).
+  const double scale = o.skeleton_noise.offset_scale;
+  for (JointId j : {JointId::SpineMid, JointId::SpineShoulder, JointId::Neck, JointId::HipLeft, JointId::ShoulderRight}) {
+    std::vector<Eigen::Vector3d> e;
+    for (std::size_t k = L; k < n; ++k) {
+      const core::Joint& m = s->measured.frames[k].bodies[0][j];
+      if (m.state != core::TrackingState::Tracked) continue;
+      e.push_back(m.p_D - s->truth.frames[k - L].bodies[0][j].p_D);
+    }
+    ASSERT_GT(e.size(), 100u);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& v : e) mean += v;
+    mean /= static_cast<double>(e.size());
+    const bool hip = j == JointId::HipLeft;
+    EXPECT_GE(mean.norm(), (hip ? 0.040 : 0.020) * scale - 0.002) << core::joint_name(j);
+    EXPECT_LE(mean.norm(), (hip ? 0.080 : 0.060) * scale + 0.002) << core::joint_name(j);
+    std::vector<double> dev;
+    for (const auto& v : e) dev.push_back(std::abs((v - mean).x()));
+    std::nth_element(dev.begin(), dev.begin() + static_cast<long>(dev.size() / 2), dev.end());
+    const double sigma = 1.4826 * dev[dev.size() / 2];  // MAD → σ
+    const double expected = 0.003 * o.skeleton_noise.jitter_scale;
+    EXPECT_NEAR(sigma, expected, 0.35 * expected) << core::joint_name(j);
+  }
+}
+
+}  // namespace
+}  // namespace anatomirror::kinect

@@ -30,6 +30,16 @@ std::optional<Clothing> parse_clothing(std::string_view s);
 inline constexpr double kMinStature_m = 1.50;
 inline constexpr double kMaxStature_m = 1.95;
 
+/// The ANSUR II statistics subjects are drawn from (subject.cpp's table; a test checks them
+/// against ../shared/data/ansur2 when present). Stature in m, BMI in kg/m², the rest are
+/// coefficients of variation (SD / mean) of segment-to-stature ratios.
+struct Population {
+  double stature_mean, stature_sd, bmi_mean, bmi_sd;
+  double upper_arm_cv, forearm_cv, hand_cv, thigh_cv, shank_cv, foot_cv, trunk_cv;
+  double shoulder_cv, hip_cv;
+};
+const Population& population(anatomy::Sex sex);
+
 struct SubjectOptions {
   std::uint64_t seed = 1;
   std::optional<anatomy::Sex> sex;       ///< drawn 50/50 when absent
