@@ -56,6 +56,8 @@ add_custom_command(OUTPUT "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp"
   DEPENDS ${anatomirror_shaders} "${CMAKE_SOURCE_DIR}/shaders/embed.cmake"
   COMMENT "Embedding shaders" VERBATIM)
 target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp")
+# Image-space correction (paper §5): η so far.
+anatomirror_module(correct PUBLIC anatomirror_render anatomirror_anatomy anatomirror_core)
 # The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
 anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
                    anatomirror_track anatomirror_metrics
@@ -65,6 +67,7 @@ add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anth
                apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp apps/synth_command.cpp
                apps/inspect_command.cpp)
 target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track anatomirror_kinect
+                      anatomirror_correct
                       anatomirror_metrics anatomirror_anatomy anatomirror_render CLI11::CLI11
                       nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs
                       opencv::videoio glfw OpenGL::OpenGL PkgConfig::IMGUI)

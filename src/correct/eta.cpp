@@ -1,0 +1,47 @@
+/// \file
+/// η per region (correct/eta.hpp).
+
+#include "anatomirror/correct/eta.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace anatomirror::correct {
+
+Result<EtaFrame> measure_eta(const std::array<render::ImageRGBA8, anatomy::kRegionCount>& layers,
+                             const core::BodyIndexImage& body_index, std::uint8_t slot) {
+  const int W = body_index.width, H = body_index.height;
+  if (W <= 0 || H <= 0) return make_error("measure_eta: empty body index");
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    if (layers[r].width != W || layers[r].height != H) {
+      return make_error("measure_eta: region layer ", r, " is ", layers[r].width, " x ", layers[r].height,
+                        " px, the body index ", W, " x ", H);
+    }
+  }
+  EtaFrame e;
+  long covered = 0, all = 0, all_inside = 0;
+  const std::size_t n = static_cast<std::size_t>(W) * H;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool user = body_index.index[i] == slot;
+    e.user_pixels += user;
+    bool any = false;
+    for (int r = 0; r < anatomy::kRegionCount; ++r) {
+      if (layers[r].rgba[i * 4 + 3] == 0) continue;
+      any = true;
+      ++e.anatomy_pixels[r];
+      e.inside_pixels[r] += user;
+    }
+    covered += any && user;
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    e.eta[r] = e.anatomy_pixels[r] > 0 ? static_cast<double>(e.inside_pixels[r]) / e.anatomy_pixels[r] : nan;
+    all += e.anatomy_pixels[r];
+    all_inside += e.inside_pixels[r];
+  }
+  e.eta_all = all > 0 ? static_cast<double>(all_inside) / all : nan;
+  e.coverage = e.user_pixels > 0 ? static_cast<double>(covered) / e.user_pixels : nan;
+  return e;
+}
+
+}  // namespace anatomirror::correct
