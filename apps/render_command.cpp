@@ -2,11 +2,13 @@
 // anatomy to the tracked bone lengths, skins it to every tracked pose on the GPU and composites
 // it over the colour frames (or, without colour, a neutral background with the tracked
 // skeleton): the AR mirror image of paper Fig. 12/15, offline. Writes the video and a contact
-// sheet PNG of a few frames.
+// sheet PNG of a few frames. SIGINT/SIGTERM stop at the next frame: the video of the frames so
+// far is finished and renamed into place, with its sheet (docs/RELIABILITY.md, "Interrupts").
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -25,6 +27,8 @@
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
+#include "eta_meter.hpp"
+#include "interrupt.hpp"
 #include "progress.hpp"
 #include "tracked_take.hpp"
 
@@ -48,6 +52,7 @@ struct RenderArgs {
   bool no_mirror = false;
   bool no_skeleton = false;
   bool skeleton = false;
+  std::string eta;  // η report (JSON); empty: none
   int max_frames = 0;
   bool quiet = false;
 };
@@ -72,6 +77,7 @@ int run_render(const RenderArgs& a) {
     std::cerr << "anatomirror render: error: " << msg << "\n";
     return 1;
   };
+  install_interrupt_handler();
   // ---- arguments, checked before any work ----
   auto systems = anatomy::parse_system_list(a.systems);
   if (!systems) return fail("--systems: " + systems.error().message);
@@ -144,7 +150,18 @@ int run_render(const RenderArgs& a) {
   // Without colour frames: a neutral background with the tracked skeleton (unless told
   // otherwise); over colour frames the anatomy alone, as the mirror shows it (--skeleton adds it).
   const bool draw_skeleton = has_colour ? a.skeleton : !a.no_skeleton;
-  if (has_colour) {
+  // η against the sensor's body index (paper §5), on the depth grid.
+  std::optional<EtaMeter> eta;
+  if (!a.eta.empty()) {
+    if (!source.info().has_body_index) {
+      return fail("--eta: " + source.info().source + " has no body index (recordings of the virtual Kinect or a sensor have)");
+    }
+    auto m = EtaMeter::create(model, source.info().depth_camera, settings.systems, settings.skinning);
+    if (!m) return fail("--eta: " + m.error().message);
+    eta.emplace(std::move(*m));
+  }
+  const bool read_frames = has_colour || eta.has_value();
+  if (read_frames) {
     if (auto s = source.rewind(); !s) return fail(s.error().message);
   }
   core::SensorFrame sensor_frame;
@@ -154,12 +171,23 @@ int run_render(const RenderArgs& a) {
   const double fps = input.nominal_fps > 0 ? input.nominal_fps : 30.0;
   cv::VideoWriter writer(tmp_video.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(width, height));
   if (!writer.isOpened()) return fail(a.out + ": cannot open the video for writing (OpenCV videoio, mp4v)");
+  // Interrupted before a single frame: no video (an empty MP4 plays nowhere), nothing written.
+  auto stop_before_any = [&] {
+    writer.release();
+    std::error_code ignored;
+    fs::remove(tmp_video, ignored);
+    std::fprintf(stderr, "anatomirror render: interrupted (%s) before the first frame; nothing written\n",
+                 interrupt_name());
+    return kInterruptedExitCode;
+  };
+  if (interrupted()) return stop_before_any();
 
   render::ImageRGB8 background, composed;
   render::ImageRGBA8 overlay;
   neutral_background(background, width, height);
   cv::Mat bgr(height, width, CV_8UC3);
-  const std::size_t n = tracked.size();
+  const std::size_t total = tracked.size();
+  std::size_t n = total;  // frames rendered: fewer when interrupted
   std::vector<std::size_t> sheet_frames;
   for (int k = 0; k < 6; ++k) sheet_frames.push_back(std::min(n - 1, (2 * k + 1) * n / 12));
   std::vector<cv::Mat> sheet_tiles;
@@ -168,13 +196,20 @@ int run_render(const RenderArgs& a) {
   int body_frames = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < n; ++i) {
+    if (interrupted()) {  // keep the frames so far: the video ends here
+      n = i;
+      if (show) std::fprintf(stderr, "\n");
+      break;
+    }
     const track::TrackedBody* tb = take->main_body(i);
-    if (has_colour) {
+    if (read_frames) {
       auto got = source.next(sensor_frame);
       if (!got) return fail(got.error().message);
       if (!*got) return fail(source.info().source + ": ended after " + std::to_string(i) + " colour frames");
       if (auto s = (*context)->make_current(); !s) return fail(s.error().message);  // the source may render too
-      if (sensor_frame.colour.empty()) {
+      if (!has_colour) {
+        // the background from before the loop
+      } else if (sensor_frame.colour.empty()) {
         neutral_background(background, width, height);
       } else if (sensor_frame.colour.width == width && sensor_frame.colour.height == height) {
         background.resize(width, height);
@@ -189,7 +224,18 @@ int run_render(const RenderArgs& a) {
     }
     if (tb) {
       ++body_frames;
-      renderer->set_pose(anatomy::skinning_transforms(model, tb->pose));
+      const auto X_DA = anatomy::skinning_transforms(model, tb->pose);
+      if (eta && !sensor_frame.body_index.empty()) {
+        std::uint8_t slot = 0;
+        for (std::size_t b = 0; b < sensor_frame.bodies.bodies.size() && b < sensor_frame.body_slot.size(); ++b) {
+          if (sensor_frame.bodies.bodies[b].id == take->main_id) slot = sensor_frame.body_slot[b];
+        }
+        const double t_s = (tracked[i].timestamp_us - tracked[0].timestamp_us) * 1e-6;
+        if (auto s = eta->measure(X_DA, sensor_frame.body_index, slot, t_s); !s) {
+          return fail("frame " + std::to_string(i) + ": eta: " + s.error().message);
+        }
+      }
+      renderer->set_pose(X_DA);
       if (auto s = renderer->render(settings); !s) return fail("frame " + std::to_string(i) + ": " + s.error().message);
       if (draw_skeleton) {
         if (auto s = renderer->draw_skeleton(core::positions_of(tb->body)); !s) return fail(s.error().message);
@@ -219,8 +265,33 @@ int run_render(const RenderArgs& a) {
     }
     if (i % 10 == 0 || i + 1 == n) progress("rendering", i, n, show);
   }
+  if (n == 0) return stop_before_any();
+  if (n < total && sheet_tiles.size() < sheet_frames.size() && (sheet_labels.empty() || sheet_labels.back() != n - 1)) {
+    // Interrupted before the sheet's later frames: the last frame drawn is on it too.
+    sheet_tiles.push_back(bgr.clone());
+    sheet_labels.push_back(n - 1);
+    if (const track::TrackedBody* tb = take->main_body(n - 1)) {
+      for (const auto& joint : tb->body.joints) {
+        if (auto uv = settings.camera.project(joint.p_D)) body_box.extend(*uv);
+      }
+    }
+  }
   writer.release();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (eta) {
+    const fs::path eta_path(a.eta), tmp = eta_path.string() + ".tmp";
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << eta->report().dump(1) << "\n";
+    out.close();
+    std::error_code ec;
+    if (!out) return fail(a.eta + ": cannot write");
+    fs::rename(tmp, eta_path, ec);
+    if (ec) return fail(a.eta + ": " + ec.message());
+    const auto r = eta->report();
+    std::printf("eta (before correction) %.4f +- %.4f over %zu frames, anatomy covers %.1f %% of the silhouette; wrote %s\n",
+                r["eta_before_mean"].get<double>(), r["eta_before_std"].get<double>(), eta->frames(),
+                100 * r["coverage_mean"].get<double>(), a.eta.c_str());
+  }
   std::error_code ec;
   fs::rename(tmp_video, out_path, ec);
   if (ec) return fail(a.out + ": cannot move the finished video into place: " + ec.message());
@@ -258,13 +329,14 @@ int run_render(const RenderArgs& a) {
   fs::rename(tmp_sheet, sheet_path, ec);
   if (ec) return fail(sheet_path.string() + ": " + ec.message());
 
+  if (n < total) std::printf("interrupted (%s) after %zu of %zu frames: the video has those\n", interrupt_name(), n, total);
   std::printf("%s: %zu frames (%d with the tracked body), model %s with %zu structures, %zu vertices, %zu triangles\n",
               input.source.c_str(), n, body_frames, model.source.c_str(), model.structures.size(), model.vertex_count(),
               model.triangle_count());
   std::printf("rendered %dx%d on %s in %.1f s (%.1f ms per frame incl. video encoding)\n", width, height,
               (*context)->renderer_name().c_str(), seconds, 1e3 * seconds / static_cast<double>(n));
   std::printf("wrote %s\nwrote %s\n", fs::absolute(out_path).string().c_str(), fs::absolute(sheet_path).string().c_str());
-  return 0;
+  return n < total ? kInterruptedExitCode : 0;
 }
 
 }  // namespace
@@ -293,6 +365,7 @@ void register_render(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-skeleton", args->no_skeleton, "do not draw the tracked skeleton (input without colour)");
   cmd->add_flag("--skeleton", args->skeleton, "draw the tracked skeleton over colour frames too");
   cmd->add_option("--max-frames", args->max_frames, "render at most this many frames (0: all)");
+  cmd->add_option("--eta", args->eta, "also measure eta (paper 5) per region against the input's body index: JSON");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->callback([args, exit_code] { *exit_code = run_render(*args); });
 }

@@ -3,6 +3,7 @@
 // (bone lengths true vs estimated, position error and jitter before and after tracking, a
 // joint's trajectory raw / tracked / true), as inline SVG, no scripts, no downloads.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -128,7 +129,7 @@ inline std::string lines(const std::vector<double>& t_s, const std::vector<Serie
     o += "<rect x='" + std::to_string(lx) + "' y='" + std::to_string(height - 16) + "' width='10' height='10' fill='" +
          s.colour + "'/><text x='" + std::to_string(lx + 14) + "' y='" + std::to_string(height - 7) + "'>" + esc(s.name) +
          " (" + unit + ")</text>";
-    lx += 170;
+    lx += 150;
   }
   return o + "</svg>";
 }
@@ -152,7 +153,8 @@ inline std::vector<double> track_of(const core::BodyStream& s, std::uint64_t id,
 /// The page for `report` (the track report JSON), with `raw`, `tracked` and (if not empty)
 /// `truth` streams of the main body `main_id`.
 inline std::string report_html(const nlohmann::json& report, const core::BodyStream& raw, const core::BodyStream& tracked,
-                               const core::BodyStream& truth, std::uint64_t main_id) {
+                               const core::BodyStream& truth, std::uint64_t main_id,
+                               const nlohmann::json* eta = nullptr) {
   using namespace html_detail;
   const bool has_truth = report.contains("truth");
   std::string o =
@@ -220,6 +222,28 @@ inline std::string report_html(const nlohmann::json& report, const core::BodyStr
                         {"tracked", "#47c", track_of(tracked, main_id, core::JointId::WristRight, 1)}};
   if (!truth.frames.empty()) s.push_back({"true", "#4a7", track_of(truth, main_id, core::JointId::WristRight, 1)});
   o += lines(t_s, s, "m");
+  if (eta != nullptr && eta->contains("per_frame")) {
+    o += "<h2>&eta; over time, per region (before correction)</h2><p>&eta; = anatomy pixels inside the user's "
+         "silhouette / anatomy pixels (paper &sect;5), on the depth grid. Mean " +
+         num(eta->value("eta_before_mean", NAN), 3) + " &plusmn; " + num(eta->value("eta_before_std", NAN), 3) +
+         "; the anatomy covers " + num(100 * eta->value("coverage_mean", NAN), 1) +
+         " % of the user's silhouette on average.</p>";
+    const std::array<const char*, 5> colours{"#555", "#d64", "#e9a23b", "#47c", "#4a7"};
+    std::vector<double> t;
+    std::vector<Series> regions(5);
+    for (int r = 0; r < 5; ++r) {
+      regions[r].name = (*eta)["region_names"][static_cast<std::size_t>(r)].get<std::string>();
+      regions[r].colour = colours[static_cast<std::size_t>(r)];
+    }
+    for (const auto& f : (*eta)["per_frame"]) {
+      t.push_back(f.value("t_s", 0.0));
+      for (int r = 0; r < 5; ++r) {
+        const auto& v = f["eta"][static_cast<std::size_t>(r)];
+        regions[r].values.push_back(v.is_number() ? v.get<double>() : NAN);
+      }
+    }
+    o += lines(t, regions, "eta");
+  }
   o += "<p>Every figure here is computed by anatomirror from this input; report.json has them all.</p></body></html>\n";
   return o;
 }

@@ -1,7 +1,9 @@
 // `anatomirror synth --out DIR`: a virtual-Kinect session written as a recording (depth PNG,
 // colour video or JPEG, body index, the SDK-like skeleton) with its ground truth
-// (kinect/session.hpp, docs/formats.md).
+// (kinect/session.hpp, docs/formats.md). SIGINT/SIGTERM stop at the next frame and remove the
+// unfinished recording (docs/RELIABILITY.md, "Interrupts").
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -12,6 +14,7 @@
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/render/gl_context.hpp"
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "progress.hpp"
 
 namespace anatomirror::apps {
@@ -57,6 +60,7 @@ int run_synth(const SynthArgs& a) {
     std::cerr << "anatomirror synth: error: " << msg << "\n";
     return 1;
   };
+  install_interrupt_handler();
   kinect::SessionOptions o;
   o.seed = a.seed;
   if (!a.sex.empty()) {
@@ -100,17 +104,37 @@ int run_synth(const SynthArgs& a) {
                          static_cast<unsigned long long>(a.seed));
   auto session = kinect::plan_session(o);
   if (!session) return fail(session.error().message);
+  if (interrupted()) {
+    std::fprintf(stderr, "anatomirror synth: interrupted (%s) while planning the session; nothing written\n",
+                 interrupt_name());
+    return kInterruptedExitCode;
+  }
   const kinect::Subject& subject = session.value().subject;
   const auto n = static_cast<std::size_t>(session.value().poses.poses.size());
   auto progress_cb = [&](std::int64_t done, std::int64_t total) {
+    // From frame 3 on the encoder has written frame 0, which creates the stream folders, so
+    // none is created again after the partial folder is gone. At the last frame only the
+    // ground truth is left to write: the recording is finished.
     if (done % 30 == 0 || done == total) progress("rendering", static_cast<std::size_t>(done - 1), static_cast<std::size_t>(total), show);
+    return !interrupted();
   };
-  if (Status s = kinect::write_session(session.value(), a.out, w, progress_cb); !s) return fail(s.error().message);
+  if (Status s = kinect::write_session(session.value(), a.out, w, progress_cb); !s) {
+    if (interrupted()) {
+      // The unfinished <out>.partial was removed by the writer; an existing recording at <out> is untouched.
+      std::fprintf(stderr, "\nanatomirror synth: interrupted (%s): %s\n", interrupt_name(), s.error().message.c_str());
+      return kInterruptedExitCode;
+    }
+    return fail(s.error().message);
+  }
+  if (interrupted()) {  // after the last frame: the recording is complete and kept
+    std::fprintf(stderr, "anatomirror synth: interrupted (%s) after the last frame; the recording is complete\n",
+                 interrupt_name());
+  }
   std::printf("subject: %s, %.3f m, %.1f kg, %s clothing; %zu frames (%.1f s) of %s\n",
               std::string(anatomy::name(subject.body.sex)).c_str(), subject.stature_m(), subject.mass_kg,
               std::string(kinect::name(subject.clothing)).c_str(), n, static_cast<double>(n) / 30.0, a.motion.c_str());
   std::printf("wrote %s (recording + ground_truth.json)\n", fs::absolute(a.out).string().c_str());
-  return 0;
+  return interrupted() ? kInterruptedExitCode : 0;
 }
 
 }  // namespace

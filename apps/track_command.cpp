@@ -1,12 +1,18 @@
 // `anatomirror track`: the enhanced body tracking of paper §3 on a recorded stream, with the
-// quality report of docs/formats.md (raw and filtered side by side).
+// quality report of docs/formats.md (raw and filtered side by side). With --out-dir, batch
+// mode: several inputs or folders of them, one tracked stream and report each, a summary
+// (docs/RELIABILITY.md, "Batch mode"). SIGINT/SIGTERM stop at the next frame ("Interrupts").
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <string>
+#include <vector>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -17,6 +23,7 @@
 #include "anatomirror/synth/scripted_motion.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "progress.hpp"
 #include "report_html.hpp"
 #include "tracked_take.hpp"
@@ -28,10 +35,12 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 struct TrackArgs {
-  std::string input;
+  std::vector<std::string> inputs;  // one, or with out_dir any number (files, folders, builtin…)
+  std::string out_dir;              // batch mode
   std::string out = "tracked.json";
   std::string report = "report.json";
   std::string html;
+  std::string eta;  // render --eta's JSON, plotted in the HTML page
   std::string filter = "kalman";
   std::string holt_preset = "default";
   double kalman_accel_scale = -1;
@@ -101,16 +110,79 @@ json truth_json(const metrics::TruthComparison& c) {
 json vec3(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
 
-int run_track(const TrackArgs& a) {
-  auto fail = [](const std::string& msg) {
-    std::cerr << "anatomirror track: error: " << msg << "\n";
-    return 1;
+// The tracker's options from the arguments (the same for every input of a batch).
+Result<track::TrackerOptions> tracker_options(const TrackArgs& a) {
+  track::TrackerOptions options;
+  auto kind = track::filter_from_name(a.filter);
+  if (!kind) return kind.error();
+  options.filter.kind = *kind;
+  auto holt = track::HoltOptions::preset(a.holt_preset);
+  if (!holt) return holt.error();
+  options.filter.holt = *holt;
+  if (a.kalman_preset == "smooth") options.filter.kalman.accel_scale = 0.3;
+  else if (a.kalman_preset == "balanced") options.filter.kalman.accel_scale = 1.0;
+  else if (a.kalman_preset == "responsive") options.filter.kalman.accel_scale = 4.0;
+  else return make_error("unknown Kalman preset '", a.kalman_preset, "' (expected smooth, balanced or responsive)");
+  if (a.kalman_accel_scale >= 0) options.filter.kalman.accel_scale = a.kalman_accel_scale;
+  options.filter.kalman.lead_s = a.kalman_lead_ms * 1e-3;
+  if (a.kalman_adapt >= 0) options.filter.kalman.adapt_rate = a.kalman_adapt;
+  if (a.oneeuro_min_cutoff >= 0) options.filter.one_euro.min_cutoff_hz = a.oneeuro_min_cutoff;
+  if (a.oneeuro_beta >= 0) options.filter.one_euro.beta = a.oneeuro_beta;
+  if (a.kalman_gate >= 0) options.filter.kalman.gate_chi2 = a.kalman_gate;
+  options.fixed_lengths = !a.no_fixed_lengths;
+  options.joint_limits = !a.no_constraints && !a.no_fixed_lengths;
+  options.swaps.enabled = !a.no_swap_repair;
+  options.pre_constrain = !a.no_pre_constrain;
+  if (auto s = options.validate(); !s) return s.error();
+  return options;
+}
+
+Result<synth::NoiseOptions> noise_options(const TrackArgs& a) {
+  synth::NoiseOptions no;
+  no.seed = a.noise_seed;
+  no.offset_scale = a.noise_offset_scale;
+  if (a.noise_swap_rate >= 0) no.swap_rate = a.noise_swap_rate;
+  if (auto s = no.validate(); !s) return s.error();
+  return no;
+}
+
+// What tracking one input came to: for the single form's exit code and batch's summary.
+struct TrackOutcome {
+  enum class Kind { Ok, Failed, Interrupted } kind = Kind::Ok;
+  std::string error;               // Failed
+  std::string source;              // the input as its reader names it
+  std::size_t frames = 0;          // frames in the input
+  std::size_t frames_tracked = 0;  // frames tracked and written (fewer when interrupted)
+  std::size_t bodies = 0;
+  std::string main_body;
+  bool written = false;            // the outputs were written
+};
+
+TrackOutcome failed(std::string message) {
+  TrackOutcome o;
+  o.kind = TrackOutcome::Kind::Failed;
+  o.error = std::move(message);
+  return o;
+}
+
+// Tracks `input` into `out` and `report` (and `html` unless empty). `verbose`: print the
+// figures on stdout as the single form does. Interrupted (interrupt.hpp): stops at the next
+// frame and writes the frames tracked so far, or nothing if none were.
+TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options, const std::string& input_name,
+                       const fs::path& out_path, const fs::path& report_path, const std::string& html, bool verbose) {
+  auto fail = [](const std::string& msg) { return failed(msg); };
+  auto stopped = [](std::size_t frames) {
+    TrackOutcome o;
+    o.kind = TrackOutcome::Kind::Interrupted;
+    o.frames = frames;
+    return o;
   };
   // Input: a file or folder, or "builtin" (the project's scripted motion, anchors §5 body).
-  auto source = open_input(a.input);
+  auto source = open_input(input_name);
   if (!source) return fail(source.error().message);
   Result<core::BodyStream> loaded = bodies_of(**source);
   if (!loaded) return fail(loaded.error().message);
+  if (interrupted()) return stopped(loaded->frames.size());
   core::BodyStream truth = std::move(*loaded);
   core::BodyStream input = truth;
   // Ground truth: --add-noise makes the input the truth; a virtual-Kinect recording brings its own.
@@ -128,42 +200,17 @@ int run_track(const TrackArgs& a) {
   const bool has_truth = a.add_noise || ground_truth.has_value();
   synth::NoiseLog noise_log;
   if (a.add_noise) {
-    synth::NoiseOptions no;
-    no.seed = a.noise_seed;
-    no.offset_scale = a.noise_offset_scale;
-    if (a.noise_swap_rate >= 0) no.swap_rate = a.noise_swap_rate;
-    if (auto s = no.validate(); !s) return fail(s.error().message);
-    input = synth::add_kinect_noise(truth, no, &noise_log);
+    auto no = noise_options(a);
+    if (!no) return fail(no.error().message);
+    input = synth::add_kinect_noise(truth, *no, &noise_log);
     input.source = truth.source + " + Kinect noise (seed " + std::to_string(a.noise_seed) + ")";
   }
-
-  track::TrackerOptions options;
-  auto kind = track::filter_from_name(a.filter);
-  if (!kind) return fail(kind.error().message);
-  options.filter.kind = *kind;
-  auto holt = track::HoltOptions::preset(a.holt_preset);
-  if (!holt) return fail(holt.error().message);
-  options.filter.holt = *holt;
-  if (a.kalman_preset == "smooth") options.filter.kalman.accel_scale = 0.3;
-  else if (a.kalman_preset == "balanced") options.filter.kalman.accel_scale = 1.0;
-  else if (a.kalman_preset == "responsive") options.filter.kalman.accel_scale = 4.0;
-  else return fail("unknown Kalman preset '" + a.kalman_preset + "' (expected smooth, balanced or responsive)");
-  if (a.kalman_accel_scale >= 0) options.filter.kalman.accel_scale = a.kalman_accel_scale;
-  options.filter.kalman.lead_s = a.kalman_lead_ms * 1e-3;
-  if (a.kalman_adapt >= 0) options.filter.kalman.adapt_rate = a.kalman_adapt;
-  if (a.oneeuro_min_cutoff >= 0) options.filter.one_euro.min_cutoff_hz = a.oneeuro_min_cutoff;
-  if (a.oneeuro_beta >= 0) options.filter.one_euro.beta = a.oneeuro_beta;
-  if (a.kalman_gate >= 0) options.filter.kalman.gate_chi2 = a.kalman_gate;
-  options.fixed_lengths = !a.no_fixed_lengths;
-  options.joint_limits = !a.no_constraints && !a.no_fixed_lengths;
-  options.swaps.enabled = !a.no_swap_repair;
-  options.pre_constrain = !a.no_pre_constrain;
-  if (auto s = options.validate(); !s) return fail(s.error().message);
 
   track::Tracker tracker(options);
   if (!a.online) {
     if (auto s = tracker.prepare(input); !s) return fail(s.error().message);
   }
+  if (interrupted()) return stopped(input.frames.size());
 
   // Track, keeping the output as a stream of the same shape.
   core::BodyStream output;
@@ -172,31 +219,64 @@ int run_track(const TrackArgs& a) {
   output.frames.reserve(input.frames.size());
   const bool show = !a.quiet && (isatty(STDERR_FILENO) || input.frames.size() > 300);
   int body_frames = 0;
+  // Stream faults the tracker met (track::TrackStatus, SkippedBody), counted over all bodies.
+  std::map<std::string, int> continuity_counts, skipped_counts;
+  int non_finite_joints = 0;
+  const std::size_t total = input.frames.size();
   const auto t0 = std::chrono::steady_clock::now();
-  for (std::size_t i = 0; i < input.frames.size(); ++i) {
+  for (std::size_t i = 0; i < total; ++i) {
+    if (interrupted()) break;
     const track::TrackedFrame tf = tracker.update(input.frames[i]);
     core::BodyFrame f;
     f.timestamp_us = tf.timestamp_us;
-    for (const auto& b : tf.bodies) f.bodies.push_back(b.body);
+    for (const auto& b : tf.bodies) {
+      f.bodies.push_back(b.body);
+      if (b.status.continuity != track::TrackStatus::Continuity::Continued) {
+        ++continuity_counts[std::string(track::continuity_name(b.status.continuity))];
+      }
+      non_finite_joints += b.status.non_finite;
+    }
+    for (const auto& sk : tf.skipped) ++skipped_counts[std::string(track::skip_reason_name(sk.reason))];
     body_frames += static_cast<int>(f.bodies.size());
     output.frames.push_back(std::move(f));
-    if (i % 50 == 0 || i + 1 == input.frames.size()) progress("tracking", i, input.frames.size(), show);
+    if (i % 50 == 0 || i + 1 == total) progress("tracking", i, total, show);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Interrupted: the frames so far are the take (offline, the skeleton still comes from the
+  // whole take, so they are exactly what a full run gives for them); none: nothing written.
+  const std::size_t done = output.frames.size();
+  const bool cut = done < total;
+  if (cut) {
+    if (show) std::fprintf(stderr, "\n");
+    if (done == 0) return stopped(total);
+    input.frames.resize(done);
+    if (truth.frames.size() > done) truth.frames.resize(done);
+    if (noise_log.swapped.size() > done) noise_log.swapped.resize(done);
+  }
   const auto main_id = tracker.main_body();
-  if (!main_id) return fail(input.source + ": no body could be tracked");
+  if (!main_id) {
+    if (cut) return stopped(total);
+    return fail(input.source + ": no body could be tracked");
+  }
 
   // Report: every body, raw vs filtered; the main body's figures also at the top level.
   json report;
   report["source"] = input.source;
   report["software_version"] = ANATOMIRROR_VERSION;
   report["frames"] = input.frames.size();
+  if (cut) {
+    report["interrupted"] = true;
+    report["frames_in_input"] = total;
+  }
   report["filter"] = a.filter;
   report["constraints"] = options.joint_limits;
   report["fixed_lengths"] = options.fixed_lengths;
   report["main_body"] = std::to_string(*main_id);
   report["body_frames"] = body_frames;
   report["us_per_frame"] = body_frames ? seconds * 1e6 / body_frames : 0.0;
+  report["stream_faults"] = {{"body_frames", continuity_counts},
+                             {"non_finite_joints", non_finite_joints},
+                             {"skipped_body_frames", skipped_counts}};
   report["bodies"] = json::array();
   for (const auto& [id, bt] : tracker.bodies()) {
     const auto raw = metrics::series_of(input, id);
@@ -283,14 +363,36 @@ int run_track(const TrackArgs& a) {
     }
     tracked["frames"].push_back(jf);
   }
-  if (auto s = write_file_atomic(a.out, tracked.dump()); !s) return fail(s.error().message);
-  if (auto s = write_file_atomic(a.report, report.dump(2) + "\n"); !s) return fail(s.error().message);
-  if (!a.html.empty()) {
-    const std::string page = report_html(report, input, output, has_truth ? truth : core::BodyStream{}, *main_id);
-    if (auto s = write_file_atomic(a.html, page); !s) return fail(s.error().message);
+  if (cut) tracked["interrupted"] = true;
+  if (auto s = write_file_atomic(out_path, tracked.dump()); !s) return fail(s.error().message);
+  if (auto s = write_file_atomic(report_path, report.dump(2) + "\n"); !s) return fail(s.error().message);
+  if (!html.empty()) {
+    std::optional<json> eta;
+    if (!a.eta.empty()) {
+      std::ifstream in(a.eta, std::ios::binary);
+      if (!in) return fail(a.eta + ": cannot open (--eta: the JSON `render --eta` writes)");
+      try {
+        eta = json::parse(in);
+      } catch (const json::exception& e) {
+        return fail(a.eta + ": invalid JSON: " + e.what());
+      }
+    }
+    const std::string page =
+        report_html(report, input, output, has_truth ? truth : core::BodyStream{}, *main_id, eta ? &*eta : nullptr);
+    if (auto s = write_file_atomic(html, page); !s) return fail(s.error().message);
   }
 
+  TrackOutcome outcome;
+  outcome.kind = cut ? TrackOutcome::Kind::Interrupted : TrackOutcome::Kind::Ok;
+  outcome.source = input.source;
+  outcome.frames = total;
+  outcome.frames_tracked = done;
+  outcome.bodies = tracker.bodies().size();
+  outcome.main_body = std::to_string(*main_id);
+  outcome.written = true;
+  if (!verbose) return outcome;
   const json& r = report;
+  if (cut) std::cout << "interrupted (" << interrupt_name() << ") after " << done << " of " << total << " frames\n";
   std::cout << "tracked " << input.frames.size() << " frames of " << input.source << " (" << tracker.bodies().size()
             << " bod" << (tracker.bodies().size() == 1 ? "y" : "ies") << ", main " << *main_id << ")\n"
             << "  bone length CV max: raw " << r["raw"]["bone_length_cv_max"].get<double>() << ", filtered "
@@ -306,8 +408,214 @@ int run_track(const TrackArgs& a) {
               << ", filtered " << r["truth"]["filtered"]["position_error_mm_mean"].get<double>() << "; lag (ms) "
               << r["truth"]["filtered"]["lag_ms"].get<double>() << "\n";
   }
-  std::cout << "wrote " << a.out << " and " << a.report << "\n";
-  return 0;
+  std::cout << "wrote " << out_path.string() << " and " << report_path.string() << "\n";
+  return outcome;
+}
+
+// ---- batch mode ----------------------------------------------------------------------------
+
+struct BatchItem {
+  std::string input;  // as given to open_input
+  std::string name;   // output base name: <name>.tracked.json, <name>.report.json
+  std::string error;  // set when the argument itself is unusable (an empty folder)
+};
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// An entry of a folder given to batch mode: a recording folder (manifest.json), an NTU
+// .skeleton, a .bvh, or a .csv that starts like an Azure Kinect body-tracking file.
+bool is_input(const fs::directory_entry& e) {
+  std::error_code ec;
+  if (e.is_directory(ec)) return fs::is_regular_file(e.path() / "manifest.json", ec);
+  const std::string ext = lower(e.path().extension().string());
+  if (ext == ".skeleton" || ext == ".bvh") return true;
+  if (ext != ".csv") return false;
+  auto f = io::detect_format(e.path());
+  return f && *f == io::StreamFormat::AzureKinectCsv;
+}
+
+// The arguments as a list of inputs: a folder that is not a recording stands for its inputs
+// (not recursive), sorted by name. Names: the file's stem or the folder's name; where two
+// collide, the whole file name, then a counter.
+std::vector<BatchItem> expand_inputs(const std::vector<std::string>& args) {
+  std::vector<BatchItem> items;
+  for (const std::string& arg : args) {
+    std::error_code ec;
+    const fs::path p(arg);
+    if (fs::is_directory(p, ec) && !fs::is_regular_file(p / "manifest.json", ec)) {
+      std::vector<fs::path> found;
+      for (const auto& e : fs::directory_iterator(p, ec)) {
+        if (is_input(e)) found.push_back(e.path());
+      }
+      std::sort(found.begin(), found.end());
+      if (found.empty()) {
+        items.push_back({arg, p.filename().empty() ? p.parent_path().filename().string() : p.filename().string(),
+                         arg + ": no recordings or skeleton files (.skeleton, .bvh, Azure Kinect .csv) in this folder"});
+      }
+      for (const fs::path& f : found) items.push_back({f.string(), "", ""});
+      continue;
+    }
+    items.push_back({arg, "", ""});
+  }
+  auto base = [](const std::string& input, bool whole) {
+    fs::path p(input);
+    if (p.filename().empty()) p = p.parent_path();
+    std::string n = whole || fs::is_directory(p) ? p.filename().string() : p.stem().string();
+    for (char& c : n) {  // builtin:seed=3;… and other odd characters
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_')) c = '_';
+    }
+    return n.empty() ? std::string("input") : n;
+  };
+  std::map<std::string, int> uses;
+  for (auto& it : items) {
+    if (it.name.empty()) it.name = base(it.input, false);
+    ++uses[it.name];
+  }
+  std::map<std::string, int> taken;
+  for (auto& it : items) {
+    if (uses[it.name] > 1) it.name = base(it.input, true);
+    const int k = ++taken[it.name];
+    if (k > 1) it.name += "-" + std::to_string(k);
+  }
+  return items;
+}
+
+int run_batch(const TrackArgs& a, const track::TrackerOptions& options) {
+  auto usage = [](const std::string& msg) {
+    std::cerr << "anatomirror track: error: " << msg << "\n";
+    return 1;
+  };
+  const fs::path dir(a.out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    return usage("--out-dir " + a.out_dir + ": cannot create the folder" + (ec ? " (" + ec.message() + ")" : ""));
+  }
+  const std::vector<BatchItem> items = expand_inputs(a.inputs);
+  struct Row {
+    const BatchItem* item;
+    TrackOutcome outcome;
+    bool skipped = false;  // not started: interrupted before
+  };
+  std::vector<Row> rows;
+  for (std::size_t k = 0; k < items.size(); ++k) {
+    const BatchItem& it = items[k];
+    Row row{&it, {}};
+    if (interrupted()) {
+      row.skipped = true;
+    } else if (!it.error.empty()) {
+      row.outcome = failed(it.error);
+    } else {
+      if (!a.quiet) std::fprintf(stderr, "[%zu/%zu] %s\n", k + 1, items.size(), it.input.c_str());
+      row.outcome = track_one(a, options, it.input, dir / (it.name + ".tracked.json"), dir / (it.name + ".report.json"),
+                              "", false);
+    }
+    if (row.outcome.kind == TrackOutcome::Kind::Failed) {
+      std::cerr << "anatomirror track: error: " << row.outcome.error << "\n";
+    }
+    rows.push_back(std::move(row));
+  }
+
+  // Summary: a table on stdout and summary.json in the output folder.
+  int ok = 0, bad = 0, cut = 0, skipped = 0;
+  json files = json::array();
+  std::size_t width = 4;
+  for (const Row& r : rows) width = std::max(width, r.item->input.size());
+  width = std::min<std::size_t>(width, 60);
+  std::printf("%-*s  %7s  %6s  %s\n", static_cast<int>(width), "file", "frames", "bodies", "status");
+  for (const Row& r : rows) {
+    json f{{"input", r.item->input}, {"name", r.item->name}};
+    std::string frames = "-", bodies = "-", status;
+    if (r.skipped) {
+      ++skipped;
+      status = "skipped (interrupted before)";
+      f["status"] = "skipped";
+    } else if (r.outcome.kind == TrackOutcome::Kind::Failed) {
+      ++bad;
+      status = "error: " + r.outcome.error;
+      f["status"] = "failed";
+      f["error"] = r.outcome.error;
+    } else {
+      const bool interrupted_here = r.outcome.kind == TrackOutcome::Kind::Interrupted;
+      if (interrupted_here) {
+        ++cut;
+      } else {
+        ++ok;
+      }
+      f["status"] = interrupted_here ? "interrupted" : "ok";
+      f["frames"] = r.outcome.frames;
+      f["frames_tracked"] = r.outcome.frames_tracked;
+      frames = std::to_string(r.outcome.frames_tracked);
+      if (r.outcome.written) {
+        f["source"] = r.outcome.source;
+        f["bodies"] = r.outcome.bodies;
+        f["main_body"] = r.outcome.main_body;
+        f["tracked"] = r.item->name + ".tracked.json";
+        f["report"] = r.item->name + ".report.json";
+        bodies = std::to_string(r.outcome.bodies);
+      }
+      status = interrupted_here ? "interrupted after " + std::to_string(r.outcome.frames_tracked) + " of " +
+                                      std::to_string(r.outcome.frames) + " frames" +
+                                      (r.outcome.written ? "" : ", nothing written")
+                                : "ok";
+    }
+    files.push_back(f);
+    std::printf("%-*s  %7s  %6s  %s\n", static_cast<int>(width), r.item->input.c_str(), frames.c_str(), bodies.c_str(),
+                status.c_str());
+  }
+  json summary{{"format", "anatomirror-track-batch"},
+               {"version", 1},
+               {"software_version", ANATOMIRROR_VERSION},
+               {"filter", a.filter},
+               {"online", a.online},
+               {"files", files},
+               {"ok", ok},
+               {"failed", bad},
+               {"interrupted", cut + skipped > 0}};
+  const fs::path summary_path = dir / "summary.json";
+  const Status written = write_file_atomic(summary_path, summary.dump(2) + "\n");
+  std::string tally = std::to_string(ok) + " of " + std::to_string(rows.size()) + " tracked, " + std::to_string(bad) +
+                      " failed";
+  if (cut + skipped > 0) tally += ", " + std::to_string(cut + skipped) + " interrupted or skipped";
+  std::printf("%s; %s %s\n", tally.c_str(), written ? "wrote" : "could not write", summary_path.string().c_str());
+  if (!written) std::cerr << "anatomirror track: error: " << written.error().message << "\n";
+  if (cut + skipped > 0) return kInterruptedExitCode;
+  return bad > 0 || !written ? 1 : 0;
+}
+
+int run_track(const TrackArgs& a) {
+  auto fail = [](const std::string& msg) {
+    std::cerr << "anatomirror track: error: " << msg << "\n";
+    return 1;
+  };
+  install_interrupt_handler();
+  auto options = tracker_options(a);
+  if (!options) return fail(options.error().message);
+  if (a.add_noise) {
+    if (auto no = noise_options(a); !no) return fail(no.error().message);
+  }
+  if (!a.out_dir.empty()) {
+    if (!a.html.empty()) return fail("--html names one page: it does not go with --out-dir (batch mode)");
+    return run_batch(a, *options);
+  }
+  if (a.inputs.size() != 1) {
+    return fail(std::to_string(a.inputs.size()) + " inputs: several inputs need --out-dir DIR (batch mode)");
+  }
+  const TrackOutcome o = track_one(a, *options, a.inputs[0], a.out, a.report, a.html, true);
+  switch (o.kind) {
+    case TrackOutcome::Kind::Ok: return 0;
+    case TrackOutcome::Kind::Failed: return fail(o.error);
+    case TrackOutcome::Kind::Interrupted:
+      if (!o.written) {
+        std::cerr << "anatomirror track: interrupted (" << interrupt_name() << ") before any frame was tracked; "
+                  << "nothing written\n";
+      }
+      return kInterruptedExitCode;
+  }
+  return 1;
 }
 
 }  // namespace
@@ -316,13 +624,19 @@ void register_track(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<TrackArgs>();
   CLI::App* cmd = app.add_subcommand("track", "Track a body stream with fixed bone lengths, Kalman filtering and "
                                               "anatomical joint limits (paper §3)");
-  cmd->add_option("input", args->input,
+  cmd->add_option("input", args->inputs,
                   "NTU .skeleton, .bvh, Azure Kinect .csv, a recording folder, 'builtin[:seed=N;...]' (the virtual "
-                  "Kinect, live) or 'scripted' (the GL-free scripted skeleton motion)")
+                  "Kinect, live) or 'scripted' (the GL-free scripted skeleton motion); with --out-dir several, and "
+                  "folders of them")
       ->required();
-  cmd->add_option("--out", args->out, "tracked stream (JSON)");
-  cmd->add_option("--report", args->report, "quality report (JSON, docs/formats.md)");
+  CLI::Option* out_dir = cmd->add_option("--out-dir", args->out_dir,
+                                         "batch mode: track every input (a folder: its recordings and skeleton files, "
+                                         "sorted) into DIR/<name>.tracked.json and DIR/<name>.report.json, go on past "
+                                         "bad files, write DIR/summary.json; exit 1 if any failed");
+  cmd->add_option("--out", args->out, "tracked stream (JSON)")->excludes(out_dir);
+  cmd->add_option("--report", args->report, "quality report (JSON, docs/formats.md)")->excludes(out_dir);
   cmd->add_option("--html", args->html, "also write the report as an HTML page with plots");
+  cmd->add_option("--eta", args->eta, "with --html: plot eta over time from this JSON (written by render --eta)");
   cmd->add_option("--filter", args->filter, "position filter: kalman, holt, oneeuro or none");
   cmd->add_option("--holt-preset", args->holt_preset, "Holt preset: default, smoothed, very-smooth, v2-port");
   cmd->add_flag("--no-constraints", args->no_constraints, "skip the anatomical joint limits (§3.2)");

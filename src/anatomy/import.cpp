@@ -179,6 +179,10 @@ Result<ImportMapping> parse_mapping(const std::string& json_text, const std::str
     doc = json::parse(json_text, nullptr, true, /*ignore_comments=*/true);
   } catch (const json::parse_error& e) {
     return make_error(source, ": byte ", e.byte, ": not valid JSON: ", e.what());
+  } catch (const json::exception& e) {
+    // parse also throws out_of_range (406) for a number beyond a double, e.g. 1e3000 (found by
+    // fuzz/anatomy_fuzz: it escaped and terminated the program).
+    return make_error(source, ": not valid JSON: ", e.what());
   }
   if (!doc.is_object()) return make_error(source, ": expected a JSON object at the top level");
   ImportMapping m;

@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <sstream>
+#include <string>
 #include <unordered_map>
 
 #define TINYOBJLOADER_IMPLEMENTATION
@@ -142,6 +144,20 @@ Result<Mesh> read_stl_ascii(const std::string& path, const std::vector<char>& da
   return mesh;
 }
 
+// Turns every `vw` record of OBJ text into a comment, recognising lines and records exactly as
+// tinyobjloader does (lines end at LF, CR or CRLF; spaces and tabs before the keyword).
+void blank_vertex_weights(std::string& text) {
+  std::size_t i = 0;
+  while (i < text.size()) {
+    while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
+    if (i + 2 < text.size() && text[i] == 'v' && text[i + 1] == 'w' && (text[i + 2] == ' ' || text[i + 2] == '\t')) {
+      text[i] = '#';
+    }
+    while (i < text.size() && text[i] != '\n' && text[i] != '\r') ++i;
+    ++i;  // past LF or CR (a CRLF's LF then starts an empty line)
+  }
+}
+
 }  // namespace
 
 Result<Mesh> read_stl(const std::string& path) {
@@ -176,9 +192,19 @@ Result<Mesh> read_obj(const std::string& path) {
   config.triangulate = true;
   config.vertex_color = false;
   config.mtl_search_path = "";
+  // tinyobjloader (2.0.0rc10) casts the joint of a `vw` (vertex weight) record to int unchecked:
+  // undefined behaviour for e.g. `vw 0 1e30 1` (found by fuzz/anatomy_fuzz). Weights are not
+  // read here, so those records become comments before parsing; parsing from memory also
+  // keeps `mtllib` from opening other files (materials are not read either).
+  std::string text;
+  {
+    std::ifstream in(path, std::ios::binary);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  blank_vertex_weights(text);
   tinyobj::ObjReader reader;
   try {
-    if (!reader.ParseFromFile(path, config)) {
+    if (!reader.ParseFromString(text, "", config)) {
       std::string err = reader.Error();
       while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
       return make_error(path, ": ", err.empty() ? std::string("cannot parse OBJ") : err);

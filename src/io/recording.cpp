@@ -269,9 +269,19 @@ Manifest parse_manifest(const fs::path& file, const json& j) {
         }
         return v.get<double>();
       };
+      // An image side, checked before the cast: a double beyond int is undefined behaviour
+      // (e.g. "height": 1.08e13, found by fuzz/recording_fuzz).
+      auto side = [&](const char* name) {
+        const double v = number(name, true);
+        if (!(v >= 1 && v <= kMaxImageSide)) {
+          manifest_fail(file, where + ".\"" + name + "\" is not an image size", brief(c->at(name)),
+                        "a size from 1 to " + std::to_string(kMaxImageSide) + " px");
+        }
+        return static_cast<int>(v);
+      };
       core::CameraModel cam;
-      cam.width = static_cast<int>(number("width", true));
-      cam.height = static_cast<int>(number("height", true));
+      cam.width = side("width");
+      cam.height = side("height");
       cam.fx = number("fx", true);
       cam.fy = number("fy", true);
       cam.cx = number("cx", false);

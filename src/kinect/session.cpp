@@ -243,6 +243,12 @@ std::string ground_truth_json(const Session& session) {
   return j.dump(1);
 }
 
+namespace {
+// A JSON value for a message: scalars as written, arrays and objects by type (dump() recurses,
+// and a hostile file can nest deeply).
+std::string scalar_text(const json& v) { return v.is_structured() ? std::string(v.type_name()) : v.dump(); }
+}  // namespace
+
 Result<GroundTruth> read_ground_truth(const fs::path& file) {
   std::FILE* f = std::fopen(file.string().c_str(), "rb");
   if (!f) return make_error(file.string(), ": cannot open");
@@ -261,9 +267,16 @@ Result<GroundTruth> read_ground_truth(const fs::path& file) {
     if (j.value("format", std::string()) != "anatomirror-ground-truth") {
       return make_error(where, "format is not \"anatomirror-ground-truth\"");
     }
-    if (j.at("version").get<int>() != 1) return make_error(where, "version ", j.at("version").dump(), " (expected 1)");
+    // nlohmann's get<integer>() of a JSON float is a bare cast, undefined behaviour out of range
+    // (e.g. "timestamp_us": 1e300, found by fuzz/ground_truth_fuzz): integers must be integers.
+    const json& version = j.at("version");
+    if (!version.is_number_integer() || version.get<std::int64_t>() != 1) {
+      return make_error(where, "version ", scalar_text(version), " (expected 1)");
+    }
     GroundTruth gt;
-    gt.seed = j.at("seed").get<std::uint64_t>();
+    const json& seed = j.at("seed");
+    if (!seed.is_number_unsigned()) return make_error(where, "seed ", scalar_text(seed), " (expected an unsigned integer)");
+    gt.seed = seed.get<std::uint64_t>();
     gt.stature_m = j.at("stature_m").get<double>();
     gt.shoulder_width_m = j.at("shoulder_width_m").get<double>();
     gt.hip_width_m = j.at("hip_width_m").get<double>();
@@ -285,7 +298,9 @@ Result<GroundTruth> read_ground_truth(const fs::path& file) {
     for (const json& fr : j.at("frames")) {
       const std::size_t k = gt.joints.frames.size();
       core::BodyFrame frame;
-      frame.timestamp_us = fr.at("timestamp_us").get<std::int64_t>();
+      const json& t = fr.at("timestamp_us");
+      if (!t.is_number_integer()) return make_error(where, "frame ", k, ": timestamp_us ", scalar_text(t), " (expected an integer, us)");
+      frame.timestamp_us = t.get<std::int64_t>();
       if (k > 0 && frame.timestamp_us <= last_t) return make_error(where, "frame ", k, ": timestamp does not increase");
       last_t = frame.timestamp_us;
       const json& joints = fr.at("joints_m");
@@ -398,7 +413,13 @@ Status write_session(const Session& session, const fs::path& folder, const Write
       slot.full = true;
       changed.notify_all();
     }
-    if (progress) progress(k + 1, n);
+    if (progress && !progress(k + 1, n)) {
+      render_status = make_error(folder.string(), ": interrupted after ", k + 1, " of ", n, " frames; nothing written");
+      std::lock_guard lock(mutex);
+      failed = true;
+      changed.notify_all();
+      break;
+    }
   }
   encoder.join();
   if (!render_status) return render_status;

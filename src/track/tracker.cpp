@@ -1,5 +1,6 @@
 #include "anatomirror/track/tracker.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -35,6 +36,36 @@ bool repair_group(core::Body& b, const core::JointPositions& pred, const JointId
   return swapped;
 }
 
+// A measurement the pipeline can trust to be finite: a joint whose position is NaN or infinite
+// becomes NotTracked at the origin (counted in *non_finite), a non-finite orientation the identity.
+core::Body sanitized(const core::Body& in, int* non_finite) {
+  core::Body b = in;
+  for (core::Joint& j : b.joints) {
+    if (!j.p_D.allFinite()) {
+      if (non_finite) ++*non_finite;
+      j.p_D.setZero();
+      j.state = TrackingState::NotTracked;
+    }
+    if (!j.q_DJ.coeffs().allFinite()) j.q_DJ = Eigen::Quaterniond::Identity();
+  }
+  return b;
+}
+
+bool has_usable_joint(const core::Body& b) {
+  for (const core::Joint& j : b.joints) {
+    if (j.state != TrackingState::NotTracked && j.p_D.allFinite()) return true;
+  }
+  return false;
+}
+
+bool same_joints(const core::Body& a, const core::Body& b) {
+  for (int i = 0; i < core::kJointCount; ++i) {
+    const core::Joint &x = a.joints[i], &y = b.joints[i];
+    if (x.state != y.state || x.p_D != y.p_D || x.q_DJ.coeffs() != y.q_DJ.coeffs()) return false;
+  }
+  return true;
+}
+
 Eigen::Quaterniond orientation_output(const Eigen::Quaterniond& q) {
   Eigen::Quaterniond out = q.normalized();
   if (out.w() < 0) out.coeffs() = -out.coeffs();  // canonical sign for files
@@ -42,6 +73,28 @@ Eigen::Quaterniond orientation_output(const Eigen::Quaterniond& q) {
 }
 
 }  // namespace
+
+std::string_view continuity_name(TrackStatus::Continuity c) {
+  switch (c) {
+    case TrackStatus::Continuity::Continued: return "continued";
+    case TrackStatus::Continuity::Started: return "started";
+    case TrackStatus::Continuity::AfterGap: return "after_gap";
+    case TrackStatus::Continuity::TimeBackwards: return "time_backwards";
+    case TrackStatus::Continuity::Repeated: return "repeated";
+    case TrackStatus::Continuity::NoMeasurement: return "no_measurement";
+  }
+  return "unknown";
+}
+
+std::string_view skip_reason_name(SkippedBody::Reason r) {
+  switch (r) {
+    case SkippedBody::Reason::NoJoints: return "no_joints";
+    case SkippedBody::Reason::WarmingUp: return "warming_up";
+    case SkippedBody::Reason::NoModel: return "no_model";
+    case SkippedBody::Reason::DuplicateId: return "duplicate_id";
+  }
+  return "unknown";
+}
 
 Status SwapRepairOptions::validate() const {
   if (!(max_cost_ratio > 0 && max_cost_ratio <= 1)) {
@@ -119,19 +172,59 @@ void BodyTracker::reset() {
   has_twists_ = false;
   has_pre_twists_ = false;
   filter_primed_ = false;
+  last_out_.reset();
 }
 
 TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us) {
+  using Continuity = TrackStatus::Continuity;
+  TrackStatus status;
+  core::Body measured = sanitized(measured_in, &status.non_finite);
+  for (const core::Joint& j : measured.joints) {
+    status.not_tracked += j.state == TrackingState::NotTracked;
+    status.inferred += j.state == TrackingState::Inferred;
+  }
+  if (last_us_) status.dt_us = t_us - *last_us_;
+  // Nothing to measure: the previous output again (filter and clock untouched, so a long
+  // absence restarts the filter when the body is measured again). A fresh track has no
+  // previous output: the measurement as it is (all NotTracked, finite).
+  if (status.not_tracked == core::kJointCount) {
+    TrackedBody held;
+    if (last_out_) {
+      held = *last_out_;
+    } else {
+      held.body = measured;
+    }
+    status.continuity = Continuity::NoMeasurement;
+    held.status = status;
+    return held;
+  }
+  // The same frame twice (a duplicate): measuring it again would count it twice.
+  if (last_us_ && status.dt_us == 0 && last_out_ && same_joints(measured, last_measured_)) {
+    TrackedBody again = *last_out_;
+    status.continuity = Continuity::Repeated;
+    again.status = status;
+    return again;
+  }
   double dt = 1.0 / 30.0;
   if (last_us_) {
-    dt = (t_us - *last_us_) * 1e-6;
+    dt = status.dt_us * 1e-6;
+    status.continuity = Continuity::Continued;
     if (!(dt > 0) || dt > options_.max_gap_s) {
+      status.continuity = dt > 0 ? Continuity::AfterGap : Continuity::TimeBackwards;
       reset();
       dt = 1.0 / 30.0;
     }
   }
+  last_measured_ = measured;
+  TrackedBody out = track(std::move(measured), dt);
+  last_us_ = t_us;
+  out.status = status;
+  last_out_ = out;
+  return out;
+}
+
+TrackedBody BodyTracker::track(core::Body measured, double dt) {
   TrackedBody out;
-  core::Body measured = measured_in;
   const core::JointPositions predicted = filter_->predict(dt);
   // Swaps are judged against the prediction, so never on a fresh track.
   if (last_us_) {
@@ -144,7 +237,6 @@ TrackedBody BodyTracker::update(const core::Body& measured_in, std::int64_t t_us
     }
     was_swapped_ = swapped;
   }
-  last_us_ = t_us;
 
   // Beyond the paper: a joint whose links to its parent and to all its children are off their
   // fixed lengths has jumped (an outlier, anchors §2), while a real fast move keeps the bones;
@@ -269,11 +361,33 @@ Status Tracker::prepare_body(const core::BodyStream& stream, std::uint64_t id) {
   return {};
 }
 
-Status Tracker::prepare(const core::BodyStream& stream) {
+Status Tracker::prepare(const core::BodyStream& stream_in) {
   std::set<std::uint64_t> ids;
-  for (const auto& f : stream.frames)
-    for (const auto& b : f.bodies) ids.insert(b.id);
-  if (ids.empty()) return make_error(stream.source, ": no body in any of its ", stream.frames.size(), " frames");
+  bool clean_already = true;  // no non-finite joint, no id twice in a frame
+  for (const auto& f : stream_in.frames) {
+    for (std::size_t k = 0; k < f.bodies.size(); ++k) {
+      const core::Body& b = f.bodies[k];
+      ids.insert(b.id);
+      for (const core::Joint& j : b.joints) clean_already = clean_already && j.p_D.allFinite();
+      for (std::size_t e = 0; e < k; ++e) clean_already = clean_already && f.bodies[e].id != b.id;
+    }
+  }
+  if (ids.empty()) return make_error(stream_in.source, ": no body in any of its ", stream_in.frames.size(), " frames");
+  // The stream as update() sees it: NaN or infinite joints NotTracked, a second body with the
+  // same id in a frame left out, so neither reaches the model estimate. Copied only if needed.
+  std::optional<core::BodyStream> clean;
+  if (!clean_already) {
+    clean = stream_in;
+    for (auto& f : clean->frames) {
+      std::vector<core::Body> kept;
+      for (const core::Body& b : f.bodies) {
+        const bool seen = std::any_of(kept.begin(), kept.end(), [&](const core::Body& o) { return o.id == b.id; });
+        if (!seen) kept.push_back(sanitized(b, nullptr));
+      }
+      f.bodies = std::move(kept);
+    }
+  }
+  const core::BodyStream& stream = clean ? *clean : stream_in;
   std::string last_error;
   for (std::uint64_t id : ids) {
     if (models_.count(id)) continue;
@@ -286,21 +400,42 @@ Status Tracker::prepare(const core::BodyStream& stream) {
 TrackedFrame Tracker::update(const core::BodyFrame& frame) {
   TrackedFrame out;
   out.timestamp_us = frame.timestamp_us;
-  for (const core::Body& b : frame.bodies) {
+  std::vector<std::uint64_t> ids;  // of this frame, for DuplicateId
+  auto skip = [&](std::uint64_t id, SkippedBody::Reason r) { out.skipped.push_back({id, r}); };
+  for (const core::Body& b_in : frame.bodies) {
+    if (std::find(ids.begin(), ids.end(), b_in.id) != ids.end()) {
+      skip(b_in.id, SkippedBody::Reason::DuplicateId);
+      continue;
+    }
+    ids.push_back(b_in.id);
+    // A body without a single usable joint (the SDK reports lost bodies so) gives nothing
+    // to track or to learn a skeleton from: skipped, not counted as seen.
+    if (!has_usable_joint(b_in)) {
+      skip(b_in.id, SkippedBody::Reason::NoJoints);
+      continue;
+    }
+    const core::Body b = sanitized(b_in, nullptr);
     if (!models_.count(b.id)) {
       // Live use: no model yet. Collect the body's first frames, then estimate its skeleton
       // from them and replay them through its tracker, so the filter starts warm.
-      if (options_.online_warmup_frames <= 0) continue;
+      if (options_.online_warmup_frames <= 0) {
+        skip(b.id, SkippedBody::Reason::NoModel);
+        continue;
+      }
       core::BodyStream& buf = warmup_[b.id];
       core::BodyFrame one;
       one.timestamp_us = frame.timestamp_us;
       one.bodies.push_back(b);
       buf.frames.push_back(std::move(one));
       buf.source = "live body " + std::to_string(b.id);
-      if (static_cast<int>(buf.frames.size()) < options_.online_warmup_frames) continue;
+      if (static_cast<int>(buf.frames.size()) < options_.online_warmup_frames) {
+        skip(b.id, SkippedBody::Reason::WarmingUp);
+        continue;
+      }
       if (!prepare_body(buf, b.id).ok()) {
         // Not enough well-tracked frames yet: keep the latest window and try again later.
         if (static_cast<int>(buf.frames.size()) >= 4 * options_.online_warmup_frames) buf.frames.erase(buf.frames.begin());
+        skip(b.id, SkippedBody::Reason::WarmingUp);
         continue;
       }
       BodyTracker& bt = trackers_.emplace(b.id, BodyTracker(options_, models_.at(b.id), limits_)).first->second;
@@ -315,7 +450,8 @@ TrackedFrame Tracker::update(const core::BodyFrame& frame) {
     auto it = trackers_.find(b.id);
     if (it == trackers_.end()) it = trackers_.emplace(b.id, BodyTracker(options_, m, limits_)).first;
     ++frames_seen_[b.id];
-    out.bodies.push_back(it->second.update(back_facing_.count(b.id) ? mirrored_labels(b) : b, frame.timestamp_us));
+    // The measurement as given: BodyTracker sanitises it again and counts what it fixed.
+    out.bodies.push_back(it->second.update(back_facing_.count(b.id) ? mirrored_labels(b_in) : b_in, frame.timestamp_us));
   }
   return out;
 }

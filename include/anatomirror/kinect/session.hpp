@@ -72,8 +72,9 @@ struct Session {
 /// joints, and adds the skeleton noise. Needs a current GL context.
 Result<Session> plan_session(const SessionOptions& options);
 
-/// `progress(done, total)` is called after each frame written.
-using Progress = std::function<void(std::int64_t, std::int64_t)>;
+/// `progress(done, total)` is called after each frame rendered; returning false cancels the
+/// write (e.g. on Ctrl-C): write_session then fails with "interrupted" and leaves nothing behind.
+using Progress = std::function<bool(std::int64_t, std::int64_t)>;
 
 struct WriteOptions {
   io::RecordingWriterOptions recording;

@@ -12,6 +12,8 @@
 #include <memory>
 #include <optional>
 #include <set>
+#include <string_view>
+#include <vector>
 
 #include "anatomirror/core/body.hpp"
 #include "anatomirror/core/result.hpp"
@@ -61,6 +63,36 @@ struct TrackerOptions {
   Status validate() const;
 };
 
+/// What the tracker met in one body's measurement and what it did about it: the stream
+/// faults of docs/RELIABILITY.md ("Stream faults"). A degraded frame is data, not an error:
+/// the body is still output, and this says how far to trust it.
+struct TrackStatus {
+  /// How this frame follows the body's previous one (timestamps, TrackerOptions::max_gap_s).
+  enum class Continuity : std::uint8_t {
+    Continued,      ///< the track goes on, `dt_us` after the previous frame (dropped frames: a larger dt_us)
+    Started,        ///< the body's first frame (or first after reset()): its filter starts here
+    AfterGap,       ///< unseen for more than max_gap_s: filter restarted, skeleton model kept
+    TimeBackwards,  ///< timestamp before the previous frame's (or equal, with other data): filter
+                    ///< restarted, skeleton model kept
+    Repeated,       ///< the previous frame again (same timestamp, same joints): its output
+                    ///< repeated, the filter not updated a second time
+    NoMeasurement,  ///< no joint Tracked or Inferred with a finite position: the previous output
+                    ///< repeated (Tracker skips such bodies instead, SkippedBody::NoJoints)
+  };
+  Continuity continuity = Continuity::Started;
+  std::int64_t dt_us = 0;  ///< µs since the body's previous frame (0 when Started)
+  int non_finite = 0;      ///< joints measured with a NaN or infinite position: taken as NotTracked
+  int not_tracked = 0;     ///< joints NotTracked (non_finite included): predicted by the filter
+  int inferred = 0;        ///< joints measured Inferred: trusted less by the filter
+  /// The filter (re)started in this frame.
+  bool restarted() const {
+    return continuity == Continuity::Started || continuity == Continuity::AfterGap ||
+           continuity == Continuity::TimeBackwards;
+  }
+};
+/// "continued", "started", "after_gap", "time_backwards", "repeated", "no_measurement".
+std::string_view continuity_name(TrackStatus::Continuity c);
+
 /// One body's tracked state for one frame.
 struct TrackedBody {
   core::Body body;          ///< tracked joints: positions (m, D), segment orientations q_DJ
@@ -68,6 +100,7 @@ struct TrackedBody {
   int violations_in = 0;    ///< joints outside their limits before the constraint
   int outliers = 0;         ///< joints demoted to Inferred by the bone-length test
   SwapRepair swap;
+  TrackStatus status;       ///< stream faults met in this frame (gaps, repeats, NaN joints, …)
 };
 
 /// The §3 pipeline for one body with a fixed skeleton model.
@@ -75,7 +108,9 @@ class BodyTracker {
  public:
   BodyTracker(const TrackerOptions& options, const SkeletonModel& model,
               const JointLimits& limits = default_joint_limits());
-  /// Tracks one measurement taken at `timestamp_us`.
+  /// Tracks one measurement taken at `timestamp_us`. Never fails: joints with non-finite
+  /// positions count as NotTracked, and timestamp faults restart the filter or repeat the
+  /// previous output; `TrackedBody::status` says which.
   TrackedBody update(const core::Body& measured, std::int64_t timestamp_us);
   void reset();
 
@@ -101,13 +136,34 @@ class BodyTracker {
   std::array<double, core::kJointCount> pre_twists_{};
   bool has_pre_twists_ = false;
   bool filter_primed_ = false;
+  std::optional<TrackedBody> last_out_;  // for Repeated and NoMeasurement frames
+  core::Body last_measured_;             // sanitised, to tell a repeated frame from a clock fault
   int swap_events_ = 0, flip_events_ = 0, swapped_frames_ = 0, rejected_before_reset_ = 0, demoted_ = 0;
+
+  TrackedBody track(core::Body measured, double dt_s);  // the §3 pipeline on a sanitised measurement
 };
 
-/// One frame of tracked bodies.
+/// A body of an input frame that has no output in that frame, and why.
+struct SkippedBody {
+  enum class Reason : std::uint8_t {
+    NoJoints,     ///< no joint Tracked or Inferred with a finite position (e.g. all NotTracked)
+    WarmingUp,    ///< no skeleton model yet: its frames are collected for one (live, or too few
+                  ///< usable frames for prepare)
+    NoModel,      ///< no skeleton model and live warm-up off (online_warmup_frames = 0)
+    DuplicateId,  ///< an earlier body of the same frame has this id: ignored
+  };
+  std::uint64_t id = 0;
+  Reason reason = Reason::NoJoints;
+};
+/// "no_joints", "warming_up", "no_model", "duplicate_id".
+std::string_view skip_reason_name(SkippedBody::Reason r);
+
+/// One frame of tracked bodies. Every body of the input frame is in `bodies` (with its
+/// TrackStatus) or in `skipped` (with the reason); both empty: nobody in view.
 struct TrackedFrame {
   std::int64_t timestamp_us = 0;
   std::vector<TrackedBody> bodies;
+  std::vector<SkippedBody> skipped;
 };
 
 /// Tracks every body of a stream. Each body id gets its own skeleton model: given, estimated
@@ -122,12 +178,18 @@ class Tracker {
   /// frames are left out (their frames are passed through untracked) and listed in the error
   /// only if no body at all can be tracked.
   Status prepare(const core::BodyStream& stream);
-  /// Tracks one frame. A body without a model (live use) appears in the output once its
-  /// warm-up is complete (TrackerOptions::online_warmup_frames); bodies found back-facing
-  /// have their left and right labels exchanged first.
+  /// Tracks one frame; never fails, whatever the stream does (docs/RELIABILITY.md, "Stream
+  /// faults"). A body without a model (live use) appears in the output once its warm-up is
+  /// complete (TrackerOptions::online_warmup_frames); until then, and for a body without a
+  /// usable joint, it is listed in TrackedFrame::skipped with the reason. Bodies found
+  /// back-facing have their left and right labels exchanged first.
   TrackedFrame update(const core::BodyFrame& frame);
 
-  /// The body seen in most frames (ties: the lower id); nullopt before any.
+  /// The body seen in most frames (ties: the lower id); nullopt before any. Counted are the
+  /// frames a body was tracked in so far (live warm-up frames included; not frames where it
+  /// was skipped, e.g. with no joints), whether or not it is still in view: a
+  /// second person who enters and leaves does not take over, but one who stays in view
+  /// longer than the user does; a user who comes back under a new id starts from zero.
   std::optional<std::uint64_t> main_body() const;
   const std::map<std::uint64_t, BodyTracker>& bodies() const { return trackers_; }
   const std::map<std::uint64_t, int>& frames_seen() const { return frames_seen_; }
