@@ -40,13 +40,25 @@ test-asan: deps
 bench: build
 	$(BUILD)/bench/anatomirror_bench --benchmark_min_time=0.5
 
-# libFuzzer on every reader for FUZZ_SECONDS (needs clang; not part of `make test`).
+# libFuzzer on every reader: each target for FUZZ_SECONDS with its own corpus (needs clang; not
+# part of `make test`). Seeds from fuzz_seeds; undefined behaviour stops a run like a crash;
+# crashing inputs land in $(FUZZ_BUILD)/artifacts/.
+FUZZ_TARGETS ?= reader_fuzz recording_fuzz anatomy_fuzz ground_truth_fuzz
 fuzz:
 	@scripts/install-deps.sh fuzz
 	CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DANATOMIRROR_FUZZ=ON -DANATOMIRROR_BUILD_TESTS=OFF -DANATOMIRROR_BUILD_BENCH=OFF
-	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target reader_fuzz
-	mkdir -p $(FUZZ_BUILD)/corpus
-	$(FUZZ_BUILD)/fuzz/reader_fuzz -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 $(FUZZ_BUILD)/corpus
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_seeds $(FUZZ_TARGETS)
+	$(FUZZ_BUILD)/fuzz/fuzz_seeds $(FUZZ_BUILD)/seeds
+	@mkdir -p $(FUZZ_BUILD)/artifacts; failed=""; \
+	for t in $(FUZZ_TARGETS); do \
+	  mkdir -p $(FUZZ_BUILD)/corpus/$$t; \
+	  echo "== $$t: $(FUZZ_SECONDS) s"; \
+	  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 $(FUZZ_BUILD)/fuzz/$$t -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 \
+	    -print_final_stats=1 -dict=fuzz/fuzz.dict -artifact_prefix=$(FUZZ_BUILD)/artifacts/$$t- \
+	    $(FUZZ_BUILD)/corpus/$$t $(FUZZ_BUILD)/seeds/$$t $$(test -d fuzz/corpus/$$t && echo fuzz/corpus/$$t) \
+	    || failed="$$failed $$t"; \
+	done; \
+	if [ -n "$$failed" ]; then echo "fuzz: failed:$$failed (inputs in $(FUZZ_BUILD)/artifacts)"; exit 1; fi
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

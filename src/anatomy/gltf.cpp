@@ -7,11 +7,13 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
 #include "anatomirror/anatomy/import.hpp"
 #include "anatomirror/anatomy/mesh_io.hpp"
+#include "anatomirror/io/json_limits.hpp"
 #include "gltf_detail.hpp"
 
 namespace anatomirror::anatomy {
@@ -300,6 +302,7 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
 }
 }  // namespace
 
+
 Status load_gltf(const std::string& path, tinygltf::Model* model) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return make_error(path, ": no such file");
@@ -321,10 +324,19 @@ Status load_gltf(const std::string& path, tinygltf::Model* model) {
       if (length > data.size()) {
         return make_error(path, ": GLB header says ", length, " bytes but the file has ", data.size(), " (truncated?)");
       }
+      std::uint32_t json_length = 0;  // the first chunk, JSON, follows the 12-byte header
+      std::memcpy(&json_length, data.data() + 12, 4);
+      const std::string_view json_text(reinterpret_cast<const char*>(data.data()) + 20,
+                                       std::min<std::size_t>(json_length, data.size() - 20));
+      if (Status s = io::check_json_depth(json_text, path); !s) return s;
       ok = loader.LoadBinaryFromMemory(model, &err, &warn, data.data(), static_cast<unsigned>(data.size()),
                                        fs::path(path).parent_path().string());
     } else if (ext == ".gltf") {
-      ok = loader.LoadASCIIFromFile(model, &err, &warn, path);
+      std::ifstream in(path, std::ios::binary);
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      if (Status s = io::check_json_depth(text, path); !s) return s;
+      ok = loader.LoadASCIIFromString(model, &err, &warn, text.data(), static_cast<unsigned>(text.size()),
+                                      fs::path(path).parent_path().string());
     } else {
       return make_error(path, ": unknown glTF extension '", ext, "' (expected .gltf or .glb)");
     }
@@ -406,9 +418,13 @@ Status read_accessor(const tinygltf::Model& model, int index, int components, co
   const std::size_t count = a.count;
   if (count == 0) return {};
   const std::size_t start = v.byteOffset + a.byteOffset;
-  const std::size_t need = start + stride * (count - 1) + elem;
-  if (v.byteOffset + v.byteLength > data.size() || a.byteOffset + stride * (count - 1) + elem > v.byteLength ||
-      need > data.size()) {
+  // Offsets, lengths and count come from the file: compared without a sum or product that can
+  // wrap (a count near 2^64 / 3 wrapped them, passed, and wrote past `out`: found reviewing what
+  // fuzz/anatomy_fuzz drives, reproduced through it). View inside the buffer, last element inside the view.
+  const bool fits = v.byteOffset <= data.size() && v.byteLength <= data.size() - v.byteOffset &&
+                    a.byteOffset <= v.byteLength && elem <= v.byteLength - a.byteOffset &&
+                    count - 1 <= (v.byteLength - a.byteOffset - elem) / stride;
+  if (!fits) {
     return make_error(path, ": accessor ", index, " (", count, " elements of ", elem, " bytes) runs past the end of buffer view ",
                       a.bufferView, " (", v.byteLength, " bytes) or buffer ", v.buffer, " (", data.size(), " bytes)");
   }
@@ -458,6 +474,17 @@ struct ExtrasReader {
       return 0;
     }
     return f->get<double>();
+  }
+  // A number that fits an int, checked before the cast: a bare cast of a larger double is
+  // undefined behaviour (e.g. frames_used = 1e300; reproduced through fuzz/anatomy_fuzz).
+  int integer(const json& o, const char* key, const char* where) {
+    const double v = number(o, key, where);
+    if (!status) return 0;
+    if (!(v > std::numeric_limits<int>::min() - 1.0 && v < std::numeric_limits<int>::max() + 1.0)) {
+      status = make_error(path, ": ", where, ".", key, " = ", v, ", expected an integer");
+      return 0;
+    }
+    return static_cast<int>(v);
   }
   std::string text(const json& o, const char* key, const char* where) {
     const json* f = field(o, key, where);
@@ -515,7 +542,7 @@ json parse_extras(const std::string& s) {
 Status read_model_extras(const json& ex, const std::string& path, AnatomyModel* m) {
   ExtrasReader r{path, {}};
   const char* where = "asset.extras.anatomirror";
-  const int format = static_cast<int>(r.number(ex, "format", where));
+  const int format = r.integer(ex, "format", where);
   if (r.status && format != kFormatVersion) {
     return make_error(path, ": ", where, ".format = ", format, ", this build reads format ", kFormatVersion);
   }
@@ -533,12 +560,12 @@ Status read_model_extras(const json& ex, const std::string& path, AnatomyModel* 
   if (!r.status) return r.status;
   const auto lengths = r.table(*sk, "length_m", "skeleton", core::kJointCount, 1);
   const auto dirs = r.table(*sk, "rest_dir", "skeleton", core::kJointCount, 3);
-  m->skeleton.frames_used = static_cast<int>(r.number(*sk, "frames_used", "skeleton"));
+  m->skeleton.frames_used = r.integer(*sk, "frames_used", "skeleton");
   const auto p_root = r.table(*bp, "p_root", "bind_pose", 3, 1);
   const auto ql = r.table(*bp, "q_local_wxyz", "bind_pose", core::kJointCount, 4);
   const auto qw = r.table(*bp, "q_world_wxyz", "bind_pose", core::kJointCount, 4);
   const auto angles = r.table(*bp, "angles_deg", "bind_pose", core::kJointCount, 3);
-  m->bind_pose.violations = static_cast<int>(r.number(*bp, "violations", "bind_pose"));
+  m->bind_pose.violations = r.integer(*bp, "violations", "bind_pose");
   const auto joints = r.table(ex, "joints_A", where, core::kJointCount, 3);
   if (!r.status) return r.status;
   m->bind_pose.p_root = Eigen::Vector3d(p_root[0], p_root[1], p_root[2]);

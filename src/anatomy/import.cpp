@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
@@ -15,6 +16,7 @@
 
 #include "anatomirror/anatomy/mesh_io.hpp"
 #include "anatomirror/anatomy/rig.hpp"
+#include "anatomirror/io/json_limits.hpp"
 
 namespace anatomirror::anatomy {
 namespace {
@@ -173,7 +175,9 @@ StructureClass classify_structure(std::string_view name_in) {
   return c;
 }
 
+
 Result<ImportMapping> parse_mapping(const std::string& json_text, const std::string& source) {
+  if (Status s = io::check_json_depth(json_text, source); !s) return s.error();
   json doc;
   try {
     doc = json::parse(json_text, nullptr, true, /*ignore_comments=*/true);

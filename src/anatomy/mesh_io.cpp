@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <functional>
+#include <utility>
 #include <iterator>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <unordered_map>
@@ -158,6 +160,29 @@ void blank_vertex_weights(std::string& text) {
   }
 }
 
+// tinyobjloader's number parser adds an exponent's last digit without an overflow check:
+// `1e-2147483649` is signed overflow (tiny_obj_loader.h:980, found by fuzz/anatomy_fuzz). An
+// exponent beyond int becomes all nines, which it refuses before the last digit, as it already
+// refuses every exponent of more digits (the number then reads as 0, its default).
+void defuse_exponents(std::string& text) {
+  auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  for (std::size_t i = 1; i < text.size(); ++i) {
+    if ((text[i] != 'e' && text[i] != 'E') || !(digit(text[i - 1]) || text[i - 1] == '.')) continue;
+    std::size_t first = i + 1;
+    if (first < text.size() && (text[first] == '+' || text[first] == '-')) ++first;
+    std::size_t end = first;
+    std::uint64_t value = 0;
+    bool beyond_int = false;
+    for (; end < text.size() && digit(text[end]); ++end) {
+      if (beyond_int) continue;
+      value = value * 10 + static_cast<std::uint64_t>(text[end] - '0');
+      beyond_int = value > static_cast<std::uint64_t>(std::numeric_limits<int>::max());
+    }
+    if (beyond_int) std::fill(text.begin() + static_cast<std::ptrdiff_t>(first), text.begin() + static_cast<std::ptrdiff_t>(end), '9');
+    i = end > i ? end - 1 : i;
+  }
+}
+
 }  // namespace
 
 Result<Mesh> read_stl(const std::string& path) {
@@ -192,16 +217,18 @@ Result<Mesh> read_obj(const std::string& path) {
   config.triangulate = true;
   config.vertex_color = false;
   config.mtl_search_path = "";
-  // tinyobjloader (2.0.0rc10) casts the joint of a `vw` (vertex weight) record to int unchecked:
-  // undefined behaviour for e.g. `vw 0 1e30 1` (found by fuzz/anatomy_fuzz). Weights are not
-  // read here, so those records become comments before parsing; parsing from memory also
-  // keeps `mtllib` from opening other files (materials are not read either).
+  // tinyobjloader (2.0.0rc10) has undefined behaviour on two kinds of input, both found by
+  // fuzz/anatomy_fuzz and defused in the text before parsing: the joint of a `vw` (vertex
+  // weight) record is cast to int unchecked (`vw 0 1e30 1`; weights are not read here, so those
+  // records become comments), and an exponent beyond int overflows (defuse_exponents). Parsing
+  // from memory also keeps `mtllib` from opening other files (materials are not read either).
   std::string text;
   {
     std::ifstream in(path, std::ios::binary);
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
   blank_vertex_weights(text);
+  defuse_exponents(text);
   tinyobj::ObjReader reader;
   try {
     if (!reader.ParseFromString(text, "", config)) {
@@ -274,7 +301,11 @@ Result<std::vector<NamedMesh>> read_gltf_meshes(const std::string& path) {
   }
   std::vector<int> visited(model.nodes.size(), 0);
   Status failure;
-  std::function<void(int, const Eigen::Affine3d&)> walk = [&](int n, const Eigen::Affine3d& X_parent) {
+  // Depth first, children in file order, with an explicit stack: recursion overflowed the stack
+  // on a chain of a few thousand nodes (a 64 KB file; reproduced through fuzz/anatomy_fuzz).
+  std::vector<std::pair<int, Eigen::Affine3d>> pending;
+  for (auto r = roots.rbegin(); r != roots.rend(); ++r) pending.emplace_back(*r, Eigen::Affine3d::Identity());
+  auto visit = [&](int n, const Eigen::Affine3d& X_parent) {
     if (!failure || n < 0 || n >= static_cast<int>(model.nodes.size()) || visited[n]) return;
     visited[n] = 1;
     const tinygltf::Node& node = model.nodes[n];
@@ -344,9 +375,13 @@ Result<std::vector<NamedMesh>> read_gltf_meshes(const std::string& path) {
         out.push_back(std::move(piece));
       }
     }
-    for (int c : node.children) walk(c, X);
+    for (auto c = node.children.rbegin(); c != node.children.rend(); ++c) pending.emplace_back(*c, X);
   };
-  for (int r : roots) walk(r, Eigen::Affine3d::Identity());
+  while (failure && !pending.empty()) {
+    const auto [n, X_parent] = pending.back();
+    pending.pop_back();
+    visit(n, X_parent);
+  }
   if (!failure) return failure.error();
   if (out.empty()) return make_error(path, ": no triangle meshes in the scene");
   return out;

@@ -20,6 +20,7 @@
 #include <system_error>
 #include <vector>
 
+#include "anatomirror/io/json_limits.hpp"
 #include "io/recording_format.hpp"
 #include "io/text.hpp"
 
@@ -79,6 +80,7 @@ std::string lower(std::string s) {
 
 // ---------------------------------------------------------------------------------------
 // Reading
+
 
 // A JSON value as a short one-line string for messages.
 std::string brief(const json& v) {
@@ -626,6 +628,10 @@ RecordingManifest read_manifest(const fs::path& folder) {
   }
   Result<std::string> manifest_text = read_file(manifest_file);
   if (!manifest_text) throw ParseError{manifest_text.error()};
+  if (const std::size_t depth = json_depth(*manifest_text); depth > kMaxJsonDepth) {  // io/json_limits.hpp
+    manifest_fail(manifest_file, "JSON is nested too deeply", std::to_string(depth) + " levels",
+                  "at most " + std::to_string(kMaxJsonDepth));
+  }
   json j;
   try {
     j = json::parse(*manifest_text);

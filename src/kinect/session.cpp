@@ -17,6 +17,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/io/json_limits.hpp"
 #include "anatomirror/render/gl_context.hpp"
 #include "kinect/random.hpp"
 
@@ -256,6 +257,7 @@ Result<GroundTruth> read_ground_truth(const fs::path& file) {
   char buf[65536];
   for (std::size_t got; (got = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, got);
   std::fclose(f);
+  if (Status s = io::check_json_depth(text, file.string()); !s) return s.error();
   json j;
   try {
     j = json::parse(text);

@@ -501,3 +501,32 @@ TEST(Session, SkeletonNoiseHasTheConfiguredSizes) {
 
 }  // namespace
 }  // namespace anatomirror::kinect
+
+namespace anatomirror::kinect {
+namespace {
+
+// read_ground_truth refuses what its fuzz target found: numbers of the wrong kind where
+// integers are expected (a float seed or timestamp was cast, undefined behaviour) and
+// nesting deep enough to overflow the stack.
+TEST(GroundTruth, WrongNumberKindsAndDeepNestingAreErrors) {
+  const fs::path dir = scratch("gt_bad");
+  fs::create_directories(dir);
+  auto read_text = [&](const std::string& name, const std::string& text) {
+    const fs::path f = dir / name;
+    std::ofstream(f) << text;
+    return read_ground_truth(f);
+  };
+  const std::string head = R"({"format": "anatomirror-ground-truth", "version": 1, )";
+  auto seed = read_text("seed.json", head + R"("seed": 1e30, "stature_m": 1.7})");
+  ASSERT_FALSE(seed);
+  EXPECT_NE(seed.error().message.find("expected an unsigned integer"), std::string::npos) << seed.error().message;
+  auto version = read_text("version.json", R"({"format": "anatomirror-ground-truth", "version": 1.5})");
+  ASSERT_FALSE(version);
+  EXPECT_NE(version.error().message.find("version"), std::string::npos) << version.error().message;
+  auto deep = read_text("deep.json", std::string(20000, '[') + std::string(20000, ']'));
+  ASSERT_FALSE(deep);
+  EXPECT_NE(deep.error().message.find("nested too deeply"), std::string::npos) << deep.error().message;
+}
+
+}  // namespace
+}  // namespace anatomirror::kinect
