@@ -207,20 +207,21 @@ int run_render(const RenderArgs& a) {
       if (!got) return fail(got.error().message);
       if (!*got) return fail(source.info().source + ": ended after " + std::to_string(i) + " colour frames");
       if (auto s = (*context)->make_current(); !s) return fail(s.error().message);  // the source may render too
-      if (!has_colour) {
-        // the background from before the loop
-      } else if (sensor_frame.colour.empty()) {
-        neutral_background(background, width, height);
-      } else if (sensor_frame.colour.width == width && sensor_frame.colour.height == height) {
-        background.resize(width, height);
-        std::swap(background.rgb, sensor_frame.colour.rgb);
-      } else {
-        background.resize(width, height);
-        const cv::Mat src(sensor_frame.colour.height, sensor_frame.colour.width, CV_8UC3, sensor_frame.colour.rgb.data());
-        cv::Mat dst(height, width, CV_8UC3, background.rgb.data());
-        cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
+      if (has_colour) {  // else the neutral background made before the loop stays
+        if (sensor_frame.colour.empty()) {
+          neutral_background(background, width, height);
+        } else if (sensor_frame.colour.width == width && sensor_frame.colour.height == height) {
+          background.resize(width, height);
+          std::swap(background.rgb, sensor_frame.colour.rgb);
+        } else {
+          background.resize(width, height);
+          const cv::Mat src(sensor_frame.colour.height, sensor_frame.colour.width, CV_8UC3,
+                            sensor_frame.colour.rgb.data());
+          cv::Mat dst(height, width, CV_8UC3, background.rgb.data());
+          cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
+        }
+        if (a.no_mirror) render::flip_horizontal(background);
       }
-      if (a.no_mirror) render::flip_horizontal(background);
     }
     if (tb) {
       ++body_frames;
@@ -279,15 +280,16 @@ int run_render(const RenderArgs& a) {
   writer.release();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (eta) {
+    const nlohmann::json eta_report = eta->report();
     const fs::path eta_path(a.eta), tmp = eta_path.string() + ".tmp";
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << eta->report().dump(1) << "\n";
+    out << eta_report.dump(1) << "\n";
     out.close();
     std::error_code ec;
     if (!out) return fail(a.eta + ": cannot write");
     fs::rename(tmp, eta_path, ec);
     if (ec) return fail(a.eta + ": " + ec.message());
-    const auto r = eta->report();
+    const auto& r = eta_report;
     std::printf("eta (before correction) %.4f +- %.4f over %zu frames, anatomy covers %.1f %% of the silhouette; wrote %s\n",
                 r["eta_before_mean"].get<double>(), r["eta_before_std"].get<double>(), eta->frames(),
                 100 * r["coverage_mean"].get<double>(), a.eta.c_str());

@@ -102,6 +102,7 @@ struct VirtualKinect::Impl {
   render::DepthImage body_depth;
   render::ImageRGB8 composite;
   std::vector<float> z_m;
+  FrameTruth scratch_truth;  // when the caller wants no truth: its silhouette storage reused
   double stature_scale = 1.0;
 
   void build_room() {
@@ -234,8 +235,7 @@ Status VirtualKinect::capture(const track::Pose& pose, std::int64_t index, core:
   Impl& r = *impl_;
   const SensorOptions& o = r.options;
   frame.index = index;
-  FrameTruth local;
-  FrameTruth& t = truth ? *truth : local;
+  FrameTruth& t = truth ? *truth : r.scratch_truth;
   if (Status s = r.render_depth(pose); !s) return s;
   r.fill_truth(pose, t);
 

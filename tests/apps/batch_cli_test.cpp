@@ -30,11 +30,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-
 void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
 
 bool no_gl(const std::string& output, int exit_code) {
@@ -91,9 +86,9 @@ TEST_F(BatchCli, FolderWithTwoGoodFilesAndACorruptOne) {
     SCOPED_TRACE(name);
     ASSERT_TRUE(fs::exists(out_ / (std::string(name) + ".tracked.json")));
     ASSERT_TRUE(fs::exists(out_ / (std::string(name) + ".report.json")));
-    const json tracked = json::parse(slurp(out_ / (std::string(name) + ".tracked.json")));
+    const json tracked = json::parse(read_bytes(out_ / (std::string(name) + ".tracked.json")));
     EXPECT_EQ(tracked["format"], "anatomirror-tracked");
-    const json report = json::parse(slurp(out_ / (std::string(name) + ".report.json")));
+    const json report = json::parse(read_bytes(out_ / (std::string(name) + ".report.json")));
     EXPECT_EQ(report["frames"].get<int>(), name[0] == 'a' ? 60 : 45);
     EXPECT_LE(report["filtered"]["bone_length_cv_max"].get<double>(), 1e-6);
   }
@@ -101,7 +96,7 @@ TEST_F(BatchCli, FolderWithTwoGoodFilesAndACorruptOne) {
   EXPECT_FALSE(fs::exists(out_ / "b_corrupt.report.json"));
   EXPECT_FALSE(fs::exists(out_ / "notes.tracked.json"));
 
-  const json summary = json::parse(slurp(out_ / "summary.json"));
+  const json summary = json::parse(read_bytes(out_ / "summary.json"));
   EXPECT_EQ(summary["format"], "anatomirror-track-batch");
   EXPECT_EQ(summary["ok"].get<int>(), 2);
   EXPECT_EQ(summary["failed"].get<int>(), 1);
@@ -137,7 +132,7 @@ TEST_F(BatchCli, ExplicitInputsAndNameCollisions) {
                         "scripted.report.json", "summary.json"}) {
     EXPECT_TRUE(fs::exists(out_ / f)) << f << "\n" << r.output;
   }
-  const json summary = json::parse(slurp(out_ / "summary.json"));
+  const json summary = json::parse(read_bytes(out_ / "summary.json"));
   EXPECT_EQ(summary["ok"].get<int>(), 3);
   EXPECT_EQ(summary["files"][2]["frames"].get<int>(), 240);
 }
@@ -162,7 +157,7 @@ TEST_F(BatchCli, UsageErrorsAndEmptyFolder) {
   r = run("track " + (dir_ / "empty").string() + " " + (in_ / "a.skeleton").string() + " --out-dir " + out_.string() +
           " -q");
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  const json summary = json::parse(slurp(out_ / "summary.json"));
+  const json summary = json::parse(read_bytes(out_ / "summary.json"));
   ASSERT_EQ(summary["files"].size(), 2u);
   EXPECT_EQ(summary["files"][0]["status"], "failed");
   EXPECT_NE(summary["files"][0]["error"].get<std::string>().find("no recordings or skeleton files"), std::string::npos);
@@ -179,11 +174,11 @@ TEST_F(BatchCli, RecordingFoldersInAFolder) {
   write(in_ / "b.skeleton", ntu_standing(40, 0.03));
   const CommandResult r = run("track " + in_.string() + " --out-dir " + out_.string() + " -q");
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  const json summary = json::parse(slurp(out_ / "summary.json"));
+  const json summary = json::parse(read_bytes(out_ / "summary.json"));
   ASSERT_EQ(summary["files"].size(), 2u);
   EXPECT_EQ(summary["files"][0]["name"], "b");
   EXPECT_EQ(summary["files"][1]["name"], "rec");
-  const json report = json::parse(slurp(out_ / "rec.report.json"));
+  const json report = json::parse(read_bytes(out_ / "rec.report.json"));
   EXPECT_TRUE(report.contains("truth")) << "ground_truth.json beside the recording";
 }
 
@@ -239,7 +234,7 @@ struct Background {
     wait_for([] { return false; }, seconds);
     return exit_code;
   }
-  std::string output() const { return slurp(log); }
+  std::string output() const { return read_bytes(log); }
 };
 
 // Ctrl-C during a long render: it stops at the next frame, finishes the video of the frames
@@ -263,7 +258,7 @@ TEST(InterruptCli, RenderKeepsTheVideoSoFar) {
   EXPECT_EQ(out.find("after 240 of 240"), std::string::npos) << out;
   ASSERT_TRUE(fs::exists(dir / "overlay.mp4")) << out;
   EXPECT_GT(fs::file_size(dir / "overlay.mp4"), 1000u);
-  EXPECT_EQ(slurp(dir / "overlay.mp4").substr(4, 4), "ftyp") << "not an MP4";
+  EXPECT_EQ(read_bytes(dir / "overlay.mp4").substr(4, 4), "ftyp") << "not an MP4";
   EXPECT_TRUE(fs::exists(dir / "overlay_sheet.png"));
   EXPECT_FALSE(fs::exists(dir / "overlay.part.mp4")) << "temporary left behind";
 }
@@ -292,7 +287,7 @@ TEST(InterruptCli, SynthLeavesNoPartialRecording) {
   for (const auto& e : fs::directory_iterator(dir)) {
     EXPECT_EQ(e.path().filename().string().find("rec.partial"), std::string::npos) << e.path();
   }
-  EXPECT_EQ(slurp(dir / "rec" / "manifest.json"), "{\"an\": \"older recording\"}\n");
+  EXPECT_EQ(read_bytes(dir / "rec" / "manifest.json"), "{\"an\": \"older recording\"}\n");
 }
 
 // A second signal is not needed and a SIGTERM does the same as SIGINT: track run on the

@@ -20,11 +20,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-
 /// The report without the fields that measure this run's wall time.
 nlohmann::json without_timing(nlohmann::json r) {
   r.erase("us_per_frame");
@@ -45,11 +40,11 @@ TEST(Determinism, TrackAndRenderGiveIdenticalOutputsRunAfterRun) {
     const CommandResult r = run("render " + (dir / "rec").string() + " --detail light --scale 0.25 -q --out " + d + "/o.mp4");
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
-  EXPECT_EQ(slurp(dir / "1" / "t.json"), slurp(dir / "2" / "t.json")) << "tracked stream differs";
-  EXPECT_EQ(without_timing(nlohmann::json::parse(slurp(dir / "1" / "r.json"))),
-            without_timing(nlohmann::json::parse(slurp(dir / "2" / "r.json"))))
+  EXPECT_EQ(read_bytes(dir / "1" / "t.json"), read_bytes(dir / "2" / "t.json")) << "tracked stream differs";
+  EXPECT_EQ(without_timing(nlohmann::json::parse(read_bytes(dir / "1" / "r.json"))),
+            without_timing(nlohmann::json::parse(read_bytes(dir / "2" / "r.json"))))
       << "report differs";
-  EXPECT_EQ(slurp(dir / "1" / "o_sheet.png"), slurp(dir / "2" / "o_sheet.png")) << "contact sheet differs";
+  EXPECT_EQ(read_bytes(dir / "1" / "o_sheet.png"), read_bytes(dir / "2" / "o_sheet.png")) << "contact sheet differs";
   cv::VideoCapture a((dir / "1" / "o.mp4").string()), b((dir / "2" / "o.mp4").string());
   ASSERT_TRUE(a.isOpened() && b.isOpened());
   cv::Mat fa, fb;

@@ -18,11 +18,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-
 bool no_gl(const CommandResult& r) { return r.exit_code != 0 && r.output.find("EGL") != std::string::npos; }
 
 const std::string kShort = " --motion t_pose --speed 4 --detail light --no-anatomy -q";
@@ -38,7 +33,7 @@ TEST(SynthCli, WritesARecordingWithGroundTruthThatTrackAndInspectRead) {
     EXPECT_TRUE(fs::exists(dir / "rec" / f)) << f;
   }
   EXPECT_FALSE(fs::exists(dir / "rec.partial"));
-  const auto gt = nlohmann::json::parse(slurp(dir / "rec" / "ground_truth.json"));
+  const auto gt = nlohmann::json::parse(read_bytes(dir / "rec" / "ground_truth.json"));
   EXPECT_NEAR(gt["stature_m"].get<double>(), 1.80, 0.01);
   EXPECT_EQ(gt["subject"]["sex"], "m");
   EXPECT_EQ(gt["subject"]["clothing"], "tight");
@@ -49,11 +44,11 @@ TEST(SynthCli, WritesARecordingWithGroundTruthThatTrackAndInspectRead) {
   const CommandResult t = run("track " + (dir / "rec").string() + " -q --out " + (dir / "t.json").string() + " --report " +
                               (dir / "r.json").string() + " --html " + (dir / "r.html").string());
   ASSERT_EQ(t.exit_code, 0) << t.output;
-  const auto report = nlohmann::json::parse(slurp(dir / "r.json"));
+  const auto report = nlohmann::json::parse(read_bytes(dir / "r.json"));
   ASSERT_TRUE(report.contains("truth")) << report.dump();
   EXPECT_EQ(report["truth"]["bone_lengths"].size(), 24u);
   EXPECT_GT(report["truth"]["bone_length_error_pct_mean"].get<double>(), 0.0);
-  EXPECT_NE(slurp(dir / "r.html").find("Bone lengths: true vs estimated"), std::string::npos);
+  EXPECT_NE(read_bytes(dir / "r.html").find("Bone lengths: true vs estimated"), std::string::npos);
 
   const CommandResult i = run("inspect " + (dir / "rec").string() + " --frame 3 --out " + (dir / "f.png").string());
   ASSERT_EQ(i.exit_code, 0) << i.output;
@@ -72,11 +67,11 @@ TEST(SynthCli, SameSeedSameFiles) {
   }
   for (const char* f : {"bodies.csv", "ground_truth.json", "depth/000004.png", "body_index/000004.png",
                         "truth/silhouette/000004.png"}) {
-    EXPECT_EQ(slurp(dir / "a" / f), slurp(dir / "b" / f)) << f << " differs between two runs of seed 9";
+    EXPECT_EQ(read_bytes(dir / "a" / f), read_bytes(dir / "b" / f)) << f << " differs between two runs of seed 9";
   }
   const CommandResult c = run("synth --out " + (dir / "c").string() + " --seed 10" + kShort);
   ASSERT_EQ(c.exit_code, 0) << c.output;
-  EXPECT_NE(slurp(dir / "a" / "bodies.csv"), slurp(dir / "c" / "bodies.csv"));
+  EXPECT_NE(read_bytes(dir / "a" / "bodies.csv"), read_bytes(dir / "c" / "bodies.csv"));
 }
 
 TEST(SynthCli, BadArgumentsFailClearlyBeforeAnyWork) {
@@ -130,7 +125,7 @@ TEST(SynthCli, RetargetsASharedBvhClip) {
                               " --detail light --skeleton-only --no-anatomy --no-silhouettes -q");
   if (no_gl(r)) GTEST_SKIP() << r.output;
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const auto gt = nlohmann::json::parse(slurp(dir / "o" / "ground_truth.json"));
+  const auto gt = nlohmann::json::parse(read_bytes(dir / "o" / "ground_truth.json"));
   EXPECT_GT(gt["frames"].size(), 30u);
   EXPECT_NE(gt["motions"][0].get<std::string>().find("bvh:"), std::string::npos);
 }
