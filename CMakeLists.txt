@@ -56,8 +56,9 @@ add_custom_command(OUTPUT "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp"
   DEPENDS ${anatomirror_shaders} "${CMAKE_SOURCE_DIR}/shaders/embed.cmake"
   COMMENT "Embedding shaders" VERBATIM)
 target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp")
-# Image-space correction (paper §5): η so far.
-anatomirror_module(correct PUBLIC anatomirror_render anatomirror_anatomy anatomirror_core)
+# Image-space correction (paper §5): contours, features, thin-plate splines, cage warps, layering, η.
+anatomirror_module(correct PUBLIC anatomirror_render anatomirror_anatomy anatomirror_core
+                   PRIVATE opencv::core opencv::imgproc)
 # The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
 anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
                    anatomirror_track anatomirror_metrics
@@ -65,7 +66,7 @@ anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomi
 
 add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp
                apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp apps/synth_command.cpp
-               apps/inspect_command.cpp)
+               apps/inspect_command.cpp apps/run_command.cpp)
 target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track anatomirror_kinect
                       anatomirror_correct
                       anatomirror_metrics anatomirror_anatomy anatomirror_render CLI11::CLI11

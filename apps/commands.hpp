@@ -23,5 +23,7 @@ void register_view(CLI::App& app, int* exit_code);
 void register_synth(CLI::App& app, int* exit_code);
 /// `anatomirror inspect INPUT --frame N --out frame.png` (apps/inspect_command.cpp)
 void register_inspect(CLI::App& app, int* exit_code);
+/// `anatomirror run INPUT --out overlay.mp4 --report run.json`: the whole per-frame pipeline (apps/run_command.cpp)
+void register_run(CLI::App& app, int* exit_code);
 
 }  // namespace anatomirror::apps

@@ -9,7 +9,8 @@
 namespace anatomirror::correct {
 
 Result<EtaFrame> measure_eta(const std::array<render::ImageRGBA8, anatomy::kRegionCount>& layers,
-                             const core::BodyIndexImage& body_index, std::uint8_t slot) {
+                             const core::BodyIndexImage& body_index, std::uint8_t slot, std::uint8_t min_alpha) {
+  if (min_alpha == 0) return make_error("measure_eta: min_alpha 0 counts every pixel. Violated constraint: >= 1");
   const int W = body_index.width, H = body_index.height;
   if (W <= 0 || H <= 0) return make_error("measure_eta: empty body index");
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
@@ -26,7 +27,7 @@ Result<EtaFrame> measure_eta(const std::array<render::ImageRGBA8, anatomy::kRegi
     e.user_pixels += user;
     bool any = false;
     for (int r = 0; r < anatomy::kRegionCount; ++r) {
-      if (layers[r].rgba[i * 4 + 3] == 0) continue;
+      if (layers[r].rgba[i * 4 + 3] < min_alpha) continue;
       any = true;
       ++e.anatomy_pixels[r];
       e.inside_pixels[r] += user;

@@ -749,6 +749,10 @@ Status AnatomyRenderer::read_combined(ImageRGBA8& colour, DepthImage* depth) {
   return impl_->read(impl_->combined_fbo.get(), colour, depth);
 }
 
+unsigned AnatomyRenderer::layer_texture() const {
+  return impl_ && impl_->layers_valid ? impl_->layer_colour.get() : 0u;
+}
+
 Status AnatomyRenderer::read_layer(anatomy::Region region, ImageRGBA8& colour, DepthImage* depth) {
   if (!impl_) return make_error("AnatomyRenderer::read_layer: moved-from renderer");
   const int i = static_cast<int>(region);

@@ -26,9 +26,12 @@ struct EtaFrame {
   long user_pixels = 0;
 };
 
-/// `layers[r]`: region r rendered with the depth camera (alpha > 0 = anatomy), each the body
-/// index's size; `slot`: the user's value in `body_index`. Fails on a size mismatch.
+/// `layers[r]`: region r rendered with the depth camera (alpha ≥ `min_alpha` = anatomy), each
+/// the body index's size; `slot`: the user's value in `body_index`. Warped layers are sampled
+/// bilinearly, which gives their outline a fringe of partly covered pixels: the corrector counts
+/// a pixel when it is at least half covered (min_alpha = 128), before and after alike. Fails on
+/// a size mismatch or min_alpha = 0.
 Result<EtaFrame> measure_eta(const std::array<render::ImageRGBA8, anatomy::kRegionCount>& layers,
-                             const core::BodyIndexImage& body_index, std::uint8_t slot);
+                             const core::BodyIndexImage& body_index, std::uint8_t slot, std::uint8_t min_alpha = 1);
 
 }  // namespace anatomirror::correct

@@ -146,6 +146,11 @@ class AnatomyRenderer {
   /// `window_width` × `window_height` px, the right way up. Call the window's swap afterwards.
   Status blit_to_window(int window_width, int window_height);
 
+  /// The GL name of the region layers' colour texture (a 2D array texture, one layer per
+  /// region, premultiplied RGBA8, image row v in texture row v), for render::WarpCompositor;
+  /// 0 before any render() that drew layers.
+  unsigned layer_texture() const;
+
   /// Blocks until the GL has finished all submitted work (glFinish), for timing stages.
   void finish();
 

@@ -193,6 +193,12 @@ class Tracker {
   std::optional<std::uint64_t> main_body() const;
   const std::map<std::uint64_t, BodyTracker>& bodies() const { return trackers_; }
   const std::map<std::uint64_t, int>& frames_seen() const { return frames_seen_; }
+  /// The skeleton model body `id` is tracked with (prepare's estimate, set_model's, or the live
+  /// warm-up's); nullptr when it has none yet.
+  const SkeletonModel* model(std::uint64_t id) const {
+    auto m = models_.find(id);
+    return m == models_.end() ? nullptr : &m->second;
+  }
   /// Bodies whose labels prepare() found mirrored for the whole take (whole-body flips).
   bool back_facing(std::uint64_t id) const { return back_facing_.count(id) > 0; }
   /// The model estimated from the labels as measured (for measuring the raw stream); the

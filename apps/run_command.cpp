@@ -1,0 +1,540 @@
+// `anatomirror run INPUT --out overlay.mp4 --report run.json [--user user.glb] [--no-correct]`:
+// the whole per-frame pipeline of the mirror, as it runs live: track (paper §3), skin and render
+// the anatomy (§4), correct it in image space and layer it (§5), composite it over the colour
+// frame. run.json gives η before and after per region, the regions warped, and the time of every
+// stage. SIGINT/SIGTERM stop at the next frame with what was done (docs/RELIABILITY.md).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <string>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "anatomirror/anatomy/generate.hpp"
+#include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/correct/overlay_pipeline.hpp"
+#include "anatomirror/render/composite.hpp"
+#include "anatomirror/render/gl_context.hpp"
+#include "anatomirror/track/tracker.hpp"
+#include "commands.hpp"
+#include "interrupt.hpp"
+#include "progress.hpp"
+#include "report_html.hpp"
+#include "tracked_take.hpp"
+
+using anatomirror::apps::html_detail::esc;
+using anatomirror::apps::html_detail::lines;
+using anatomirror::apps::html_detail::num;
+using anatomirror::apps::html_detail::Series;
+
+namespace anatomirror::apps {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+struct RunArgs {
+  std::string input;
+  std::string out = "overlay.mp4";
+  std::string report = "run.json";
+  std::string html;
+  std::string user;  // user-specific model (.glb); empty: the generic one fitted to the tracked skeleton
+  std::string systems = "bone,muscle,organ";
+  std::string sex = "m";
+  std::string detail = "standard";
+  std::string filter = "kalman";
+  double opacity = 0.85;
+  double scale = 1.0;
+  double skip_eta = correct::CorrectionOptions{}.skip_eta;
+  double lambda = correct::TpsOptions{}.lambda;
+  bool no_correct = false;
+  int max_frames = 0;
+  bool no_video = false;
+  bool quiet = false;
+  int debug_frame = -1;    // frame whose correction is drawn into debug_out
+  std::string debug_out;   // PNG
+};
+
+/// The correction of one frame drawn on the depth grid, 2x: the user's silhouette (grey), each
+/// region before (tinted fill) and after (white outline), the anatomy 2D skeleton (yellow), the Kinect one
+/// (magenta), the updated one (white), anatomy features (blue) → targets (green), depth
+/// features (red).
+cv::Mat debug_image(const correct::CorrectionResult& r, const core::BodyIndexImage& bi, std::uint8_t slot,
+                    const std::array<render::ImageRGBA8, anatomy::kRegionCount>& before,
+                    const std::array<render::ImageRGBA8, anatomy::kRegionCount>& after) {
+  const int W = bi.width, H = bi.height, k = 4;
+  cv::Mat img(H * k, W * k, CV_8UC3, cv::Scalar(0, 0, 0));
+  static const cv::Vec3b colours[anatomy::kRegionCount] = {{160, 160, 160}, {60, 60, 230}, {230, 120, 40}, {40, 160, 230}, {60, 200, 60}};
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * W + u;
+      cv::Vec3f c = bi.index[i] == slot ? cv::Vec3f(70, 70, 70) : cv::Vec3f(0, 0, 0);
+      auto edge_of = [&](const render::ImageRGBA8& L) {
+        if (L.width != W || L.rgba[i * 4 + 3] == 0) return false;
+        return u == 0 || v == 0 || u == W - 1 || v == H - 1 || L.rgba[(i - 1) * 4 + 3] == 0 ||
+               L.rgba[(i + 1) * 4 + 3] == 0 || L.rgba[(i - W) * 4 + 3] == 0 || L.rgba[(i + W) * 4 + 3] == 0;
+      };
+      for (int g = 0; g < anatomy::kRegionCount; ++g) {
+        if (before[g].width == W && before[g].rgba[i * 4 + 3] != 0) c = 0.6f * c + 0.4f * cv::Vec3f(colours[g]);
+      }
+      for (int g = 0; g < anatomy::kRegionCount; ++g) {
+        if (edge_of(after[g])) c = cv::Vec3f(255, 255, 255);
+      }
+      img(cv::Rect(u * k, v * k, k, k)).setTo(cv::Scalar(c[0], c[1], c[2]));
+    }
+  }
+  auto P = [k](const Eigen::Vector2d& p) { return cv::Point(static_cast<int>(k * p.x() + 0.5 * k), static_cast<int>(k * p.y() + 0.5 * k)); };
+  for (const core::Bone& b : core::bones()) {
+    const int a = core::index(b.parent), c = core::index(b.child);
+    cv::line(img, P(r.kinect_2d[a]), P(r.kinect_2d[c]), cv::Scalar(255, 0, 255), 1);
+    cv::line(img, P(r.anatomy_2d[a]), P(r.anatomy_2d[c]), cv::Scalar(0, 230, 255), 1);
+    cv::line(img, P(r.updated_2d[a]), P(r.updated_2d[c]), cv::Scalar(255, 255, 255), 1);
+  }
+  for (std::size_t i = 0; i < r.features.anatomy.size(); ++i) {
+    cv::line(img, P(r.features.anatomy[i]), P(r.features.target[i]), cv::Scalar(0, 255, 0), 1);
+    cv::circle(img, P(r.features.anatomy[i]), 3, cv::Scalar(255, 80, 0), -1);
+    if (r.features.depth[i].allFinite()) cv::circle(img, P(r.features.depth[i]), 3, cv::Scalar(0, 0, 255), -1);
+  }
+  // Cropped to the user (with a margin).
+  int u0 = W, u1 = -1, v0 = H, v1 = -1;
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      if (bi.index[static_cast<std::size_t>(v) * W + u] != slot) continue;
+      u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+    }
+  }
+  if (u1 < 0) return img;
+  const cv::Rect crop = cv::Rect(k * (u0 - 15), k * (v0 - 15), k * (u1 - u0 + 31), k * (v1 - v0 + 31)) &
+                        cv::Rect(0, 0, img.cols, img.rows);
+  return img(crop).clone();
+}
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+struct MeanSd {
+  double s = 0, s2 = 0;
+  long n = 0;
+  void add(double x) {
+    if (!std::isfinite(x)) return;
+    s += x;
+    s2 += x * x;
+    ++n;
+  }
+  double mean() const { return n ? s / n : NAN; }
+  double sd() const { return n > 1 ? std::sqrt(std::max(0.0, s2 / n - mean() * mean())) : NAN; }
+};
+json finite_or_null(double x) { return std::isfinite(x) ? json(x) : json(); }
+
+/// Writes `text` to `path` through a temporary name.
+Status write_atomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".part";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << text;
+    f.close();
+    if (!f) return make_error(path.string(), ": cannot write");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) return make_error(path.string(), ": ", ec.message());
+  return {};
+}
+
+int run_pipeline(const RunArgs& a) {
+  auto fail = [](const std::string& msg) {
+    std::cerr << "anatomirror run: error: " << msg << "\n";
+    return 1;
+  };
+  install_interrupt_handler();
+  // ---- arguments, checked before any work ----
+  auto systems = anatomy::parse_system_list(a.systems);
+  if (!systems) return fail("--systems: " + systems.error().message);
+  if (!(a.opacity >= 0 && a.opacity <= 1)) return fail("--opacity " + std::to_string(a.opacity) + " is outside [0, 1]");
+  if (!(a.scale >= 0.1 && a.scale <= 1.0)) return fail("--scale " + std::to_string(a.scale) + " is outside [0.1, 1]");
+  auto sex = anatomy::parse_sex(a.sex);
+  if (!sex) return fail("--sex '" + a.sex + "' (expected f or m)");
+  if (a.detail != "standard" && a.detail != "light") return fail("--detail '" + a.detail + "' (expected standard or light)");
+  correct::CorrectionOptions copt;
+  copt.skip_eta = a.skip_eta;
+  copt.tps.lambda = a.lambda;
+  if (Status s = copt.validate(); !s) return fail(s.error().message);
+  const fs::path out_path(a.out), report_path(a.report);
+  if (!a.no_video && out_path.extension() != ".mp4") return fail("--out " + a.out + ": expected a .mp4 file name");
+  for (const fs::path& p : {out_path, report_path}) {
+    if (!p.parent_path().empty() && !fs::is_directory(p.parent_path())) {
+      return fail(p.string() + ": folder " + p.parent_path().string() + " does not exist");
+    }
+  }
+  anatomy::AnatomyModel model;
+  if (!a.user.empty()) {
+    auto m = anatomy::read_gltf(a.user);
+    if (!m) return fail(m.error().message);
+    model = std::move(*m);
+  }
+
+  // ---- input: the body stream first (the skeleton model is estimated from it, paper §2.1) ----
+  auto source_r = open_input(a.input);
+  if (!source_r) return fail(source_r.error().message);
+  io::FrameSource& source = **source_r;
+  const io::SourceInfo info = source.info();
+  const bool correct = !a.no_correct;
+  if (correct && (!info.has_depth || !info.has_body_index)) {
+    return fail(info.source + " has no " + (info.has_depth ? "body index" : "depth") +
+                " images: the image-space correction needs both (a recording of the virtual Kinect or a sensor); "
+                "run it with --no-correct");
+  }
+  auto stream_r = bodies_of(source);
+  if (!stream_r) return fail(stream_r.error().message);
+  core::BodyStream stream = std::move(*stream_r);
+  if (a.max_frames > 0 && stream.frames.size() > static_cast<std::size_t>(a.max_frames)) {
+    stream.frames.resize(static_cast<std::size_t>(a.max_frames));
+  }
+  if (stream.frames.empty()) return fail(info.source + ": no frames");
+  track::TrackerOptions topt;
+  auto kind = track::filter_from_name(a.filter);
+  if (!kind) return fail(kind.error().message);
+  topt.filter.kind = *kind;
+  track::Tracker tracker(topt);
+  if (Status s = tracker.prepare(stream); !s) return fail(s.error().message);
+  // The main user: the body seen in most frames (docs/RELIABILITY.md, "Two bodies").
+  std::map<std::uint64_t, int> seen;
+  for (const auto& f : stream.frames) {
+    for (const auto& b : f.bodies) ++seen[b.id];
+  }
+  std::optional<std::uint64_t> main_id;
+  for (const auto& [id, count] : seen) {
+    if (tracker.model(id) && (!main_id || count > seen[*main_id])) main_id = id;
+  }
+  if (!main_id) return fail(info.source + ": no body could be tracked");
+  if (model.structures.empty()) {
+    anatomy::BodyParameters body;
+    body.sex = *sex;
+    anatomy::GenerateOptions go;
+    go.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
+    go.systems = *systems;
+    auto m = anatomy::generate_anatomy(body, go, *tracker.model(*main_id));
+    if (!m) return fail("generating the anatomy: " + m.error().message);
+    model = std::move(*m);
+  }
+
+  // ---- GPU ----
+  auto context = render::GlContext::create_headless();
+  if (!context) return fail(context.error().message);
+  const core::CameraModel colour_camera = info.has_colour ? info.colour_camera : core::kinect_v2_color();
+  const int width = std::max(16, static_cast<int>(std::lround(colour_camera.width * a.scale)) / 2 * 2);
+  const int height = std::max(16, static_cast<int>(std::lround(colour_camera.height * a.scale)) / 2 * 2);
+  render::RenderSettings settings;
+  settings.systems = *systems;
+  settings.camera = render::scale_camera(colour_camera, width, height);
+  auto pipeline_r = correct::OverlayPipeline::create(model, settings, info.depth_camera, copt);
+  if (!pipeline_r) return fail(pipeline_r.error().message);
+  correct::OverlayPipeline& pipeline = *pipeline_r;
+  if (auto s = source.rewind(); !s) return fail(s.error().message);
+
+  // ---- output, under temporary names, renamed when complete ----
+  const fs::path tmp_video = out_path.parent_path() / (out_path.stem().string() + ".part.mp4");
+  const double fps = stream.nominal_fps > 0 ? stream.nominal_fps : 30.0;
+  cv::VideoWriter writer;
+  if (!a.no_video) {
+    writer.open(tmp_video.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(width, height));
+    if (!writer.isOpened()) return fail(a.out + ": cannot open the video for writing (OpenCV videoio, mp4v)");
+  }
+  const bool show = !a.quiet && (isatty(STDERR_FILENO) || stream.frames.size() > 300);
+
+  core::SensorFrame frame;
+  render::ImageRGB8 background, composed;
+  render::ImageRGBA8 overlay;
+  cv::Mat bgr(height, width, CV_8UC3);
+  correct::CorrectionResult result;
+  correct::StageTimes times;
+  MeanSd t_track, t_skin, t_correct, t_composite, t_read, t_write, t_pipeline;
+  MeanSd eta_before, eta_after, cov_before, cov_after;
+  std::array<MeanSd, anatomy::kRegionCount> reg_before, reg_after;
+  std::array<long, anatomy::kRegionCount> reg_frames{}, reg_warped{};
+  std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
+  std::map<std::string, long> reasons;
+  json per_frame = json::array();
+  std::vector<double> plot_t;
+  std::array<std::vector<double>, anatomy::kRegionCount> plot_before, plot_after;
+  long body_frames = 0;
+  const std::size_t total = stream.frames.size();
+  std::size_t n = 0;
+  const auto t_start = Clock::now();
+  for (std::size_t i = 0; i < total; ++i) {
+    if (interrupted()) break;
+    auto t0 = Clock::now();
+    auto got = source.next(frame);
+    if (!got) return fail(got.error().message);
+    if (!*got) break;  // the source ended early: what was done is kept
+    t_read.add(ms_since(t0));
+    if (auto s = (*context)->make_current(); !s) return fail(s.error().message);  // the source may render too
+
+    t0 = Clock::now();
+    const track::TrackedFrame tf = tracker.update(stream.frames[i]);
+    t_track.add(ms_since(t0));
+    const track::TrackedBody* tb = nullptr;
+    for (const auto& b : tf.bodies) {
+      if (b.body.id == *main_id) tb = &b;
+    }
+    const core::Body* raw = nullptr;
+    std::uint8_t slot = core::BodyIndexImage::kNoBody;
+    for (std::size_t b = 0; b < frame.bodies.bodies.size(); ++b) {
+      if (frame.bodies.bodies[b].id != *main_id) continue;
+      raw = &frame.bodies.bodies[b];
+      if (b < frame.body_slot.size()) slot = frame.body_slot[b];
+    }
+    if (frame.colour.width == width && frame.colour.height == height) {
+      std::swap(background.rgb, frame.colour.rgb);
+      background.width = width;
+      background.height = height;
+    } else if (!frame.colour.empty()) {
+      background.resize(width, height);
+      const cv::Mat src(frame.colour.height, frame.colour.width, CV_8UC3, frame.colour.rgb.data());
+      cv::Mat dst(height, width, CV_8UC3, background.rgb.data());
+      cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
+    } else if (background.width != width || background.height != height) {
+      background.resize(width, height);
+      std::fill(background.rgb.begin(), background.rgb.end(), std::uint8_t{40});
+    }
+    const double t_s = (stream.frames[i].timestamp_us - stream.frames[0].timestamp_us) * 1e-6;
+    json fr = {{"frame", i}, {"t_s", t_s}};
+    if (tb) {
+      ++body_frames;
+      const auto X_DA = anatomy::skinning_transforms(model, tb->pose);
+      if (Status s = pipeline.frame(X_DA, core::positions_of(tb->body), raw, frame.depth, frame.body_index, slot,
+                                    correct, overlay, result, times);
+          !s) {
+        return fail(info.source + ": frame " + std::to_string(i) + ": " + s.error().message);
+      }
+      if (static_cast<int>(i) == a.debug_frame && !a.debug_out.empty()) {
+        const cv::Mat dbg = debug_image(result, frame.body_index, slot, pipeline.depth_layers(), pipeline.warped_depth_layers());
+        if (!cv::imwrite(a.debug_out, dbg)) return fail(a.debug_out + ": cannot write");
+        for (int r = 0; r < anatomy::kRegionCount; ++r) {
+          const auto& rc = result.regions[r];
+          std::fprintf(stderr, "debug frame %d region %s: %s, eta %.4f -> %.4f, px %ld -> %ld, %d features, %d landmarks, "
+                       "residual %.2f px, max shift %.2f px\n", a.debug_frame, std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str(),
+                       std::string(correct::name(rc.skipped)).c_str(), rc.eta_before, rc.eta_after, rc.pixels_before,
+                       rc.pixels_after, rc.features, rc.landmarks, rc.residual_px, rc.max_shift_px);
+          for (std::size_t l = 0; l < rc.from.size(); ++l) {
+            std::fprintf(stderr, "  link %zu: (%.1f %.1f)-(%.1f %.1f) -> (%.1f %.1f)-(%.1f %.1f), lateral %.3f\n", l,
+                         rc.from[l].a.x(), rc.from[l].a.y(), rc.from[l].b.x(), rc.from[l].b.y(), rc.to[l].a.x(),
+                         rc.to[l].a.y(), rc.to[l].b.x(), rc.to[l].b.y(), rc.lateral[l]);
+          }
+        }
+      }
+      t0 = Clock::now();
+      if (auto s = render::composite_over(background, overlay, static_cast<float>(a.opacity), composed); !s) {
+        return fail(s.error().message);
+      }
+      const double composite_cpu = ms_since(t0);
+      t_skin.add(times.skin_render_ms);
+      t_correct.add(times.correct_ms);
+      t_composite.add(times.composite_ms + composite_cpu);
+      t_pipeline.add(times.skin_render_ms + times.correct_ms + times.composite_ms + composite_cpu);
+      eta_before.add(result.eta_before.eta_all);
+      eta_after.add(result.eta_after.eta_all);
+      cov_before.add(result.eta_before.coverage);
+      cov_after.add(result.eta_after.coverage);
+      json eb = json::array(), ea = json::array(), wr = json::array(), why = json::array();
+      plot_t.push_back(t_s);
+      for (int r = 0; r < anatomy::kRegionCount; ++r) {
+        const auto& rc = result.regions[r];
+        reg_before[r].add(rc.eta_before);
+        reg_after[r].add(rc.eta_after);
+        plot_before[r].push_back(rc.eta_before);
+        plot_after[r].push_back(rc.eta_after);
+        if (rc.pixels_before > 0) {
+          ++reg_frames[r];
+          reg_warped[r] += rc.warped();
+          reg_px_before[r] += static_cast<double>(rc.pixels_before);
+          reg_px_after[r] += static_cast<double>(rc.pixels_after);
+          ++reasons[std::string(correct::name(rc.skipped))];
+        }
+        eb.push_back(finite_or_null(rc.eta_before));
+        ea.push_back(finite_or_null(rc.eta_after));
+        wr.push_back(rc.warped());
+        why.push_back(correct::name(rc.skipped));
+      }
+      fr["eta_before"] = eb;
+      fr["eta_after"] = ea;
+      fr["eta_all_before"] = finite_or_null(result.eta_before.eta_all);
+      fr["eta_all_after"] = finite_or_null(result.eta_after.eta_all);
+      fr["coverage_before"] = finite_or_null(result.eta_before.coverage);
+      fr["coverage_after"] = finite_or_null(result.eta_after.coverage);
+      fr["warped"] = wr;
+      fr["region_status"] = why;
+      fr["ms"] = {{"skin_render", times.skin_render_ms}, {"correct", times.correct_ms},
+                  {"composite", times.composite_ms + composite_cpu}};
+    } else {
+      composed = background;
+      fr["reason"] = tf.bodies.empty() && tf.skipped.empty() ? "no body in view" : "main body not tracked";
+      ++reasons["no_body"];
+    }
+    per_frame.push_back(std::move(fr));
+    if (!a.no_video) {
+      t0 = Clock::now();
+      cv::Mat rgb(height, width, CV_8UC3, composed.rgb.data());
+      cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+      if (!tb) cv::putText(bgr, "no body tracked", cv::Point(20, 40), cv::FONT_HERSHEY_SIMPLEX, 1.0, cv::Scalar(200, 200, 200), 2);
+      writer.write(bgr);
+      t_write.add(ms_since(t0));
+    }
+    ++n;
+    if (i % 10 == 0 || i + 1 == total) progress("running", i, total, show);
+  }
+  const double seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  if (show) std::fprintf(stderr, "\n");
+  if (n == 0) {
+    writer.release();
+    std::error_code ignored;
+    fs::remove(tmp_video, ignored);
+    if (interrupted()) {
+      std::fprintf(stderr, "anatomirror run: interrupted (%s) before the first frame; nothing written\n", interrupt_name());
+      return kInterruptedExitCode;
+    }
+    return fail(info.source + ": no frames");
+  }
+
+  // ---- report ----
+  json rep;
+  rep["input"] = info.source;
+  rep["frames"] = n;
+  rep["frames_total"] = total;
+  rep["frames_with_body"] = body_frames;
+  rep["interrupted"] = n < total && interrupted();
+  rep["correction"] = correct;
+  rep["model"] = {{"source", model.source}, {"structures", model.structures.size()}, {"vertices", model.vertex_count()},
+                  {"triangles", model.triangle_count()}};
+  rep["output_size"] = {width, height};
+  rep["options"] = {{"skip_eta", copt.skip_eta}, {"lambda", copt.tps.lambda}, {"subdivisions", copt.subdivisions},
+                    {"margin_px", copt.margin_px}, {"landmark_weight", copt.landmark_weight}};
+  rep["what"] = "eta (paper 5): anatomy pixels inside the user's body index / anatomy pixels, on the depth grid, "
+                "before and after the image-space correction; coverage: user pixels under the anatomy / user pixels; "
+                "area_ratio: anatomy pixels after / before (a correction that shrinks the anatomy shows below 1)";
+  rep["eta_before_mean"] = finite_or_null(eta_before.mean());
+  rep["eta_before_std"] = finite_or_null(eta_before.sd());
+  rep["eta_after_mean"] = finite_or_null(eta_after.mean());
+  rep["eta_after_std"] = finite_or_null(eta_after.sd());
+  rep["coverage_before_mean"] = finite_or_null(cov_before.mean());
+  rep["coverage_after_mean"] = finite_or_null(cov_after.mean());
+  double px_b = 0, px_a = 0;
+  long frames_all = 0, warped_all = 0;
+  json regions = json::object();
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    px_b += reg_px_before[r];
+    px_a += reg_px_after[r];
+    frames_all += reg_frames[r];
+    warped_all += reg_warped[r];
+    regions[std::string(anatomy::name(static_cast<anatomy::Region>(r)))] = {
+        {"eta_before_mean", finite_or_null(reg_before[r].mean())},
+        {"eta_before_std", finite_or_null(reg_before[r].sd())},
+        {"eta_after_mean", finite_or_null(reg_after[r].mean())},
+        {"eta_after_std", finite_or_null(reg_after[r].sd())},
+        {"warped_fraction", reg_frames[r] ? json(static_cast<double>(reg_warped[r]) / reg_frames[r]) : json()},
+        {"area_ratio", reg_px_before[r] > 0 ? json(reg_px_after[r] / reg_px_before[r]) : json()}};
+  }
+  rep["area_ratio"] = px_b > 0 ? json(px_a / px_b) : json();
+  rep["regions"] = regions;
+  rep["regions_warped_fraction"] = frames_all ? json(static_cast<double>(warped_all) / frames_all) : json();
+  rep["region_status_counts"] = reasons;
+  rep["ms_per_frame"] = {{"track", finite_or_null(t_track.mean())},
+                         {"skin_render", finite_or_null(t_skin.mean())},
+                         {"correct", finite_or_null(t_correct.mean())},
+                         {"composite", finite_or_null(t_composite.mean())},
+                         {"pipeline", finite_or_null(t_pipeline.mean() + t_track.mean())},
+                         {"read_input", finite_or_null(t_read.mean())},
+                         {"write_video", finite_or_null(t_write.mean())}};
+  rep["pipeline_fps"] = finite_or_null(1000.0 / (t_pipeline.mean() + t_track.mean()));
+  rep["wall_s"] = seconds;
+  rep["renderer"] = (*context)->renderer_name();
+  rep["region_names"] = json::array();
+  for (int r = 0; r < anatomy::kRegionCount; ++r) rep["region_names"].push_back(anatomy::name(static_cast<anatomy::Region>(r)));
+  rep["per_frame"] = std::move(per_frame);
+  if (Status s = write_atomically(report_path, rep.dump(1) + "\n"); !s) return fail(s.error().message);
+  if (!a.html.empty()) {
+    static const char* colours[anatomy::kRegionCount] = {"#555", "#c33", "#36c", "#c80", "#393"};
+    std::string page = "<!doctype html><meta charset=utf-8><title>anatomirror run</title>"
+                       "<style>body{font:14px sans-serif;max-width:980px;margin:2em auto}</style>";
+    page += "<h1>Image-space correction: η per region</h1><p>" + esc(info.source) + ", " + std::to_string(n) +
+            " frames. η before " + num(eta_before.mean(), 4) + " ± " + num(eta_before.sd(), 4) + ", after " +
+            num(eta_after.mean(), 4) + " ± " + num(eta_after.sd(), 4) + "; coverage of the user " +
+            num(100 * cov_before.mean(), 1) + " % → " + num(100 * cov_after.mean(), 1) + " %.</p>";
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<Series> series;
+      for (int r = 0; r < anatomy::kRegionCount; ++r) {
+        series.push_back({std::string(anatomy::name(static_cast<anatomy::Region>(r))), colours[r],
+                          pass == 0 ? plot_before[r] : plot_after[r]});
+      }
+      page += std::string("<h2>") + (pass == 0 ? "Before correction" : "After correction") + "</h2>";
+      page += lines(plot_t, series, "η");
+    }
+    if (Status s = write_atomically(a.html, page); !s) return fail(s.error().message);
+  }
+  if (!a.no_video) {
+    writer.release();
+    std::error_code ec;
+    fs::rename(tmp_video, out_path, ec);
+    if (ec) return fail(a.out + ": cannot move the finished video into place: " + ec.message());
+  }
+  std::printf("%s: %zu frames (%ld with the user), correction %s\n", info.source.c_str(), n, body_frames,
+              correct ? "on" : "off");
+  std::printf("eta before %.4f +- %.4f, after %.4f +- %.4f; coverage %.1f %% -> %.1f %%; regions warped %.1f %%\n",
+              eta_before.mean(), eta_before.sd(), eta_after.mean(), eta_after.sd(), 100 * cov_before.mean(),
+              100 * cov_after.mean(), frames_all ? 100.0 * warped_all / frames_all : 0.0);
+  std::printf("ms per frame: track %.2f, skin+render %.2f, correct %.2f, composite %.2f = %.1f ms (%.1f fps); "
+              "input %.1f, video %.1f\n",
+              t_track.mean(), t_skin.mean(), t_correct.mean(), t_composite.mean(), t_pipeline.mean() + t_track.mean(),
+              1000.0 / (t_pipeline.mean() + t_track.mean()), t_read.mean(), t_write.mean());
+  if (!a.no_video) std::printf("wrote %s\n", fs::absolute(out_path).string().c_str());
+  std::printf("wrote %s\n", fs::absolute(report_path).string().c_str());
+  if (n < total && interrupted()) {
+    std::printf("interrupted (%s) after %zu of %zu frames: the outputs have those\n", interrupt_name(), n, total);
+    return kInterruptedExitCode;
+  }
+  return 0;
+}
+
+}  // namespace
+
+void register_run(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "run", "The whole mirror pipeline per frame: track, render, image-space correction (paper 5), composite");
+  cmd->add_option("input", args->input, "recording folder with depth and body index, or 'builtin[:seed=N;...]'")
+      ->required();
+  cmd->add_option("--out", args->out, "output video (.mp4)")->capture_default_str();
+  cmd->add_option("--report", args->report, "run report (JSON)")->capture_default_str();
+  cmd->add_option("--html", args->html, "also a page with eta over time per region, before and after");
+  cmd->add_option("--user", args->user, "user-specific model (.glb from 'anatomirror calibrate' or 'model'); default: "
+                                        "the generic model fitted to the tracked skeleton");
+  cmd->add_flag("--no-correct", args->no_correct, "no image-space correction (eta is still measured)");
+  cmd->add_option("--skip-eta", args->skip_eta, "regions with eta at least this are not warped (paper: 0.9; > 1: warp all)")
+      ->capture_default_str();
+  cmd->add_option("--lambda", args->lambda, "thin-plate spline regularisation")->capture_default_str();
+  cmd->add_option("--systems", args->systems, "systems to show: skin,bone,muscle,organ or all")->capture_default_str();
+  cmd->add_option("--sex", args->sex, "sex of the generic model: f or m")->capture_default_str();
+  cmd->add_option("--detail", args->detail, "generic model detail: standard or light")->capture_default_str();
+  cmd->add_option("--filter", args->filter, "tracking filter: kalman, holt, oneeuro or none")->capture_default_str();
+  cmd->add_option("--opacity", args->opacity, "overlay opacity in [0, 1]")->capture_default_str();
+  cmd->add_option("--scale", args->scale, "output size relative to the colour camera, in [0.1, 1]")->capture_default_str();
+  cmd->add_option("--max-frames", args->max_frames, "at most this many frames (0: all)");
+  cmd->add_flag("--no-video", args->no_video, "no video, only the report");
+  cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
+  cmd->add_option("--debug-frame", args->debug_frame, "draw this frame's correction (depth grid) into --debug-out");
+  cmd->add_option("--debug-out", args->debug_out, "PNG for --debug-frame");
+  cmd->callback([args, exit_code] { *exit_code = run_pipeline(*args); });
+}
+
+}  // namespace anatomirror::apps

@@ -1,0 +1,227 @@
+#pragma once
+/// \file
+/// Image-space corrective registration of paper §5, per frame, on the depth grid (512 × 424):
+///
+///   1. depth contours: Canny on the user's depth (the user cut out of the room by the body
+///      index), contours traced with OpenCV (Suzuki 1985), each contour point assigned to the
+///      nearest link of the Kinect 2D skeleton and so to a region;
+///   2. features: normals at sub-landmarks (each feature link subdivided, 6 by default) of the
+///      anatomy 2D skeleton, intersected with the region's anatomy contour (the anatomy
+///      features S), and the same normals of the Kinect 2D skeleton intersected with the
+///      region's depth contour (the depth features D), paired one-to-one by (link,
+///      sub-landmark, side); the depth features Kalman-filtered;
+///   3. landmark correction: per region, a regularised thin-plate spline (correct/tps.hpp) from
+///      S and the anatomy landmarks to the targets and the Kinect landmarks (soft constraints);
+///      the anatomy landmarks mapped through it give the updated 2D skeleton, shared landmarks
+///      (shoulders, hips) averaged over the regions that were corrected;
+///   4. warping: each region's cage deformed by 2D dual-quaternion skinning from the anatomy to
+///      the updated 2D skeleton (correct/cage_warp.hpp);
+///   5. occlusion: a synthetic depth per region from cylinders around its links (radius: the
+///      region's largest cross-section), the nearest valid region winning per pixel;
+///   6. η per region before and after (correct/eta.hpp), and the threshold skip: a region whose
+///      η before is at least `skip_eta` is not warped.
+///
+/// Targets: the paper maps the anatomy features onto the depth features, which inflates the
+/// anatomy to the clothing's outline and puts its edge on the sensor's noisiest pixels. Here
+/// each anatomy cross-section is moved (the least distance) to lie inside the depth
+/// cross-section less `margin_px` on each side, and narrowed only where it is wider than that:
+/// aligned, never inflated, shrunk only where it cannot fit (so that coverage of the user is
+/// kept; run.json reports it beside η).
+///
+/// Everything is on the depth grid in px (u right, v down, pixel centres at integers). Frames
+/// that cannot be corrected (no body, no depth, no user pixels, tracking lost, too few
+/// features) pass through unwarped with a reason per region.
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "anatomirror/anatomy/model.hpp"
+#include "anatomirror/core/body.hpp"
+#include "anatomirror/core/camera.hpp"
+#include "anatomirror/core/result.hpp"
+#include "anatomirror/core/sensor_frame.hpp"
+#include "anatomirror/correct/cage_warp.hpp"
+#include "anatomirror/correct/eta.hpp"
+#include "anatomirror/correct/tps.hpp"
+#include "anatomirror/render/image.hpp"
+
+namespace anatomirror::correct {
+
+using core::JointId;
+
+/// One link of a region's 2D skeleton; `rays`: whether features are sought along it, at
+/// sub-landmarks a + t·(b − a) for t in (0, `extent`) (the head's link is extended past the
+/// Head joint, which the Kinect puts at the head's centre, so that the skull has features).
+struct RegionLink {
+  JointId a;
+  JointId b;
+  bool rays;
+  double extent = 1.0;
+};
+/// The links of each region (head and torso: spine, neck, head, clavicles and hips; arms:
+/// upper arm, forearm, hand; legs: thigh, shank, foot).
+const std::vector<RegionLink>& region_links(anatomy::Region region);
+
+struct CorrectionOptions {
+  int subdivisions = 6;        ///< sub-landmarks per feature link (≥ 1)
+  double max_ray_px = 40.0;    ///< longest normal searched, px (> 0)
+  double margin_px = 1.5;      ///< how far inside the depth contour the anatomy is kept, px (≥ 0)
+  double max_link_angle_deg = 30.0;  ///< anatomy and Kinect link directions further apart: no features on it
+  /// A link pointing so far toward or away from the camera that its image is shorter than this
+  /// fraction of its length (foreshortened: its normals say nothing about its outline) gets no features.
+  double min_foreshortening = 0.5;
+  double max_feature_gap_px = 12.0;  ///< a depth feature further than this from its anatomy feature is dropped
+  double landmark_weight = 0.3;      ///< κ of a Kinect landmark constraint (features have 1; > 0)
+  double landmark_gate_px = 20.0;    ///< Kinect landmarks further from the anatomy's are outliers (> 0)
+  double max_shift_px = 25.0;        ///< an updated landmark moved further: the region is not warped
+  double lateral_min = 0.75, lateral_max = 1.1;  ///< clamp of the scale across a link
+  double min_link_px = 12.0;   ///< a link shorter than this is only moved (its direction is noise)
+  double max_turn_deg = 20.0;  ///< most a link is turned
+  double max_stretch = 1.15;   ///< most a link is lengthened (or 1/this shortened)
+  double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
+  int canny_low = 20, canny_high = 40;  ///< Canny thresholds on the 8-bit user depth (8 mm per level)
+  double kalman_q_px2 = 0.3;   ///< process noise of the depth-feature filter, px² per frame
+  double kalman_r_px2 = 1.5;   ///< measurement noise, px²
+  double kalman_gate_px = 6.0; ///< innovation beyond this restarts the filter
+  TpsOptions tps;
+  CageOptions cage;
+  Status validate() const;
+};
+
+/// The inputs of one frame, all on the depth grid. Pointers are borrowed for the call.
+struct CorrectionInput {
+  /// Per region, the anatomy rendered with the depth camera (alpha > 0 = anatomy).
+  const std::array<render::ImageRGBA8, anatomy::kRegionCount>* layers = nullptr;
+  const core::DepthImage16* depth = nullptr;
+  const core::BodyIndexImage* body_index = nullptr;
+  std::uint8_t slot = 0;  ///< the user's value in body_index
+  /// The tracked skeleton the anatomy was rendered with (m, depth frame D): anatomy landmarks.
+  core::JointPositions anatomy_joints{};
+  /// The sensor's raw skeleton of the user this frame: Kinect landmarks; nullptr = none.
+  const core::Body* kinect_body = nullptr;
+};
+
+/// Why a region was not warped this frame.
+enum class SkipReason : std::uint8_t {
+  None = 0,         ///< warped
+  EtaAboveThreshold,
+  NoAnatomy,        ///< the region drew no pixels
+  NoUser,           ///< no user pixels or no depth
+  NoKinectBody,     ///< no raw skeleton this frame
+  TooFewFeatures,
+  FitFailed,        ///< the spline could not be fitted (degenerate points)
+  ShiftTooLarge,
+  OutOfView,        ///< a landmark of the region outside the image or behind the camera
+  Disabled,         ///< correction switched off (run --no-correct)
+};
+std::string_view name(SkipReason r);
+
+struct RegionCorrection {
+  SkipReason skipped = SkipReason::NoAnatomy;
+  double eta_before = 0.0;  ///< NaN where the region drew nothing
+  double eta_after = 0.0;   ///< = eta_before when not warped
+  long pixels_before = 0, pixels_after = 0;
+  int features = 0;          ///< feature points in the fit (anatomy side)
+  int landmarks = 0;         ///< Kinect landmark constraints in the fit
+  double residual_px = 0.0;  ///< RMS fit residual
+  double max_shift_px = 0.0; ///< largest landmark update
+  std::vector<Link2d> from, to;  ///< anatomy and updated 2D links (region_links order)
+  std::vector<double> lateral;   ///< scale across each link
+  Cage cage;                 ///< empty when not warped
+  bool warped() const { return skipped == SkipReason::None; }
+};
+
+/// Debug and test view of the features of one frame (px).
+struct FeatureSet {
+  std::vector<Eigen::Vector2d> anatomy, depth, target;  ///< paired by index
+  std::vector<std::uint8_t> region;                     ///< Region per pair
+};
+
+struct CorrectionResult {
+  std::array<RegionCorrection, anatomy::kRegionCount> regions{};
+  std::array<Eigen::Vector2d, core::kJointCount> anatomy_2d{};  ///< anatomy landmarks, px
+  std::array<Eigen::Vector2d, core::kJointCount> kinect_2d{};   ///< Kinect landmarks, px (anatomy's where absent)
+  std::array<Eigen::Vector2d, core::kJointCount> updated_2d{};  ///< the updated 2D skeleton, px
+  EtaFrame eta_before, eta_after;
+  int regions_warped = 0;
+  /// Depth contour points per region (px) and the paired features, for reports and tests.
+  std::array<std::vector<Eigen::Vector2i>, anatomy::kRegionCount> depth_contours;
+  FeatureSet features;
+  std::string reason;  ///< why nothing was warped, when nothing was
+};
+
+/// Per-frame corrector. Holds the buffers and the depth-feature filters between frames: one per
+/// user stream. Allocation happens in the first frames only.
+class Corrector {
+ public:
+  /// `region_radius_m`: each region's largest cross-section radius (region_radii).
+  Corrector(const core::CameraModel& depth_camera, const std::array<double, anatomy::kRegionCount>& region_radius_m,
+            const CorrectionOptions& options = {});
+
+  /// Corrects one frame: fills `out` (storage reused) and the warped layers (`warped[r]` is the
+  /// layer itself, copied, where region r was not warped). Fails only on programming errors
+  /// (missing inputs, size mismatches); frames that cannot be corrected pass through with a
+  /// reason in `out`.
+  Status correct(const CorrectionInput& in, CorrectionResult& out,
+                 std::array<render::ImageRGBA8, anatomy::kRegionCount>& warped);
+
+  /// Forgets the filters (a new take, or the user lost).
+  void reset();
+
+  const CorrectionOptions& options() const { return options_; }
+  const core::CameraModel& camera() const { return camera_; }
+  const std::array<double, anatomy::kRegionCount>& region_radius_m() const { return radius_m_; }
+
+ private:
+  struct Filter {
+    double s = 0, p = 0;
+    long last_frame = -1000;
+  };
+  core::CameraModel camera_;
+  std::array<double, anatomy::kRegionCount> radius_m_;
+  CorrectionOptions options_;
+  long frame_ = 0;
+  std::vector<Filter> filters_;
+  // Reused buffers.
+  std::vector<std::uint8_t> depth8_, blurred_, edges_, edge_region_;
+  std::vector<std::uint8_t> mask_;
+};
+
+/// Each region's largest cross-section radius, m: the 95th percentile over the region's
+/// bone, muscle and organ vertices (bind pose) of their distance to the nearest link of the
+/// region.
+std::array<double, anatomy::kRegionCount> region_radii(const anatomy::AnatomyModel& model);
+
+// ---- occlusion (paper §5.3) ----
+
+/// One region's cylinders for the synthetic depth: 2D links (px) with the depth of their ends
+/// (m, along the camera axis) and the region's radius (m). `focal_px`: the camera's fx.
+struct RegionCylinders {
+  std::vector<Link2d> links;
+  std::vector<std::pair<double, double>> z_m;  ///< depth at a and b
+  double radius_m = 0.1;
+};
+/// The synthetic depth (m) of a region at pixel p: the front of the nearest of its cylinders;
+/// beyond every cylinder's radius, the axis depth plus the distance past the radius.
+double synthetic_depth(const RegionCylinders& c, const Eigen::Vector2d& p, double focal_px);
+
+/// The cylinders of every region around the updated 2D skeleton, with the depths of the
+/// anatomy joints.
+std::array<RegionCylinders, anatomy::kRegionCount> region_cylinders(const CorrectionResult& r,
+                                                                    const core::JointPositions& anatomy_joints,
+                                                                    const core::CameraModel& camera,
+                                                                    const std::array<double, anatomy::kRegionCount>& radius_m);
+
+/// Layers the (warped) region images into one: per pixel, of the regions with alpha > 0 the
+/// one of least synthetic depth. `owner` (optional) gets the winning region per pixel, or 255.
+/// `out` and `owner` are resized (storage reused). Fails on size mismatches.
+Status layer_regions(const std::array<render::ImageRGBA8, anatomy::kRegionCount>& layers,
+                     const std::array<RegionCylinders, anatomy::kRegionCount>& cylinders, double focal_px,
+                     render::ImageRGBA8& out, std::vector<std::uint8_t>* owner = nullptr);
+
+}  // namespace anatomirror::correct

@@ -1,0 +1,80 @@
+#pragma once
+/// \file
+/// The per-frame AR overlay with image-space correction (paper §4 + §5), GPU and CPU together,
+/// with no disk round trip and every buffer reused:
+///
+///   skinned anatomy → region layers on the depth grid (512 × 424, for the correction and η)
+///   → Corrector (contours, features, splines, cages; η before and after)
+///   → cages and cylinders mapped to the colour camera
+///   → region layers in the colour camera → WarpCompositor (cage warps + occlusion layering)
+///   → the overlay image (premultiplied RGBA) for render::composite_over.
+///
+/// Without correction (`correct = false`) the overlay is the renderer's combined image (true
+/// depth order), and η before is still measured.
+///
+/// Mapping between the grids: a cage vertex at depth pixel uv is given the depth z of the
+/// region's nearest link (interpolated between the tracked joints' depths), unprojected from
+/// the depth camera and projected into the colour camera; a target vertex uses the same z.
+/// The error is the parallax of the body's thickness (a few colour px), the "small projective
+/// errors" of paper §5.1.
+///
+/// Needs a current GL context for its whole life.
+
+#include <array>
+#include <memory>
+#include <optional>
+
+#include "anatomirror/anatomy/model.hpp"
+#include "anatomirror/core/camera.hpp"
+#include "anatomirror/core/result.hpp"
+#include "anatomirror/core/sensor_frame.hpp"
+#include "anatomirror/correct/corrector.hpp"
+#include "anatomirror/render/anatomy_renderer.hpp"
+#include "anatomirror/render/warp_compositor.hpp"
+
+namespace anatomirror::correct {
+
+/// Wall time of one frame's stages, ms (after glFinish, so GPU work is counted where it runs).
+struct StageTimes {
+  double skin_render_ms = 0;  ///< both renders and the depth-grid readback
+  double correct_ms = 0;      ///< Corrector::correct (η included) and the mapping to colour
+  double composite_ms = 0;    ///< warp + layering on the GPU and the readback
+};
+
+class OverlayPipeline {
+ public:
+  /// `settings`: what and how the overlay is drawn (its camera: the colour camera at the
+  /// output size). `depth_camera`: the sensor's (the correction's grid).
+  static Result<OverlayPipeline> create(const anatomy::AnatomyModel& model, const render::RenderSettings& settings,
+                                        const core::CameraModel& depth_camera, const CorrectionOptions& options);
+
+  /// One frame. `X_DA`: skinning transforms of the tracked pose; `anatomy_joints`: its joint
+  /// positions (m, D); `kinect_body`: the raw skeleton (nullptr: none); depth and body index
+  /// may be empty (the frame then passes through uncorrected, with a reason). `overlay` gets
+  /// the image to composite; `result` the correction's account of the frame.
+  Status frame(const std::array<Eigen::Isometry3d, core::kJointCount>& X_DA, const core::JointPositions& anatomy_joints,
+               const core::Body* kinect_body, const core::DepthImage16& depth, const core::BodyIndexImage& body_index,
+               std::uint8_t slot, bool correct, render::ImageRGBA8& overlay, CorrectionResult& result,
+               StageTimes& times);
+
+  /// The corrected layers of the last frame on the depth grid (for tests and reports).
+  const std::array<render::ImageRGBA8, anatomy::kRegionCount>& depth_layers() const { return depth_layers_; }
+  const std::array<render::ImageRGBA8, anatomy::kRegionCount>& warped_depth_layers() const { return warped_; }
+  Corrector& corrector() { return *corrector_; }
+  render::AnatomyRenderer& colour_renderer() { return *colour_; }
+
+ private:
+  OverlayPipeline() = default;
+  std::optional<render::AnatomyRenderer> colour_, depth_;
+  std::optional<render::WarpCompositor> compositor_;
+  std::optional<Corrector> corrector_;
+  render::RenderSettings settings_, depth_settings_;
+  core::CameraModel depth_camera_;
+  std::array<double, anatomy::kRegionCount> radius_m_{};
+  std::array<render::ImageRGBA8, anatomy::kRegionCount> depth_layers_, warped_;
+  std::array<render::RegionWarp, anatomy::kRegionCount> warps_;
+  core::DepthImage16 no_depth_;
+  core::BodyIndexImage no_index_;
+};
+
+}  // namespace anatomirror::correct

@@ -1,0 +1,61 @@
+#pragma once
+/// \file
+/// The GPU half of the image-space correction (paper §5.2.3 and §5.3): the anatomy renderer's
+/// five region layers, each drawn through its deformed cage (a forward map of the cage
+/// triangles, each textured bilinearly from its original place: dst(p) = src(A⁻¹p) per
+/// triangle), layered by a synthetic depth from cylinders around the region's links (the depth
+/// test keeps the nearest valid region per pixel), into one premultiplied RGBA image read back
+/// for compositing. A region that is not warped is drawn as rendered (an identity quad), and
+/// still takes part in the layering.
+///
+/// Needs the GL context of the AnatomyRenderer current, and the renderer's last render() to
+/// have drawn its layers.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "anatomirror/anatomy/model.hpp"
+#include "anatomirror/core/result.hpp"
+#include "anatomirror/render/anatomy_renderer.hpp"
+#include "anatomirror/render/image.hpp"
+
+namespace anatomirror::render {
+
+/// One region's warp and cylinders, in px of the renderer's image.
+struct RegionWarp {
+  bool warp = false;  ///< false: the layer as rendered
+  std::vector<Eigen::Vector2f> src, dst;                   ///< cage vertices
+  std::vector<std::array<std::uint32_t, 3>> triangles;     ///< cage triangles
+  std::vector<Eigen::Vector4f> links;  ///< cylinder axes (ua, va, ub, vb), px; at most 8
+  std::vector<Eigen::Vector2f> z_m;    ///< depth at each axis end, m
+  float radius_m = 0.1f;               ///< the region's cylinder radius, m
+};
+
+class WarpCompositor {
+ public:
+  /// `width` × `height`: the renderer's image size. Fails without a current context or when a
+  /// shader does not compile.
+  static Result<WarpCompositor> create(int width, int height);
+  WarpCompositor(WarpCompositor&&) noexcept;
+  WarpCompositor& operator=(WarpCompositor&&) noexcept;
+  ~WarpCompositor();
+
+  /// Draws every region through its warp into the composite and reads it into `out` (resized,
+  /// storage reused). `focal_px`: the camera's fx at this size. Fails when the renderer's size
+  /// differs, it drew no layers, a region has more than 8 links or a triangle indexes past its
+  /// vertices, or on a GL error.
+  Status compose(const AnatomyRenderer& renderer, const std::array<RegionWarp, anatomy::kRegionCount>& regions,
+                 float focal_px, ImageRGBA8& out);
+
+  struct Impl;
+
+ private:
+  explicit WarpCompositor(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace anatomirror::render

@@ -1,0 +1,694 @@
+/// \file
+/// The per-frame image-space correction (correct/corrector.hpp): depth contours, features,
+/// landmark correction, cage warping, η.
+
+#include "anatomirror/correct/corrector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include <Eigen/Geometry>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace anatomirror::correct {
+
+namespace {
+
+constexpr int kMaxLinks = 8;  // links per region, at most (head and torso)
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr std::uint8_t kCoveredAlpha = 128;  // a pixel at least half covered is anatomy (eta.hpp)
+
+using Vec2 = Eigen::Vector2d;
+
+Vec2 perp(const Vec2& d) { return {-d.y(), d.x()}; }
+
+/// Distance from p to segment a–b and the parameter t ∈ [0, 1] of the closest point.
+double segment_distance(const Vec2& p, const Vec2& a, const Vec2& b, double* t_out = nullptr) {
+  const Vec2 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  double t = len2 > 1e-12 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  if (t_out != nullptr) *t_out = t;
+  return (p - (a + t * ab)).norm();
+}
+
+double segment_distance3(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 1e-12 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+}  // namespace
+
+const std::vector<RegionLink>& region_links(anatomy::Region region) {
+  using J = JointId;
+  static const std::array<std::vector<RegionLink>, anatomy::kRegionCount> links{{
+      {{J::SpineBase, J::SpineMid, true},
+       {J::SpineMid, J::SpineShoulder, true},
+       {J::SpineShoulder, J::Neck, false},
+       {J::Neck, J::Head, true, 2.0},
+       {J::SpineShoulder, J::ShoulderLeft, false},
+       {J::SpineShoulder, J::ShoulderRight, false},
+       {J::SpineBase, J::HipLeft, false},
+       {J::SpineBase, J::HipRight, false}},
+      {{J::ShoulderLeft, J::ElbowLeft, true}, {J::ElbowLeft, J::WristLeft, true}, {J::WristLeft, J::HandLeft, true},
+       {J::HandLeft, J::HandTipLeft, true}},
+      {{J::ShoulderRight, J::ElbowRight, true}, {J::ElbowRight, J::WristRight, true},
+       {J::WristRight, J::HandRight, true}, {J::HandRight, J::HandTipRight, true}},
+      {{J::HipLeft, J::KneeLeft, true}, {J::KneeLeft, J::AnkleLeft, true}, {J::AnkleLeft, J::FootLeft, false}},
+      {{J::HipRight, J::KneeRight, true}, {J::KneeRight, J::AnkleRight, true}, {J::AnkleRight, J::FootRight, false}},
+  }};
+  return links[static_cast<int>(region)];
+}
+
+std::string_view name(SkipReason r) {
+  switch (r) {
+    case SkipReason::None: return "warped";
+    case SkipReason::EtaAboveThreshold: return "eta_above_threshold";
+    case SkipReason::NoAnatomy: return "no_anatomy";
+    case SkipReason::NoUser: return "no_user_pixels";
+    case SkipReason::NoKinectBody: return "no_kinect_body";
+    case SkipReason::TooFewFeatures: return "too_few_features";
+    case SkipReason::FitFailed: return "fit_failed";
+    case SkipReason::ShiftTooLarge: return "shift_too_large";
+    case SkipReason::OutOfView: return "out_of_view";
+    case SkipReason::Disabled: return "correction_off";
+  }
+  return "unknown";
+}
+
+Status CorrectionOptions::validate() const {
+  auto bad = [](const char* field, double v, const char* rule) {
+    return make_error("correction options: ", field, " = ", v, ". Violated constraint: ", rule);
+  };
+  if (subdivisions < 1 || subdivisions > 32) return bad("subdivisions", subdivisions, "1..32");
+  if (!(max_ray_px > 0)) return bad("max_ray_px", max_ray_px, "> 0");
+  if (!(margin_px >= 0)) return bad("margin_px", margin_px, ">= 0");
+  if (!(max_link_angle_deg > 0 && max_link_angle_deg <= 90)) return bad("max_link_angle_deg", max_link_angle_deg, "(0, 90]");
+  if (!(min_foreshortening >= 0 && min_foreshortening < 1)) return bad("min_foreshortening", min_foreshortening, "[0, 1)");
+  if (!(max_feature_gap_px > 0)) return bad("max_feature_gap_px", max_feature_gap_px, "> 0");
+  if (!(landmark_weight > 0)) return bad("landmark_weight", landmark_weight, "> 0");
+  if (!(landmark_gate_px > 0)) return bad("landmark_gate_px", landmark_gate_px, "> 0");
+  if (!(max_shift_px > 0)) return bad("max_shift_px", max_shift_px, "> 0");
+  if (!(min_link_px >= 0)) return bad("min_link_px", min_link_px, ">= 0");
+  if (!(max_turn_deg >= 0 && max_turn_deg <= 180)) return bad("max_turn_deg", max_turn_deg, "[0, 180]");
+  if (!(max_stretch >= 1)) return bad("max_stretch", max_stretch, ">= 1");
+  if (!(lateral_min > 0 && lateral_min <= 1 && lateral_max >= 1)) {
+    return bad("lateral_min", lateral_min, "0 < lateral_min <= 1 <= lateral_max");
+  }
+  if (!(skip_eta >= 0)) return bad("skip_eta", skip_eta, ">= 0");
+  if (canny_low < 1 || canny_high < canny_low) return bad("canny_low", canny_low, "1 <= canny_low <= canny_high");
+  if (!(kalman_q_px2 > 0) || !(kalman_r_px2 > 0) || !(kalman_gate_px > 0)) {
+    return bad("kalman_q_px2", kalman_q_px2, "kalman q, r and gate > 0");
+  }
+  if (Status s = tps.validate(); !s) return s;
+  return cage.validate();
+}
+
+Corrector::Corrector(const core::CameraModel& depth_camera,
+                     const std::array<double, anatomy::kRegionCount>& region_radius_m, const CorrectionOptions& options)
+    : camera_(depth_camera), radius_m_(region_radius_m), options_(options) {
+  filters_.resize(static_cast<std::size_t>(anatomy::kRegionCount) * kMaxLinks * options_.subdivisions * 2);
+}
+
+void Corrector::reset() {
+  for (Filter& f : filters_) f = Filter{};
+  frame_ = 0;
+}
+
+Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
+                          std::array<render::ImageRGBA8, anatomy::kRegionCount>& warped) {
+  if (Status s = options_.validate(); !s) return s;
+  if (in.layers == nullptr) return make_error("Corrector::correct: no region layers");
+  const int W = camera_.width, H = camera_.height;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    const auto& L = (*in.layers)[r];
+    if (L.width != W || L.height != H) {
+      return make_error("Corrector::correct: region layer ", r, " is ", L.width, " x ", L.height,
+                        " px, the depth camera ", W, " x ", H);
+    }
+  }
+  ++frame_;
+  const auto& layers = *in.layers;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) warped[r] = layers[r];
+  out.reason.clear();
+  out.regions_warped = 0;
+  out.features.anatomy.clear();
+  out.features.depth.clear();
+  out.features.target.clear();
+  out.features.region.clear();
+  for (auto& c : out.depth_contours) c.clear();
+  for (auto& rc : out.regions) {
+    rc.skipped = SkipReason::None;
+    rc.features = rc.landmarks = 0;
+    rc.residual_px = rc.max_shift_px = 0.0;
+    rc.from.clear();
+    rc.to.clear();
+    rc.lateral.clear();
+    rc.cage.src.clear();
+    rc.cage.dst.clear();
+    rc.cage.triangles.clear();
+  }
+
+  // ---- landmarks: the anatomy and Kinect 2D skeletons ----
+  std::array<bool, core::kJointCount> anatomy_ok{};
+  for (int j = 0; j < core::kJointCount; ++j) {
+    const auto uv = in.anatomy_joints[j].allFinite() ? camera_.project(in.anatomy_joints[j]) : std::nullopt;
+    anatomy_ok[j] = uv.has_value() && std::abs(uv->x()) < 4.0 * W && std::abs(uv->y()) < 4.0 * H;
+    out.anatomy_2d[j] = anatomy_ok[j] ? *uv : Vec2(kNaN, kNaN);
+  }
+  std::array<bool, core::kJointCount> kinect_ok{};
+  for (int j = 0; j < core::kJointCount; ++j) {
+    out.kinect_2d[j] = out.anatomy_2d[j];
+    if (in.kinect_body == nullptr) continue;
+    const core::Joint& kj = in.kinect_body->joints[j];
+    if (kj.state != core::TrackingState::Tracked || !kj.p_D.allFinite()) continue;
+    const auto uv = camera_.project(kj.p_D);
+    if (!uv || std::abs(uv->x()) > 4.0 * W || std::abs(uv->y()) > 4.0 * H) continue;
+    kinect_ok[j] = true;
+    out.kinect_2d[j] = *uv;
+  }
+  out.updated_2d = out.anatomy_2d;
+
+  // ---- η before (and the frames that cannot be corrected at all) ----
+  const bool have_user = in.body_index != nullptr && !in.body_index->empty() && in.body_index->width == W &&
+                         in.body_index->height == H;
+  if (in.body_index == nullptr || in.body_index->empty()) {
+    out.eta_before = EtaFrame{};
+    out.eta_before.eta.fill(kNaN);
+    out.eta_before.eta_all = out.eta_before.coverage = kNaN;
+  } else if (in.body_index->width != W || in.body_index->height != H) {
+    return make_error("Corrector::correct: body index is ", in.body_index->width, " x ", in.body_index->height,
+                      " px, the depth camera ", W, " x ", H);
+  } else {
+    auto e = measure_eta(layers, *in.body_index, in.slot, kCoveredAlpha);
+    if (!e) return e.error();
+    out.eta_before = *e;
+  }
+  const bool have_depth = in.depth != nullptr && !in.depth->empty() && in.depth->width == W && in.depth->height == H;
+  if (in.depth != nullptr && !in.depth->empty() && !have_depth) {
+    return make_error("Corrector::correct: depth is ", in.depth->width, " x ", in.depth->height,
+                      " px, the depth camera ", W, " x ", H);
+  }
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    RegionCorrection& rc = out.regions[r];
+    rc.eta_before = rc.eta_after = out.eta_before.eta[r];
+    rc.pixels_before = rc.pixels_after = out.eta_before.anatomy_pixels[r];
+    if (rc.pixels_before == 0) {
+      rc.skipped = SkipReason::NoAnatomy;
+    } else if (!have_user || !have_depth || out.eta_before.user_pixels == 0) {
+      rc.skipped = SkipReason::NoUser;
+    } else if (in.kinect_body == nullptr) {
+      rc.skipped = SkipReason::NoKinectBody;
+    } else if (std::isfinite(rc.eta_before) && rc.eta_before >= options_.skip_eta) {
+      rc.skipped = SkipReason::EtaAboveThreshold;
+    } else {
+      for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
+        if (!anatomy_ok[core::index(l.a)] || !anatomy_ok[core::index(l.b)]) rc.skipped = SkipReason::OutOfView;
+      }
+    }
+  }
+  auto any_to_warp = [&out] {
+    return std::any_of(out.regions.begin(), out.regions.end(),
+                       [](const RegionCorrection& rc) { return rc.skipped == SkipReason::None; });
+  };
+  if (!any_to_warp()) {
+    out.eta_after = out.eta_before;
+    out.reason = "no region to warp";
+    return {};
+  }
+
+  const auto& bi = in.body_index->index;
+  const auto& mm = in.depth->mm;
+  const std::size_t n = static_cast<std::size_t>(W) * H;
+
+  // ---- depth contours: Canny on the user's depth, contours, each point to a region ----
+  // The user's depth as 8 bit, 8 mm per level about the torso's depth, 0 off the user (so the
+  // silhouette is a strong edge); pixels of the user without a reading take the last reading
+  // on their row, and a 5 × 5 median removes flying pixels and small holes.
+  depth8_.assign(n, 0);
+  const double z_ref_mm = 1000.0 * in.anatomy_joints[core::index(JointId::SpineMid)].z();
+  for (int v = 0; v < H; ++v) {
+    std::uint8_t last = 128;
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * W + u;
+      if (bi[i] != in.slot) continue;
+      if (mm[i] == 0) {
+        depth8_[i] = last;
+        continue;
+      }
+      const double level = 128.0 + (mm[i] - z_ref_mm) / 8.0;
+      last = static_cast<std::uint8_t>(std::clamp(level, 1.0, 255.0));
+      depth8_[i] = last;
+    }
+  }
+  blurred_.resize(n);
+  edges_.resize(n);
+  cv::Mat d8(H, W, CV_8UC1, depth8_.data()), bl(H, W, CV_8UC1, blurred_.data()), ed(H, W, CV_8UC1, edges_.data());
+  cv::medianBlur(d8, bl, 5);
+  cv::Canny(bl, ed, options_.canny_low, options_.canny_high, 3, false);
+  std::vector<std::vector<cv::Point>> contours;
+  // RETR_LIST, not only the outermost: a hand in front of the torso has a closed depth contour
+  // inside the silhouette's.
+  cv::findContours(ed, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  // Every link of the Kinect 2D skeleton (the anatomy's where a joint is not tracked).
+  struct LabelLink {
+    Vec2 a, b;
+    std::uint8_t region;
+  };
+  std::vector<LabelLink> label_links;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
+      const int ia = core::index(l.a), ib = core::index(l.b);
+      if (!anatomy_ok[ia] || !anatomy_ok[ib]) continue;
+      label_links.push_back({out.kinect_2d[ia], out.kinect_2d[ib], static_cast<std::uint8_t>(r)});
+    }
+  }
+  auto region_at = [&label_links](const Vec2& p) -> int {
+    double best = std::numeric_limits<double>::infinity();
+    int region = -1;
+    for (const LabelLink& l : label_links) {
+      const double d = segment_distance(p, l.a, l.b);
+      if (d < best) {
+        best = d;
+        region = l.region;
+      }
+    }
+    return region;
+  };
+  edge_region_.assign(n, 0);
+  for (const auto& c : contours) {
+    for (const cv::Point& p : c) {
+      const int r = region_at(Vec2(p.x, p.y));
+      if (r < 0) continue;
+      edge_region_[static_cast<std::size_t>(p.y) * W + p.x] = static_cast<std::uint8_t>(r + 1);
+      out.depth_contours[r].emplace_back(p.x, p.y);
+    }
+  }
+
+  // ---- features and landmark correction, per region ----
+  const int S = options_.subdivisions;
+  const double step = 0.5;
+  // Distance along `dir` from p to where the region's anatomy ends (p inside it), or nullopt.
+  auto march_anatomy = [&](const render::ImageRGBA8& layer, const Vec2& p, const Vec2& dir) -> std::optional<double> {
+    auto inside = [&](const Vec2& q) {
+      const int u = static_cast<int>(std::lround(q.x())), v = static_cast<int>(std::lround(q.y()));
+      if (u < 0 || v < 0 || u >= W || v >= H) return false;
+      return layer.rgba[(static_cast<std::size_t>(v) * W + u) * 4 + 3] != 0;
+    };
+    if (!inside(p)) return std::nullopt;
+    for (double s = step; s <= options_.max_ray_px; s += step) {
+      if (!inside(p + s * dir)) return s - 0.5 * step;
+    }
+    return std::nullopt;
+  };
+  // Distance along `dir` from p (on the user) to the region's depth contour, or nullopt when
+  // the ray leaves the image, meets another region's contour first, or finds nothing.
+  auto march_depth = [&](int region, const Vec2& p, const Vec2& dir) -> std::optional<double> {
+    const int u0 = static_cast<int>(std::lround(p.x())), v0 = static_cast<int>(std::lround(p.y()));
+    if (u0 < 0 || v0 < 0 || u0 >= W || v0 >= H || bi[static_cast<std::size_t>(v0) * W + u0] != in.slot) {
+      return std::nullopt;
+    }
+    for (double s = step; s <= options_.max_ray_px; s += step) {
+      const Vec2 q = p + s * dir;
+      const int u = static_cast<int>(std::lround(q.x())), v = static_cast<int>(std::lround(q.y()));
+      if (u < 0 || v < 0 || u >= W || v >= H) return std::nullopt;
+      const std::size_t i = static_cast<std::size_t>(v) * W + u;
+      if (edge_region_[i] != 0) {
+        if (edge_region_[i] == region + 1) return s;
+        return std::nullopt;
+      }
+      if (bi[i] != in.slot) {
+        if (region_at(q) == region) return s - 0.5 * step;
+        return std::nullopt;
+      }
+    }
+    return std::nullopt;
+  };
+  auto filtered = [&](std::size_t id, double measured) {
+    Filter& f = filters_[id];
+    if (frame_ - f.last_frame > 3) {
+      f.s = measured;
+      f.p = options_.kalman_r_px2;
+    } else {
+      f.p += options_.kalman_q_px2 * static_cast<double>(frame_ - f.last_frame);
+      const double y = measured - f.s;
+      if (std::abs(y) > options_.kalman_gate_px) {
+        f.s = measured;
+        f.p = options_.kalman_r_px2;
+      } else {
+        const double k = f.p / (f.p + options_.kalman_r_px2);
+        f.s += k * y;
+        f.p *= (1.0 - k);
+      }
+    }
+    f.last_frame = frame_;
+    return f.s;
+  };
+
+  std::array<std::optional<Tps2d>, anatomy::kRegionCount> maps;
+  // Per region and link, the anatomy feature pairs (for the scale across the link).
+  struct Pair {
+    int link;
+    Vec2 lo, hi;  // anatomy feature points, − and + side
+  };
+  std::vector<Vec2> src, dst;
+  std::vector<double> weight;
+  std::array<std::vector<Pair>, anatomy::kRegionCount> pairs;
+  const double cos_limit = std::cos(options_.max_link_angle_deg * M_PI / 180.0);
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    RegionCorrection& rc = out.regions[r];
+    if (rc.skipped != SkipReason::None) continue;
+    const auto& links = region_links(static_cast<anatomy::Region>(r));
+    src.clear();
+    dst.clear();
+    weight.clear();
+    int feature_points = 0;
+    for (std::size_t li = 0; li < links.size(); ++li) {
+      const RegionLink& l = links[li];
+      if (!l.rays) continue;
+      const int ia = core::index(l.a), ib = core::index(l.b);
+      const Vec2 a = out.anatomy_2d[ia], b = out.anatomy_2d[ib];
+      const bool kinect_link = kinect_ok[ia] && kinect_ok[ib];
+      const Vec2 ka = kinect_link ? out.kinect_2d[ia] : a, kb = kinect_link ? out.kinect_2d[ib] : b;
+      if ((b - a).norm() < 2.0 || (kb - ka).norm() < 2.0) continue;
+      {  // foreshortened links: their normals do not cross their outline
+        const Eigen::Vector3d& A = in.anatomy_joints[ia];
+        const Eigen::Vector3d& B = in.anatomy_joints[ib];
+        const double z = 0.5 * (A.z() + B.z());
+        const double full_px = z > 0 ? (A - B).norm() * camera_.fx / z : 0.0;
+        if (!(full_px > 0) || (b - a).norm() < options_.min_foreshortening * full_px) continue;
+      }
+      const Vec2 na = perp(b - a).normalized();
+      Vec2 nk = perp(kb - ka).normalized();
+      const double c = na.dot(nk);
+      if (std::abs(c) < cos_limit) continue;
+      if (c < 0) nk = -nk;
+      for (int k = 0; k < S; ++k) {
+        const double t = l.extent * (k + 0.5) / S;
+        const Vec2 pa = a + t * (b - a), pk = ka + t * (kb - ka);
+        const auto am = march_anatomy(layers[r], pa, -na), ap = march_anatomy(layers[r], pa, na);
+        if (!am || !ap) continue;
+        const double t_lo = -*am, t_hi = *ap;
+        const auto dm = march_depth(r, pk, -nk), dp = march_depth(r, pk, nk);
+        if (!dm && !dp) continue;
+        const std::size_t id = ((static_cast<std::size_t>(r) * kMaxLinks + li) * S + k) * 2;
+        // Depth features in the anatomy ray's coordinate (signed distance along na from pa).
+        std::optional<double> s_lo, s_hi;
+        if (dm) s_lo = filtered(id, (pk - *dm * nk - pa).dot(na));
+        if (dp) s_hi = filtered(id + 1, (pk + *dp * nk - pa).dot(na));
+        // A depth feature far from its anatomy feature belongs to something else (another
+        // limb's outline, the silhouette seen past a gap in the contour).
+        if (s_lo && std::abs(*s_lo - t_lo) > options_.max_feature_gap_px) s_lo.reset();
+        if (s_hi && std::abs(*s_hi - t_hi) > options_.max_feature_gap_px) s_hi.reset();
+        if (!s_lo && !s_hi) continue;
+        double g_lo = t_lo, g_hi = t_hi;  // targets
+        const double m = options_.margin_px;
+        if (s_lo && s_hi) {
+          const double lo = *s_lo + m, hi = *s_hi - m;
+          if (hi - lo < 2.0) continue;
+          if (t_hi - t_lo <= hi - lo) {
+            const double shift = std::max(0.0, lo - t_lo) - std::max(0.0, t_hi - hi);
+            g_lo += shift;
+            g_hi += shift;
+          } else {
+            g_lo = lo;
+            g_hi = hi;
+          }
+        } else if (s_hi) {
+          const double shift = std::min(0.0, (*s_hi - m) - t_hi);
+          g_lo += shift;
+          g_hi += shift;
+        } else {
+          const double shift = std::max(0.0, (*s_lo + m) - t_lo);
+          g_lo += shift;
+          g_hi += shift;
+        }
+        const Vec2 f_lo = pa + t_lo * na, f_hi = pa + t_hi * na;
+        src.push_back(f_lo);
+        dst.push_back(pa + g_lo * na);
+        src.push_back(f_hi);
+        dst.push_back(pa + g_hi * na);
+        weight.push_back(1.0);
+        weight.push_back(1.0);
+        feature_points += 2;
+        pairs[r].push_back({static_cast<int>(li), f_lo, f_hi});
+        out.features.anatomy.push_back(f_lo);
+        out.features.anatomy.push_back(f_hi);
+        out.features.depth.push_back(s_lo ? Vec2(pa + *s_lo * na) : Vec2(kNaN, kNaN));
+        out.features.depth.push_back(s_hi ? Vec2(pa + *s_hi * na) : Vec2(kNaN, kNaN));
+        out.features.target.push_back(dst[dst.size() - 2]);
+        out.features.target.push_back(dst.back());
+        out.features.region.push_back(static_cast<std::uint8_t>(r));
+        out.features.region.push_back(static_cast<std::uint8_t>(r));
+      }
+    }
+    // Landmarks: anatomy → Kinect as soft constraints (gated against outliers and swaps);
+    // a landmark without a usable Kinect one anchors the map where it is, weakly.
+    std::array<bool, core::kJointCount> seen{};
+    for (const RegionLink& l : links) {
+      for (JointId j : {l.a, l.b}) {
+        const int i = core::index(j);
+        if (seen[i]) continue;
+        seen[i] = true;
+        const Vec2& a2 = out.anatomy_2d[i];
+        if (kinect_ok[i] && (out.kinect_2d[i] - a2).norm() <= options_.landmark_gate_px) {
+          src.push_back(a2);
+          dst.push_back(out.kinect_2d[i]);
+          weight.push_back(options_.landmark_weight);
+          ++rc.landmarks;
+        } else {
+          src.push_back(a2);
+          dst.push_back(a2);
+          weight.push_back(0.1 * options_.landmark_weight);
+        }
+      }
+    }
+    rc.features = feature_points;
+    if (feature_points < 4) {
+      rc.skipped = SkipReason::TooFewFeatures;
+      continue;
+    }
+    auto t = fit_tps(src, dst, weight, options_.tps);
+    if (!t) {
+      rc.skipped = SkipReason::FitFailed;
+      continue;
+    }
+    rc.residual_px = tps_residual_px(*t, src, dst);
+    maps[r] = std::move(*t);
+  }
+
+  // ---- the updated 2D skeleton: shared landmarks averaged over the corrected regions ----
+  auto average_landmarks = [&] {
+    std::array<Vec2, core::kJointCount> sum;
+    std::array<int, core::kJointCount> count{};
+    for (auto& s : sum) s.setZero();
+    for (int r = 0; r < anatomy::kRegionCount; ++r) {
+      if (!maps[r] || out.regions[r].skipped != SkipReason::None) continue;
+      std::array<bool, core::kJointCount> seen{};
+      for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
+        for (JointId j : {l.a, l.b}) {
+          const int i = core::index(j);
+          if (seen[i]) continue;
+          seen[i] = true;
+          sum[i] += (*maps[r])(out.anatomy_2d[i]);
+          ++count[i];
+        }
+      }
+    }
+    for (int i = 0; i < core::kJointCount; ++i) {
+      out.updated_2d[i] = count[i] > 0 ? Vec2(sum[i] / count[i]) : out.anatomy_2d[i];
+    }
+  };
+  average_landmarks();
+  bool dropped = false;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    RegionCorrection& rc = out.regions[r];
+    if (!maps[r] || rc.skipped != SkipReason::None) continue;
+    for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
+      for (JointId j : {l.a, l.b}) {
+        const int i = core::index(j);
+        rc.max_shift_px = std::max(rc.max_shift_px, (out.updated_2d[i] - out.anatomy_2d[i]).norm());
+      }
+    }
+    if (rc.max_shift_px > options_.max_shift_px) {
+      rc.skipped = SkipReason::ShiftTooLarge;
+      dropped = true;
+    }
+  }
+  if (dropped) average_landmarks();
+
+  // ---- warping: each corrected region's cage, from the anatomy to the updated 2D skeleton ----
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    RegionCorrection& rc = out.regions[r];
+    if (!maps[r] || rc.skipped != SkipReason::None) continue;
+    const auto& links = region_links(static_cast<anatomy::Region>(r));
+    for (std::size_t li = 0; li < links.size(); ++li) {
+      const int ia = core::index(links[li].a), ib = core::index(links[li].b);
+      const Link2d from{out.anatomy_2d[ia], out.anatomy_2d[ib]};
+      Link2d to{out.updated_2d[ia], out.updated_2d[ib]};
+      // A short link (a limb pointing at the camera, the foot, the neck) has an unstable
+      // direction: it is moved, not turned or stretched. A longer one is turned and stretched
+      // within limits.
+      const Vec2 d0 = from.b - from.a, d1 = to.b - to.a;
+      const Vec2 mid = 0.5 * (to.a + to.b);
+      if (d0.norm() < options_.min_link_px || d1.norm() < options_.min_link_px) {
+        const Vec2 shift = mid - 0.5 * (from.a + from.b);
+        to = {from.a + shift, from.b + shift};
+      } else {
+        double angle = std::atan2(d0.x() * d1.y() - d0.y() * d1.x(), d0.dot(d1));
+        const double max_turn = options_.max_turn_deg * M_PI / 180.0;
+        angle = std::clamp(angle, -max_turn, max_turn);
+        const double len = d0.norm() * std::clamp(d1.norm() / d0.norm(), 1.0 / options_.max_stretch, options_.max_stretch);
+        const Vec2 dir = Eigen::Rotation2Dd(angle) * d0.normalized();
+        to = {mid - 0.5 * len * dir, mid + 0.5 * len * dir};
+      }
+      rc.from.push_back(from);
+      rc.to.push_back(to);
+      // Scale across the link: the median over its feature pairs of mapped / original width.
+      std::vector<double> ratios;
+      for (const Pair& p : pairs[r]) {
+        if (p.link != static_cast<int>(li)) continue;
+        const double w0 = (p.hi - p.lo).norm();
+        if (w0 < 1.0) continue;
+        ratios.push_back(((*maps[r])(p.hi) - (*maps[r])(p.lo)).norm() / w0);
+      }
+      double lateral = 1.0;
+      if (!ratios.empty()) {
+        std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+        lateral = std::clamp(ratios[ratios.size() / 2], options_.lateral_min, options_.lateral_max);
+      }
+      rc.lateral.push_back(lateral);
+    }
+    mask_.resize(n);
+    const auto& rgba = layers[r].rgba;
+    for (std::size_t i = 0; i < n; ++i) mask_[i] = rgba[i * 4 + 3] != 0;
+    const CageLinks cl{rc.from, rc.to, rc.lateral};
+    if (Status s = build_cage(mask_, W, H, cl, options_.cage, rc.cage); !s) {
+      rc.skipped = SkipReason::FitFailed;
+      continue;
+    }
+    warp_rgba(rc.cage, layers[r], warped[r]);
+    ++out.regions_warped;
+  }
+
+  // ---- η after ----
+  auto e = measure_eta(warped, *in.body_index, in.slot, kCoveredAlpha);
+  if (!e) return e.error();
+  out.eta_after = *e;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    out.regions[r].eta_after = out.eta_after.eta[r];
+    out.regions[r].pixels_after = out.eta_after.anatomy_pixels[r];
+  }
+  if (out.regions_warped == 0) out.reason = "no region could be warped";
+  return {};
+}
+
+std::array<double, anatomy::kRegionCount> region_radii(const anatomy::AnatomyModel& model) {
+  std::array<std::vector<double>, anatomy::kRegionCount> d;
+  for (const anatomy::Structure& s : model.structures) {
+    if (s.system == anatomy::System::Skin) continue;
+    const int r = static_cast<int>(s.region);
+    const auto& links = region_links(s.region);
+    for (std::size_t v = 0; v < s.mesh.positions.size(); v += 3) {  // every third vertex is plenty
+      const Eigen::Vector3d p = s.mesh.positions[v].cast<double>();
+      double best = std::numeric_limits<double>::infinity();
+      for (const RegionLink& l : links) {
+        best = std::min(best, segment_distance3(p, model.joints_A[core::index(l.a)], model.joints_A[core::index(l.b)]));
+      }
+      d[r].push_back(best);
+    }
+  }
+  std::array<double, anatomy::kRegionCount> radius{0.15, 0.05, 0.05, 0.07, 0.07};  // used where a region is empty
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    if (d[r].empty()) continue;
+    const std::size_t k = static_cast<std::size_t>(0.95 * (d[r].size() - 1));
+    std::nth_element(d[r].begin(), d[r].begin() + k, d[r].end());
+    radius[r] = std::max(0.01, d[r][k]);
+  }
+  return radius;
+}
+
+double synthetic_depth(const RegionCylinders& c, const Eigen::Vector2d& p, double focal_px) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < c.links.size(); ++i) {
+    double t = 0.0;
+    const double d = segment_distance(p, c.links[i].a, c.links[i].b, &t);
+    const double z = c.z_m[i].first + t * (c.z_m[i].second - c.z_m[i].first);
+    if (!(z > 0)) continue;
+    const double r_px = c.radius_m * focal_px / z;
+    const double depth = d < r_px ? z - c.radius_m * std::sqrt(1.0 - (d / r_px) * (d / r_px))
+                                  : z + (d - r_px) * z / focal_px;
+    best = std::min(best, depth);
+  }
+  return best;
+}
+
+std::array<RegionCylinders, anatomy::kRegionCount> region_cylinders(
+    const CorrectionResult& r, const core::JointPositions& anatomy_joints, const core::CameraModel& camera,
+    const std::array<double, anatomy::kRegionCount>& radius_m) {
+  std::array<RegionCylinders, anatomy::kRegionCount> c;
+  auto depth_of = [&](int j) { return (camera.R_KD * anatomy_joints[j] + camera.t_KD).z(); };
+  for (int g = 0; g < anatomy::kRegionCount; ++g) {
+    c[g].radius_m = radius_m[g];
+    for (const RegionLink& l : region_links(static_cast<anatomy::Region>(g))) {
+      const int ia = core::index(l.a), ib = core::index(l.b);
+      if (!r.updated_2d[ia].allFinite() || !r.updated_2d[ib].allFinite()) continue;
+      c[g].links.push_back({r.updated_2d[ia], r.updated_2d[ib]});
+      c[g].z_m.emplace_back(depth_of(ia), depth_of(ib));
+    }
+  }
+  return c;
+}
+
+Status layer_regions(const std::array<render::ImageRGBA8, anatomy::kRegionCount>& layers,
+                     const std::array<RegionCylinders, anatomy::kRegionCount>& cylinders, double focal_px,
+                     render::ImageRGBA8& out, std::vector<std::uint8_t>* owner) {
+  const int W = layers[0].width, H = layers[0].height;
+  for (int r = 1; r < anatomy::kRegionCount; ++r) {
+    if (layers[r].width != W || layers[r].height != H) {
+      return make_error("layer_regions: region ", r, " is ", layers[r].width, " x ", layers[r].height, ", region 0 ",
+                        W, " x ", H);
+    }
+  }
+  if (!(focal_px > 0)) return make_error("layer_regions: focal length ", focal_px, " px. Violated constraint: > 0");
+  out.resize(W, H);
+  if (owner != nullptr) owner->assign(static_cast<std::size_t>(W) * H, 255);
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * W + u;
+      int best = -1, valid = 0;
+      for (int r = 0; r < anatomy::kRegionCount; ++r) {
+        if (layers[r].rgba[i * 4 + 3] == 0) continue;
+        ++valid;
+        if (best < 0) best = r;
+      }
+      if (valid > 1) {
+        double best_z = std::numeric_limits<double>::infinity();
+        for (int r = 0; r < anatomy::kRegionCount; ++r) {
+          if (layers[r].rgba[i * 4 + 3] == 0) continue;
+          const double z = synthetic_depth(cylinders[r], Eigen::Vector2d(u, v), focal_px);
+          if (z < best_z) {
+            best_z = z;
+            best = r;
+          }
+        }
+      }
+      std::uint8_t* o = out.rgba.data() + i * 4;
+      if (best < 0) {
+        o[0] = o[1] = o[2] = o[3] = 0;
+      } else {
+        const std::uint8_t* s = layers[best].rgba.data() + i * 4;
+        o[0] = s[0], o[1] = s[1], o[2] = s[2], o[3] = s[3];
+        if (owner != nullptr) (*owner)[i] = static_cast<std::uint8_t>(best);
+      }
+    }
+  }
+  return {};
+}
+
+}  // namespace anatomirror::correct
