@@ -58,7 +58,7 @@ add_custom_command(OUTPUT "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp"
 target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/shaders.cpp")
 # Image-space correction (paper §5): contours, features, thin-plate splines, cage warps, layering, η.
 anatomirror_module(correct PUBLIC anatomirror_render anatomirror_anatomy anatomirror_core
-                   PRIVATE opencv::core opencv::imgproc)
+                   PRIVATE opencv::core opencv::imgproc Threads::Threads)
 # The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
 anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
                    anatomirror_track anatomirror_metrics

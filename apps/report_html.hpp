@@ -222,27 +222,44 @@ inline std::string report_html(const nlohmann::json& report, const core::BodyStr
                         {"tracked", "#47c", track_of(tracked, main_id, core::JointId::WristRight, 1)}};
   if (!truth.frames.empty()) s.push_back({"true", "#4a7", track_of(truth, main_id, core::JointId::WristRight, 1)});
   o += lines(t_s, s, "m");
-  if (eta != nullptr && eta->contains("per_frame")) {
-    o += "<h2>&eta; over time, per region (before correction)</h2><p>&eta; = anatomy pixels inside the user's "
-         "silhouette / anatomy pixels (paper &sect;5), on the depth grid. Mean " +
-         num(eta->value("eta_before_mean", NAN), 3) + " &plusmn; " + num(eta->value("eta_before_std", NAN), 3) +
-         "; the anatomy covers " + num(100 * eta->value("coverage_mean", NAN), 1) +
-         " % of the user's silhouette on average.</p>";
+  if (eta != nullptr && eta->contains("per_frame") && eta->contains("region_names")) {
+    // render --eta (before only) or run --report (before and after the image-space correction).
+    const bool corrected = eta->value("correction", false);
+    o += std::string("<h2>&eta; over time, per region") + (corrected ? ", before and after the image-space correction" : " (before correction)") +
+         "</h2><p>&eta; = anatomy pixels inside the user's silhouette / anatomy pixels (paper &sect;5, Fig. 24), on "
+         "the depth grid. Before: " + num(eta->value("eta_before_mean", NAN), 4) + " &plusmn; " +
+         num(eta->value("eta_before_std", NAN), 4);
+    if (corrected) {
+      o += "; after: " + num(eta->value("eta_after_mean", NAN), 4) + " &plusmn; " + num(eta->value("eta_after_std", NAN), 4) +
+           ". The anatomy covers " + num(100 * eta->value("coverage_before_mean", NAN), 1) + " % of the user's silhouette "
+           "before and " + num(100 * eta->value("coverage_after_mean", NAN), 1) + " % after (a correction that only "
+           "shrank the anatomy would lower it).</p>";
+    } else {
+      o += "; the anatomy covers " + num(100 * eta->value("coverage_mean", NAN), 1) + " % of the user's silhouette on average.</p>";
+    }
     const std::array<const char*, 5> colours{"#555", "#d64", "#e9a23b", "#47c", "#4a7"};
-    std::vector<double> t;
-    std::vector<Series> regions(5);
-    for (int r = 0; r < 5; ++r) {
-      regions[r].name = (*eta)["region_names"][static_cast<std::size_t>(r)].get<std::string>();
-      regions[r].colour = colours[static_cast<std::size_t>(r)];
-    }
-    for (const auto& f : (*eta)["per_frame"]) {
-      t.push_back(f.value("t_s", 0.0));
+    for (const char* key : {"eta_before", "eta_after", "eta"}) {
+      std::vector<double> t;
+      std::vector<Series> regions(5);
       for (int r = 0; r < 5; ++r) {
-        const auto& v = f["eta"][static_cast<std::size_t>(r)];
-        regions[r].values.push_back(v.is_number() ? v.get<double>() : NAN);
+        regions[r].name = (*eta)["region_names"][static_cast<std::size_t>(r)].get<std::string>();
+        regions[r].colour = colours[static_cast<std::size_t>(r)];
       }
+      bool any = false;
+      for (const auto& f : (*eta)["per_frame"]) {
+        if (!f.contains(key) || !f[key].is_array() || f[key].size() < 5) continue;
+        any = true;
+        t.push_back(f.value("t_s", 0.0));
+        for (int r = 0; r < 5; ++r) {
+          const auto& v = f[key][static_cast<std::size_t>(r)];
+          regions[r].values.push_back(v.is_number() ? v.get<double>() : NAN);
+        }
+      }
+      if (!any) continue;
+      if (std::string(key) == "eta_before") o += "<h3>before</h3>";
+      if (std::string(key) == "eta_after") o += "<h3>after</h3>";
+      o += lines(t, regions, "eta");
     }
-    o += lines(t, regions, "eta");
   }
   o += "<p>Every figure here is computed by anatomirror from this input; report.json has them all.</p></body></html>\n";
   return o;

@@ -59,7 +59,10 @@ struct RunArgs {
   double scale = 1.0;
   double skip_eta = correct::CorrectionOptions{}.skip_eta;
   double lambda = correct::TpsOptions{}.lambda;
+  double margin_px = correct::CorrectionOptions{}.margin_px;
+  double landmark_weight = correct::CorrectionOptions{}.landmark_weight;
   bool no_correct = false;
+  std::string occlusion = "depth";
   int max_frames = 0;
   bool no_video = false;
   bool quiet = false;
@@ -68,7 +71,7 @@ struct RunArgs {
 };
 
 /// The correction of one frame drawn on the depth grid, 2x: the user's silhouette (grey), each
-/// region before (tinted fill) and after (white outline), the anatomy 2D skeleton (yellow), the Kinect one
+/// region before (tinted fill) and after (white outline), anatomy off the silhouette (red), the anatomy 2D skeleton (yellow), the Kinect one
 /// (magenta), the updated one (white), anatomy features (blue) → targets (green), depth
 /// features (red).
 cv::Mat debug_image(const correct::CorrectionResult& r, const core::BodyIndexImage& bi, std::uint8_t slot,
@@ -91,6 +94,17 @@ cv::Mat debug_image(const correct::CorrectionResult& r, const core::BodyIndexIma
       }
       for (int g = 0; g < anatomy::kRegionCount; ++g) {
         if (edge_of(after[g])) c = cv::Vec3f(255, 255, 255);
+      }
+      // Anatomy outside the user's silhouette (what lowers eta): after the correction bright
+      // red, before it only dark red.
+      if (bi.index[i] != slot) {
+        bool out_before = false, out_after = false;
+        for (int g = 0; g < anatomy::kRegionCount; ++g) {
+          out_before |= before[g].width == W && before[g].rgba[i * 4 + 3] >= 128;
+          out_after |= after[g].width == W && after[g].rgba[i * 4 + 3] >= 128;
+        }
+        if (out_after) c = cv::Vec3f(0, 0, 255);
+        else if (out_before) c = cv::Vec3f(0, 0, 110);
       }
       img(cv::Rect(u * k, v * k, k, k)).setTo(cv::Scalar(c[0], c[1], c[2]));
     }
@@ -166,9 +180,14 @@ int run_pipeline(const RunArgs& a) {
   auto sex = anatomy::parse_sex(a.sex);
   if (!sex) return fail("--sex '" + a.sex + "' (expected f or m)");
   if (a.detail != "standard" && a.detail != "light") return fail("--detail '" + a.detail + "' (expected standard or light)");
+  if (a.occlusion != "depth" && a.occlusion != "cylinders") {
+    return fail("--occlusion '" + a.occlusion + "' (expected depth or cylinders)");
+  }
   correct::CorrectionOptions copt;
   copt.skip_eta = a.skip_eta;
   copt.tps.lambda = a.lambda;
+  copt.margin_px = a.margin_px;
+  copt.landmark_weight = a.landmark_weight;
   if (Status s = copt.validate(); !s) return fail(s.error().message);
   const fs::path out_path(a.out), report_path(a.report);
   if (!a.no_video && out_path.extension() != ".mp4") return fail("--out " + a.out + ": expected a .mp4 file name");
@@ -241,6 +260,7 @@ int run_pipeline(const RunArgs& a) {
   auto pipeline_r = correct::OverlayPipeline::create(model, settings, info.depth_camera, copt);
   if (!pipeline_r) return fail(pipeline_r.error().message);
   correct::OverlayPipeline& pipeline = *pipeline_r;
+  pipeline.set_occlusion(a.occlusion == "cylinders" ? render::Occlusion::Cylinders : render::Occlusion::LayerDepth);
   if (auto s = source.rewind(); !s) return fail(s.error().message);
 
   // ---- output, under temporary names, renamed when complete ----
@@ -342,7 +362,7 @@ int run_pipeline(const RunArgs& a) {
       t_skin.add(times.skin_render_ms);
       t_correct.add(times.correct_ms);
       t_composite.add(times.composite_ms + composite_cpu);
-      t_pipeline.add(times.skin_render_ms + times.correct_ms + times.composite_ms + composite_cpu);
+      t_pipeline.add(times.frame_ms + composite_cpu);  // the stages overlap (overlay_pipeline.hpp)
       eta_before.add(result.eta_before.eta_all);
       eta_after.add(result.eta_after.eta_all);
       cov_before.add(result.eta_before.coverage);
@@ -376,7 +396,7 @@ int run_pipeline(const RunArgs& a) {
       fr["warped"] = wr;
       fr["region_status"] = why;
       fr["ms"] = {{"skin_render", times.skin_render_ms}, {"correct", times.correct_ms},
-                  {"composite", times.composite_ms + composite_cpu}};
+                  {"composite", times.composite_ms + composite_cpu}, {"frame", times.frame_ms + composite_cpu}};
     } else {
       composed = background;
       fr["reason"] = tf.bodies.empty() && tf.skipped.empty() ? "no body in view" : "main body not tracked";
@@ -418,7 +438,7 @@ int run_pipeline(const RunArgs& a) {
   rep["model"] = {{"source", model.source}, {"structures", model.structures.size()}, {"vertices", model.vertex_count()},
                   {"triangles", model.triangle_count()}};
   rep["output_size"] = {width, height};
-  rep["options"] = {{"skip_eta", copt.skip_eta}, {"lambda", copt.tps.lambda}, {"subdivisions", copt.subdivisions},
+  rep["options"] = {{"occlusion", a.occlusion}, {"skip_eta", copt.skip_eta}, {"lambda", copt.tps.lambda}, {"subdivisions", copt.subdivisions},
                     {"margin_px", copt.margin_px}, {"landmark_weight", copt.landmark_weight}};
   rep["what"] = "eta (paper 5): anatomy pixels inside the user's body index / anatomy pixels, on the depth grid, "
                 "before and after the image-space correction; coverage: user pixels under the anatomy / user pixels; "
@@ -493,8 +513,8 @@ int run_pipeline(const RunArgs& a) {
   std::printf("eta before %.4f +- %.4f, after %.4f +- %.4f; coverage %.1f %% -> %.1f %%; regions warped %.1f %%\n",
               eta_before.mean(), eta_before.sd(), eta_after.mean(), eta_after.sd(), 100 * cov_before.mean(),
               100 * cov_after.mean(), frames_all ? 100.0 * warped_all / frames_all : 0.0);
-  std::printf("ms per frame: track %.2f, skin+render %.2f, correct %.2f, composite %.2f = %.1f ms (%.1f fps); "
-              "input %.1f, video %.1f\n",
+  std::printf("ms per frame: track %.2f, skin+render %.2f, correct %.2f (beside the render), composite %.2f; "
+              "frame %.1f ms (%.1f fps); input %.1f, video %.1f\n",
               t_track.mean(), t_skin.mean(), t_correct.mean(), t_composite.mean(), t_pipeline.mean() + t_track.mean(),
               1000.0 / (t_pipeline.mean() + t_track.mean()), t_read.mean(), t_write.mean());
   if (!a.no_video) std::printf("wrote %s\n", fs::absolute(out_path).string().c_str());
@@ -520,9 +540,16 @@ void register_run(CLI::App& app, int* exit_code) {
   cmd->add_option("--user", args->user, "user-specific model (.glb from 'anatomirror calibrate' or 'model'); default: "
                                         "the generic model fitted to the tracked skeleton");
   cmd->add_flag("--no-correct", args->no_correct, "no image-space correction (eta is still measured)");
+  cmd->add_option("--occlusion", args->occlusion, "layering of the corrected regions: depth (each region's rendered "
+                                                  "depth, warped with it) or cylinders (the paper's synthetic depth)")
+      ->capture_default_str();
   cmd->add_option("--skip-eta", args->skip_eta, "regions with eta at least this are not warped (paper: 0.9; > 1: warp all)")
       ->capture_default_str();
   cmd->add_option("--lambda", args->lambda, "thin-plate spline regularisation")->capture_default_str();
+  cmd->add_option("--margin", args->margin_px, "how far inside the depth contour the anatomy is kept, depth px")
+      ->capture_default_str();
+  cmd->add_option("--landmark-weight", args->landmark_weight, "weight of the Kinect landmarks against the features (1)")
+      ->capture_default_str();
   cmd->add_option("--systems", args->systems, "systems to show: skin,bone,muscle,organ or all")->capture_default_str();
   cmd->add_option("--sex", args->sex, "sex of the generic model: f or m")->capture_default_str();
   cmd->add_option("--detail", args->detail, "generic model detail: standard or light")->capture_default_str();

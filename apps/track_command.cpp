@@ -370,7 +370,7 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
     std::optional<json> eta;
     if (!a.eta.empty()) {
       std::ifstream in(a.eta, std::ios::binary);
-      if (!in) return fail(a.eta + ": cannot open (--eta: the JSON `render --eta` writes)");
+      if (!in) return fail(a.eta + ": cannot open (--eta: the JSON `render --eta` or `run --report` writes)");
       try {
         eta = json::parse(in);
       } catch (const json::exception& e) {
@@ -636,7 +636,7 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_option("--out", args->out, "tracked stream (JSON)")->excludes(out_dir);
   cmd->add_option("--report", args->report, "quality report (JSON, docs/formats.md)")->excludes(out_dir);
   cmd->add_option("--html", args->html, "also write the report as an HTML page with plots");
-  cmd->add_option("--eta", args->eta, "with --html: plot eta over time from this JSON (written by render --eta)");
+  cmd->add_option("--eta", args->eta, "with --html: plot eta over time from this JSON (render --eta's, or run's report)");
   cmd->add_option("--filter", args->filter, "position filter: kalman, holt, oneeuro or none");
   cmd->add_option("--holt-preset", args->holt_preset, "Holt preset: default, smoothed, very-smooth, v2-port");
   cmd->add_flag("--no-constraints", args->no_constraints, "skip the anatomical joint limits (§3.2)");

@@ -177,6 +177,7 @@ void BM_PipelineFrame(benchmark::State& state) {
     sum.skin_render_ms += times.skin_render_ms;
     sum.correct_ms += times.correct_ms;
     sum.composite_ms += times.composite_ms;
+    sum.frame_ms += times.frame_ms;
     ++frames;
     k = (k + 1) % s->frames.size();
   }
@@ -185,7 +186,8 @@ void BM_PipelineFrame(benchmark::State& state) {
   state.counters["skin_render_ms"] = sum.skin_render_ms / n;
   state.counters["correct_ms"] = sum.correct_ms / n;
   state.counters["composite_ms"] = (sum.composite_ms + composite_cpu_ms) / n;
-  const double total = (track_ms + sum.skin_render_ms + sum.correct_ms + sum.composite_ms + composite_cpu_ms) / n;
+  // The stages overlap (the correction runs beside the colour render): the frame's wall time.
+  const double total = (track_ms + sum.frame_ms + composite_cpu_ms) / n;
   state.counters["pipeline_ms"] = total;
   state.counters["pipeline_fps"] = 1000.0 / total;
 }

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # make demo: the virtual Kinect records a synthetic subject doing the calibration poses, a
 # squat and hand crossing (depth, colour, body index, an SDK-like noisy skeleton, ground
-# truth); then the pipeline runs on that recording as on a real one: tracking (paper §3),
-# compared with the truth, the anatomy rendered over the colour video, and eta (paper §5)
-# measured against the body index.
+# truth); then the pipeline runs on that recording as on a real one: `run` tracks it (paper §3),
+# renders the anatomy over the colour video, corrects it in image space and layers it (§5),
+# with eta before and after; `track` compares the tracking with the truth.
 set -euo pipefail
 bin=${1:-build/anatomirror}
 out=${2:-out/demo}
@@ -12,16 +12,18 @@ out=$(cd "$out" && pwd)
 export GLIBC_TUNABLES=${GLIBC_TUNABLES:-glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=1073741824}
 start=$(date +%s)
 "$bin" synth --out "$out/recording" --seed 1 --motion calibration,squat,hand_crossing
-"$bin" render "$out/recording" --out "$out/overlay.mp4" --systems bone,muscle,organ --eta "$out/eta.json"
+"$bin" run "$out/recording" --out "$out/overlay.mp4" --report "$out/run.json" --html "$out/run.html" \
+  --debug-frame 600 --debug-out "$out/correction_frame600.png"
 "$bin" track "$out/recording" --out "$out/tracked.json" --report "$out/report.json" --html "$out/report.html" \
-  --eta "$out/eta.json"
+  --eta "$out/run.json"
 end=$(date +%s)
 echo
 echo "demo finished in $((end - start)) s; outputs:"
 echo "  $out/recording/          the virtual Kinect's recording (docs/formats.md) with ground_truth.json"
-echo "  $out/report.html         bone lengths true vs estimated, error and jitter before and after tracking, eta over time"
-echo "  $out/eta.json            eta (paper 5) per region and frame, before image-space correction"
+echo "  $out/overlay.mp4         the anatomy over the colour video, corrected in image space (paper 5)"
+echo "  $out/run.json            eta before/after per region and frame, regions warped, ms per stage"
+echo "  $out/run.html            eta over time per region, before and after the correction (paper Fig. 24)"
+echo "  $out/correction_frame600.png  one frame's correction on the depth grid: features, skeletons, outlines"
+echo "  $out/report.html         bone lengths true vs estimated, error and jitter before and after tracking, eta"
 echo "  $out/report.json         the same figures as JSON"
 echo "  $out/tracked.json        tracked skeleton, 25 joints per frame"
-echo "  $out/overlay.mp4         the anatomy fitted to the tracked skeleton over the colour video"
-echo "  $out/overlay_sheet.png   six frames of it"

@@ -148,6 +148,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     rc.residual_px = rc.max_shift_px = 0.0;
     rc.from.clear();
     rc.to.clear();
+    rc.source_link.clear();
     rc.lateral.clear();
     rc.cage.src.clear();
     rc.cage.dst.clear();
@@ -181,6 +182,10 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     out.eta_before = EtaFrame{};
     out.eta_before.eta.fill(kNaN);
     out.eta_before.eta_all = out.eta_before.coverage = kNaN;
+    for (int r = 0; r < anatomy::kRegionCount; ++r) {  // the anatomy is there all the same
+      const auto& rgba = layers[r].rgba;
+      for (std::size_t i = 3; i < rgba.size(); i += 4) out.eta_before.anatomy_pixels[r] += rgba[i] >= kCoveredAlpha;
+    }
   } else if (in.body_index->width != W || in.body_index->height != H) {
     return make_error("Corrector::correct: body index is ", in.body_index->width, " x ", in.body_index->height,
                       " px, the depth camera ", W, " x ", H);
@@ -527,10 +532,26 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     RegionCorrection& rc = out.regions[r];
     if (!maps[r] || rc.skipped != SkipReason::None) continue;
     const auto& links = region_links(static_cast<anatomy::Region>(r));
+    // The cage's links: the region's links, plus each extended link's continuation past its
+    // end joint (the top of the head), whose end is mapped through the spline directly.
+    struct CageLink {
+      std::size_t link;
+      Link2d from, to;
+    };
+    std::vector<CageLink> cage_links;
     for (std::size_t li = 0; li < links.size(); ++li) {
       const int ia = core::index(links[li].a), ib = core::index(links[li].b);
-      const Link2d from{out.anatomy_2d[ia], out.anatomy_2d[ib]};
-      Link2d to{out.updated_2d[ia], out.updated_2d[ib]};
+      cage_links.push_back({li, {out.anatomy_2d[ia], out.anatomy_2d[ib]}, {out.updated_2d[ia], out.updated_2d[ib]}});
+      if (links[li].extent > 1.0) {
+        const Vec2 a = out.anatomy_2d[ia], b = out.anatomy_2d[ib];
+        const Vec2 tip = b + (links[li].extent - 1.0) * (b - a);
+        cage_links.push_back({li, {b, tip}, {out.updated_2d[ib], (*maps[r])(tip)}});
+      }
+    }
+    for (CageLink& cl : cage_links) {
+      const std::size_t li = cl.link;
+      const Link2d from = cl.from;
+      Link2d to = cl.to;
       // A short link (a limb pointing at the camera, the foot, the neck) has an unstable
       // direction: it is moved, not turned or stretched. A longer one is turned and stretched
       // within limits.
@@ -549,6 +570,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       }
       rc.from.push_back(from);
       rc.to.push_back(to);
+      rc.source_link.push_back(static_cast<int>(li));
       // Scale across the link: the median over its feature pairs of mapped / original width.
       std::vector<double> ratios;
       for (const Pair& p : pairs[r]) {
@@ -613,6 +635,41 @@ std::array<double, anatomy::kRegionCount> region_radii(const anatomy::AnatomyMod
   return radius;
 }
 
+std::array<std::vector<double>, anatomy::kRegionCount> link_radii(const anatomy::AnatomyModel& model) {
+  std::array<std::vector<std::vector<double>>, anatomy::kRegionCount> d;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) d[r].resize(region_links(static_cast<anatomy::Region>(r)).size());
+  for (const anatomy::Structure& s : model.structures) {
+    if (s.system == anatomy::System::Skin) continue;
+    const int r = static_cast<int>(s.region);
+    const auto& links = region_links(s.region);
+    for (std::size_t v = 0; v < s.mesh.positions.size(); v += 3) {
+      const Eigen::Vector3d p = s.mesh.positions[v].cast<double>();
+      double best = std::numeric_limits<double>::infinity();
+      std::size_t best_link = 0;
+      for (std::size_t l = 0; l < links.size(); ++l) {
+        const double dist =
+            segment_distance3(p, model.joints_A[core::index(links[l].a)], model.joints_A[core::index(links[l].b)]);
+        if (dist < best) best = dist, best_link = l;
+      }
+      d[r][best_link].push_back(best);
+    }
+  }
+  const auto region = region_radii(model);
+  std::array<std::vector<double>, anatomy::kRegionCount> radius;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    for (auto& v : d[r]) {
+      if (v.size() < 10) {
+        radius[r].push_back(region[r]);
+        continue;
+      }
+      const std::size_t k = static_cast<std::size_t>(0.95 * (v.size() - 1));
+      std::nth_element(v.begin(), v.begin() + k, v.end());
+      radius[r].push_back(std::max(0.01, v[k]));
+    }
+  }
+  return radius;
+}
+
 double synthetic_depth(const RegionCylinders& c, const Eigen::Vector2d& p, double focal_px) {
   double best = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < c.links.size(); ++i) {
@@ -620,8 +677,9 @@ double synthetic_depth(const RegionCylinders& c, const Eigen::Vector2d& p, doubl
     const double d = segment_distance(p, c.links[i].a, c.links[i].b, &t);
     const double z = c.z_m[i].first + t * (c.z_m[i].second - c.z_m[i].first);
     if (!(z > 0)) continue;
-    const double r_px = c.radius_m * focal_px / z;
-    const double depth = d < r_px ? z - c.radius_m * std::sqrt(1.0 - (d / r_px) * (d / r_px))
+    const double R = i < c.link_radius_m.size() ? c.link_radius_m[i] : c.radius_m;
+    const double r_px = R * focal_px / z;
+    const double depth = d < r_px ? z - R * std::sqrt(1.0 - (d / r_px) * (d / r_px))
                                   : z + (d - r_px) * z / focal_px;
     best = std::min(best, depth);
   }
@@ -630,7 +688,8 @@ double synthetic_depth(const RegionCylinders& c, const Eigen::Vector2d& p, doubl
 
 std::array<RegionCylinders, anatomy::kRegionCount> region_cylinders(
     const CorrectionResult& r, const core::JointPositions& anatomy_joints, const core::CameraModel& camera,
-    const std::array<double, anatomy::kRegionCount>& radius_m) {
+    const std::array<double, anatomy::kRegionCount>& radius_m,
+    const std::array<std::vector<double>, anatomy::kRegionCount>* link_radius_m) {
   std::array<RegionCylinders, anatomy::kRegionCount> c;
   auto depth_of = [&](int j) { return (camera.R_KD * anatomy_joints[j] + camera.t_KD).z(); };
   for (int g = 0; g < anatomy::kRegionCount; ++g) {
@@ -640,6 +699,11 @@ std::array<RegionCylinders, anatomy::kRegionCount> region_cylinders(
       if (!r.updated_2d[ia].allFinite() || !r.updated_2d[ib].allFinite()) continue;
       c[g].links.push_back({r.updated_2d[ia], r.updated_2d[ib]});
       c[g].z_m.emplace_back(depth_of(ia), depth_of(ib));
+      if (link_radius_m != nullptr) {
+        const auto& lr = (*link_radius_m)[g];
+        const std::size_t li = static_cast<std::size_t>(&l - region_links(static_cast<anatomy::Region>(g)).data());
+        c[g].link_radius_m.push_back(li < lr.size() ? lr[li] : radius_m[g]);
+      }
     }
   }
   return c;

@@ -4,6 +4,7 @@
 #include "anatomirror/correct/overlay_pipeline.hpp"
 
 #include <chrono>
+#include <future>
 #include <cmath>
 #include <limits>
 
@@ -46,9 +47,7 @@ Result<OverlayPipeline> OverlayPipeline::create(const anatomy::AnatomyModel& mod
   auto colour = render::AnatomyRenderer::create(model, settings.camera.width, settings.camera.height);
   if (!colour) return colour.error();
   p.colour_.emplace(std::move(*colour));
-  auto depth = render::AnatomyRenderer::create(model, depth_camera.width, depth_camera.height);
-  if (!depth) return depth.error();
-  p.depth_.emplace(std::move(*depth));
+  if (Status s = p.colour_->create_secondary_layers(depth_camera.width, depth_camera.height); !s) return s.error();
   auto comp = render::WarpCompositor::create(settings.camera.width, settings.camera.height);
   if (!comp) return comp.error();
   p.compositor_.emplace(std::move(*comp));
@@ -60,6 +59,7 @@ Result<OverlayPipeline> OverlayPipeline::create(const anatomy::AnatomyModel& mod
   p.depth_settings_.draw_combined = false;
   p.depth_camera_ = depth_camera;
   p.radius_m_ = region_radii(model);
+  p.link_radius_m_ = link_radii(model);
   p.corrector_.emplace(depth_camera, p.radius_m_, options);
   return p;
 }
@@ -69,22 +69,22 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
                               const core::DepthImage16& depth, const core::BodyIndexImage& body_index,
                               std::uint8_t slot, bool correct, render::ImageRGBA8& overlay, CorrectionResult& result,
                               StageTimes& times) {
-  // ---- skin and render: the depth grid's layers (correction, η), then the colour camera's ----
-  auto t0 = Clock::now();
-  depth_->set_pose(X_DA);
-  if (Status s = depth_->render(depth_settings_); !s) return s;
-  for (int r = 0; r < anatomy::kRegionCount; ++r) {
-    if (Status s = depth_->read_layer(static_cast<anatomy::Region>(r), depth_layers_[r]); !s) return s;
-  }
-  settings_.draw_layers = correct;
-  settings_.draw_combined = !correct;
+  // ---- skin once, then the depth grid's layers (for the correction and η) ----
+  const auto t_frame = Clock::now();
+  auto t0 = t_frame;
   colour_->set_pose(X_DA);
-  if (Status s = colour_->render(settings_); !s) return s;
-  colour_->finish();
-  times.skin_render_ms = ms_since(t0);
+  render::RenderSettings skin_only = settings_;
+  skin_only.draw_layers = false;
+  skin_only.draw_combined = false;
+  if (Status s = colour_->render(skin_only); !s) return s;
+  if (Status s = colour_->render_secondary_layers(depth_settings_); !s) return s;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    if (Status s = colour_->read_secondary_layer(static_cast<anatomy::Region>(r), depth_layers_[r]); !s) return s;
+  }
+  double gl_ms = ms_since(t0);
 
-  // ---- correction on the depth grid ----
-  t0 = Clock::now();
+  // ---- the correction on the depth grid, on a second thread while the colour camera's
+  // layers are drawn on this one (llvmpipe does vertex work on the calling thread) ----
   CorrectionInput in;
   in.layers = &depth_layers_;
   const bool depth_ok = depth.width == depth_camera_.width && depth.height == depth_camera_.height;
@@ -95,20 +95,38 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
   in.slot = slot;
   in.anatomy_joints = anatomy_joints;
   in.kinect_body = kinect_body;
-  if (correct) {
-    if (Status s = corrector_->correct(in, result, warped_); !s) return s;
-  } else {
-    // Measurement only: η before, nothing warped.
-    if (index_ok) {
+  auto correction = std::async(std::launch::async, [&]() -> Status {
+    const auto tc = Clock::now();
+    Status st;
+    if (correct) {
+      st = corrector_->correct(in, result, warped_);
+    } else if (index_ok) {  // measurement only: η before, nothing warped
       auto e = measure_eta(depth_layers_, body_index, slot, 128);
-      if (!e) return e.error();
-      result.eta_before = result.eta_after = *e;
+      if (e) {
+        result.eta_before = result.eta_after = *e;
+      } else {
+        st = e.error();
+      }
     } else {
       result.eta_before = EtaFrame{};
       result.eta_before.eta.fill(std::numeric_limits<double>::quiet_NaN());
       result.eta_before.eta_all = result.eta_before.coverage = std::numeric_limits<double>::quiet_NaN();
       result.eta_after = result.eta_before;
     }
+    times.correct_ms = ms_since(tc);
+    return st;
+  });
+  t0 = Clock::now();
+  settings_.draw_layers = correct;
+  settings_.draw_combined = !correct;
+  settings_.reuse_skinning = true;
+  Status drawn = colour_->render(settings_);
+  if (drawn) colour_->finish();
+  gl_ms += ms_since(t0);
+  times.skin_render_ms = gl_ms;
+  if (Status s = correction.get(); !s) return s;
+  if (!drawn) return drawn;
+  if (!correct) {
     result.regions_warped = 0;
     result.reason = "correction off";
     for (int r = 0; r < anatomy::kRegionCount; ++r) {
@@ -119,6 +137,7 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
       rc.cage.triangles.clear();
     }
   }
+  t0 = Clock::now();
 
   // Cages and cylinders into the colour camera.
   const core::CameraModel& cc = settings_.camera;
@@ -131,12 +150,12 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
     return Eigen::Vector2f(static_cast<float>(u), static_cast<float>(uv->y()));
   };
   if (correct) {
-    const auto cylinders = region_cylinders(result, anatomy_joints, depth_camera_, radius_m_);
+    const auto cylinders = region_cylinders(result, anatomy_joints, depth_camera_, radius_m_, &link_radius_m_);
     for (int r = 0; r < anatomy::kRegionCount; ++r) {
       render::RegionWarp& g = warps_[r];
       const RegionCorrection& rc = result.regions[r];
       g.warp = rc.warped() && !rc.cage.empty();
-      g.radius_m = static_cast<float>(radius_m_[r]);
+      g.radius_m.clear();
       g.links.clear();
       g.z_m.clear();
       for (std::size_t i = 0; i < cylinders[r].links.size(); ++i) {
@@ -144,6 +163,7 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
         const auto& z = cylinders[r].z_m[i];
         const Eigen::Vector2f a = to_colour(l.a, z.first), b = to_colour(l.b, z.second);
         g.links.emplace_back(a.x(), a.y(), b.x(), b.y());
+        g.radius_m.push_back(static_cast<float>(cylinders[r].link_radius_m[i]));
         // Depth along the colour camera's axis at the joints.
         g.z_m.emplace_back(static_cast<float>((cc.R_KD * depth_camera_.unproject(l.a, z.first) + cc.t_KD).z()),
                            static_cast<float>((cc.R_KD * depth_camera_.unproject(l.b, z.second) + cc.t_KD).z()));
@@ -199,10 +219,13 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
         continue;
       }
       std::vector<std::pair<double, double>> zf;
-      // Joint depths of the region's links, in region_links order (rc.from is in that order).
+      // Joint depths of the cage's links (an extension past a joint keeps that joint's depth).
       const auto& links = region_links(static_cast<anatomy::Region>(r));
-      for (const RegionLink& l : links) {
-        zf.emplace_back(anatomy_joints[core::index(l.a)].z(), anatomy_joints[core::index(l.b)].z());
+      for (std::size_t i = 0; i < rc.from.size(); ++i) {
+        const RegionLink& l = links[rc.source_link[i]];
+        const bool extension = i > 0 && rc.source_link[i] == rc.source_link[i - 1];
+        const double za = anatomy_joints[core::index(l.a)].z(), zb = anatomy_joints[core::index(l.b)].z();
+        zf.emplace_back(extension ? zb : za, zb);
       }
       g.src.reserve(rc.cage.src.size());
       g.dst.reserve(rc.cage.dst.size());
@@ -215,16 +238,17 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
       g.triangles = rc.cage.triangles;
     }
   }
-  times.correct_ms = ms_since(t0);
+  times.correct_ms += ms_since(t0);
 
   // ---- composite: warped layers, layered, read back ----
   t0 = Clock::now();
   if (correct) {
-    if (Status s = compositor_->compose(*colour_, warps_, static_cast<float>(cc.fx), overlay); !s) return s;
+    if (Status s = compositor_->compose(*colour_, warps_, static_cast<float>(cc.fx), overlay, occlusion_); !s) return s;
   } else {
     if (Status s = colour_->read_combined(overlay); !s) return s;
   }
   times.composite_ms = ms_since(t0);
+  times.frame_ms = ms_since(t_frame);
   return {};
 }
 

@@ -179,6 +179,16 @@ struct AnatomyRenderer::Impl {
   std::size_t feedback_capacity = ~std::size_t{0};
   std::size_t skinned_capacity = ~std::size_t{0};
 
+  // Secondary region layers (another size, e.g. the depth camera's grid), drawn from the
+  // vertices skinned by the last render().
+  int secondary_width = 0, secondary_height = 0;
+  Texture secondary_colour, secondary_depth;
+  std::array<Framebuffer, kRegionCount> secondary_fbo;
+  bool secondary_valid = false;
+  RenderSettings secondary_last;
+  std::uint64_t skinned_pose_version = 0;  // pose_version the skinned vertices are of
+  anatomy::Skinning skinned_method = anatomy::Skinning::DualQuaternion;
+
   // Last render
   bool rendered = false;
   bool layers_valid = false;
@@ -236,10 +246,11 @@ struct AnatomyRenderer::Impl {
     uploaded_structure_colours = s.structure_colours;
   }
 
-  void set_camera(const RenderSettings& s) {
+  void set_camera(const RenderSettings& s) { set_camera(s, width, height); }
+  void set_camera(const RenderSettings& s, int target_width, int target_height) {
     const core::CameraModel& c = s.camera;
-    const double W = width;
-    const double H = height;
+    const double W = target_width;
+    const double H = target_height;
     const double n = s.near_m;
     const double f = s.far_m;
     const double mx = s.mirror ? 1.0 : -1.0;
@@ -311,7 +322,8 @@ struct AnatomyRenderer::Impl {
     glBindVertexArray(0);
   }
 
-  void set_raster_state(const RenderSettings& s) {
+  void set_raster_state(const RenderSettings& s) { set_raster_state(s, width, height); }
+  void set_raster_state(const RenderSettings& s, int target_width, int target_height) {
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
     glDepthMask(GL_TRUE);
@@ -325,10 +337,11 @@ struct AnatomyRenderer::Impl {
       glDisable(GL_CULL_FACE);
     }
     glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
-    glViewport(0, 0, width, height);
+    glViewport(0, 0, target_width, target_height);
   }
 
-  Status read(GLuint fbo, ImageRGBA8& colour, DepthImage* depth) {
+  Status read(GLuint fbo, ImageRGBA8& colour, DepthImage* depth) { return read(fbo, colour, depth, width, height); }
+  Status read(GLuint fbo, ImageRGBA8& colour, DepthImage* depth, int width, int height) {
     glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     colour.resize(width, height);
@@ -649,7 +662,13 @@ Status AnatomyRenderer::render(const RenderSettings& settings) {
   r.set_camera(settings);
   r.last = settings;
 
-  r.skin_into(r.skinned_vbo, r.skinned_capacity, settings.skinning);
+  if (!settings.reuse_skinning || !r.rendered || r.skinned_pose_version != r.pose_version ||
+      r.skinned_method != settings.skinning) {
+    r.skin_into(r.skinned_vbo, r.skinned_capacity, settings.skinning);
+    r.skinned_pose_version = r.pose_version;
+    r.skinned_method = settings.skinning;
+    r.secondary_valid = false;
+  }
 
   r.set_raster_state(settings);
   r.use_skin_program(r.anatomy, settings.skinning);
@@ -747,6 +766,97 @@ Status AnatomyRenderer::read_combined(ImageRGBA8& colour, DepthImage* depth) {
     return make_error("AnatomyRenderer::read_combined: the last render() drew no combined image");
   }
   return impl_->read(impl_->combined_fbo.get(), colour, depth);
+}
+
+Status AnatomyRenderer::create_secondary_layers(int width, int height) {
+  if (!impl_) return make_error("AnatomyRenderer::create_secondary_layers: moved-from renderer");
+  Impl& r = *impl_;
+  GLint max_size = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+  if (width <= 0 || height <= 0 || width > max_size || height > max_size) {
+    return make_error("AnatomyRenderer::create_secondary_layers: size ", width, " x ", height,
+                      ". Violated constraint: 0 < size <= ", max_size);
+  }
+  if (Status s = make_target(r.secondary_colour, r.secondary_depth, GL_TEXTURE_2D_ARRAY, width, height, kRegionCount); !s) {
+    return s;
+  }
+  for (int i = 0; i < kRegionCount; ++i) {
+    r.secondary_fbo[i] = detail::make_framebuffer();
+    glBindFramebuffer(GL_FRAMEBUFFER, r.secondary_fbo[i].get());
+    glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, r.secondary_colour.get(), 0, i);
+    glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, r.secondary_depth.get(), 0, i);
+    if (Status s = check_framebuffer("secondary region layer"); !s) {
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+      return s;
+    }
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  r.secondary_width = width;
+  r.secondary_height = height;
+  r.secondary_valid = false;
+  return {};
+}
+
+Status AnatomyRenderer::render_secondary_layers(const RenderSettings& settings) {
+  if (!impl_) return make_error("AnatomyRenderer::render_secondary_layers: moved-from renderer");
+  Impl& r = *impl_;
+  if (r.secondary_width == 0) return make_error("AnatomyRenderer::render_secondary_layers: no secondary layers (create_secondary_layers)");
+  if (!r.rendered || r.skinned_pose_version != r.pose_version) {
+    return make_error("AnatomyRenderer::render_secondary_layers: no render() for the current pose to reuse");
+  }
+  if (Status s = settings.validate(); !s) return s;
+  if (settings.camera.width != r.secondary_width || settings.camera.height != r.secondary_height) {
+    return make_error("AnatomyRenderer::render_secondary_layers: camera is ", settings.camera.width, " x ",
+                      settings.camera.height, " px, the secondary layers ", r.secondary_width, " x ", r.secondary_height);
+  }
+  if (!settings.structure_colours.empty() && settings.structure_colours.size() != r.structures.size()) {
+    return make_error("AnatomyRenderer::render_secondary_layers: structure_colours has ", settings.structure_colours.size(),
+                      " entries, the model ", r.structures.size(), " structures");
+  }
+  r.update_colours(settings);
+  r.set_camera(settings, r.secondary_width, r.secondary_height);
+  r.set_raster_state(settings, r.secondary_width, r.secondary_height);
+  r.use_skin_program(r.anatomy, settings.skinning);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_BUFFER, r.colour_texture.get());
+  glBindVertexArray(r.skinned_vao.get());
+  const float clear_colour[4] = {0, 0, 0, 0};
+  const float clear_depth = 1.0f;
+  for (int region = 0; region < kRegionCount; ++region) {
+    glBindFramebuffer(GL_FRAMEBUFFER, r.secondary_fbo[region].get());
+    glClearBufferfv(GL_COLOR, 0, clear_colour);
+    glClearBufferfv(GL_DEPTH, 0, &clear_depth);
+    r.draw_regions(region, region + 1, settings, true);
+  }
+  glBindVertexArray(0);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  // Back to the primary camera (pick and draw_skeleton use it), and the primary's colours.
+  r.set_camera(r.last);
+  r.update_colours(r.last);
+  r.secondary_valid = true;
+  r.secondary_last = settings;
+  if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("AnatomyRenderer::render_secondary_layers: ", e);
+  return {};
+}
+
+Status AnatomyRenderer::read_secondary_layer(anatomy::Region region, ImageRGBA8& colour, DepthImage* depth) {
+  if (!impl_) return make_error("AnatomyRenderer::read_secondary_layer: moved-from renderer");
+  const int i = static_cast<int>(region);
+  if (i < 0 || i >= kRegionCount) {
+    return make_error("AnatomyRenderer::read_secondary_layer: region ", i, ". Violated constraint: 0 <= region < ", kRegionCount);
+  }
+  Impl& r = *impl_;
+  if (!r.secondary_valid) return make_error("AnatomyRenderer::read_secondary_layer: no render_secondary_layers() since the last render()");
+  // read() converts window depth with the near/far of `last`: the secondary's own for this call.
+  const RenderSettings keep = r.last;
+  r.last = r.secondary_last;
+  Status s = r.read(r.secondary_fbo[i].get(), colour, depth, r.secondary_width, r.secondary_height);
+  r.last = keep;
+  return s;
+}
+
+unsigned AnatomyRenderer::layer_depth_texture() const {
+  return impl_ && impl_->layers_valid ? impl_->layer_depth.get() : 0u;
 }
 
 unsigned AnatomyRenderer::layer_texture() const {

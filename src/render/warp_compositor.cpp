@@ -24,6 +24,7 @@ struct WarpCompositor::Impl {
   detail::VertexArray vao;
   detail::Buffer vbo, ibo;
   Sampler sampler;
+  GLint u_layer_depths = -1, u_occlusion = -1;
   GLint u_size = -1, u_layers = -1, u_layer = -1, u_link_count = -1, u_links = -1, u_z = -1, u_radius = -1,
         u_focal = -1, u_far = -1;
   std::vector<float> vertices;        // (dst.x, dst.y, src.x, src.y) per vertex, reused
@@ -49,6 +50,8 @@ Result<WarpCompositor> WarpCompositor::create(int width, int height) {
   const GLuint prog = c.program.get();
   c.u_size = glGetUniformLocation(prog, "u_size");
   c.u_layers = glGetUniformLocation(prog, "u_layers");
+  c.u_layer_depths = glGetUniformLocation(prog, "u_layer_depths");
+  c.u_occlusion = glGetUniformLocation(prog, "u_occlusion");
   c.u_layer = glGetUniformLocation(prog, "u_layer");
   c.u_link_count = glGetUniformLocation(prog, "u_link_count");
   c.u_links = glGetUniformLocation(prog, "u_links");
@@ -103,7 +106,7 @@ Result<WarpCompositor> WarpCompositor::create(int width, int height) {
 
 Status WarpCompositor::compose(const AnatomyRenderer& renderer,
                                const std::array<RegionWarp, anatomy::kRegionCount>& regions, float focal_px,
-                               ImageRGBA8& out) {
+                               ImageRGBA8& out, Occlusion occlusion) {
   if (!impl_) return make_error("WarpCompositor::compose: moved-from compositor");
   Impl& c = *impl_;
   if (renderer.width() != c.width || renderer.height() != c.height) {
@@ -121,9 +124,10 @@ Status WarpCompositor::compose(const AnatomyRenderer& renderer,
   const float W = static_cast<float>(c.width), H = static_cast<float>(c.height);
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     const RegionWarp& g = regions[r];
-    if (g.links.size() > static_cast<std::size_t>(kMaxLinks) || g.z_m.size() != g.links.size()) {
-      return make_error("WarpCompositor::compose: region ", r, " has ", g.links.size(), " links and ", g.z_m.size(),
-                        " depths. Violated constraint: equal, at most ", kMaxLinks);
+    if (g.links.size() > static_cast<std::size_t>(kMaxLinks) || g.z_m.size() != g.links.size() ||
+        g.radius_m.size() != g.links.size()) {
+      return make_error("WarpCompositor::compose: region ", r, " has ", g.links.size(), " links, ", g.z_m.size(),
+                        " depths and ", g.radius_m.size(), " radii. Violated constraint: equal, at most ", kMaxLinks);
     }
     const std::uint32_t base = static_cast<std::uint32_t>(c.vertices.size() / 4);
     range[r].first = c.indices.size();
@@ -167,6 +171,11 @@ Status WarpCompositor::compose(const AnatomyRenderer& renderer,
   glUseProgram(c.program.get());
   glUniform2f(c.u_size, W, H);
   glUniform1i(c.u_layers, 0);
+  glUniform1i(c.u_layer_depths, 1);
+  glUniform1i(c.u_occlusion, occlusion == Occlusion::LayerDepth ? 0 : 1);
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, renderer.layer_depth_texture());
+  glBindSampler(1, c.sampler.get());
   glUniform1f(c.u_focal, focal_px);
   glUniform1f(c.u_far, kFar);
   glActiveTexture(GL_TEXTURE0);
@@ -181,8 +190,9 @@ Status WarpCompositor::compose(const AnatomyRenderer& renderer,
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     const RegionWarp& g = regions[r];
     if (range[r].second == 0) continue;
-    float links[4 * kMaxLinks] = {}, z[2 * kMaxLinks] = {};
+    float links[4 * kMaxLinks] = {}, z[2 * kMaxLinks] = {}, radius[kMaxLinks] = {};
     for (std::size_t i = 0; i < g.links.size(); ++i) {
+      radius[i] = g.radius_m[i];
       for (int k = 0; k < 4; ++k) links[4 * i + k] = g.links[i][k];
       z[2 * i] = g.z_m[i].x();
       z[2 * i + 1] = g.z_m[i].y();
@@ -191,11 +201,14 @@ Status WarpCompositor::compose(const AnatomyRenderer& renderer,
     glUniform1i(c.u_link_count, static_cast<GLint>(g.links.size()));
     glUniform4fv(c.u_links, kMaxLinks, links);
     glUniform2fv(c.u_z, kMaxLinks, z);
-    glUniform1f(c.u_radius, g.radius_m);
+    glUniform1fv(c.u_radius, kMaxLinks, radius);
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(range[r].second), GL_UNSIGNED_INT,
                    reinterpret_cast<void*>(range[r].first * sizeof(std::uint32_t)));
   }
   glBindVertexArray(0);
+  glBindSampler(1, 0);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
+  glActiveTexture(GL_TEXTURE0);
   glBindSampler(0, 0);
   glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
   glDisable(GL_DEPTH_TEST);

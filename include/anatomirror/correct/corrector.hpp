@@ -70,18 +70,18 @@ const std::vector<RegionLink>& region_links(anatomy::Region region);
 struct CorrectionOptions {
   int subdivisions = 6;        ///< sub-landmarks per feature link (≥ 1)
   double max_ray_px = 40.0;    ///< longest normal searched, px (> 0)
-  double margin_px = 1.5;      ///< how far inside the depth contour the anatomy is kept, px (≥ 0)
+  double margin_px = 3.0;      ///< how far inside the depth contour the anatomy is kept, px (≥ 0)
   double max_link_angle_deg = 30.0;  ///< anatomy and Kinect link directions further apart: no features on it
   /// A link pointing so far toward or away from the camera that its image is shorter than this
   /// fraction of its length (foreshortened: its normals say nothing about its outline) gets no features.
   double min_foreshortening = 0.5;
-  double max_feature_gap_px = 12.0;  ///< a depth feature further than this from its anatomy feature is dropped
-  double landmark_weight = 0.3;      ///< κ of a Kinect landmark constraint (features have 1; > 0)
+  double max_feature_gap_px = 16.0;  ///< a depth feature further than this from its anatomy feature is dropped
+  double landmark_weight = 0.05;     ///< κ of a Kinect landmark constraint (features have 1; > 0)
   double landmark_gate_px = 20.0;    ///< Kinect landmarks further from the anatomy's are outliers (> 0)
   double max_shift_px = 25.0;        ///< an updated landmark moved further: the region is not warped
   double lateral_min = 0.75, lateral_max = 1.1;  ///< clamp of the scale across a link
   double min_link_px = 12.0;   ///< a link shorter than this is only moved (its direction is noise)
-  double max_turn_deg = 20.0;  ///< most a link is turned
+  double max_turn_deg = 30.0;  ///< most a link is turned
   double max_stretch = 1.15;   ///< most a link is lengthened (or 1/this shortened)
   double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
   int canny_low = 20, canny_high = 40;  ///< Canny thresholds on the 8-bit user depth (8 mm per level)
@@ -130,7 +130,10 @@ struct RegionCorrection {
   int landmarks = 0;         ///< Kinect landmark constraints in the fit
   double residual_px = 0.0;  ///< RMS fit residual
   double max_shift_px = 0.0; ///< largest landmark update
-  std::vector<Link2d> from, to;  ///< anatomy and updated 2D links (region_links order)
+  /// The cage's links, anatomy and updated 2D skeleton: the region's links in region_links
+  /// order, each extended one followed by its continuation past its end joint.
+  std::vector<Link2d> from, to;
+  std::vector<int> source_link;  ///< the region_links index each cage link comes from
   std::vector<double> lateral;   ///< scale across each link
   Cage cage;                 ///< empty when not warped
   bool warped() const { return skipped == SkipReason::None; }
@@ -196,6 +199,9 @@ class Corrector {
 /// bone, muscle and organ vertices (bind pose) of their distance to the nearest link of the
 /// region.
 std::array<double, anatomy::kRegionCount> region_radii(const anatomy::AnatomyModel& model);
+/// Each link's cross-section radius, m (region_links order): the 95th percentile of the
+/// distance of the region's bone, muscle and organ vertices whose nearest link it is.
+std::array<std::vector<double>, anatomy::kRegionCount> link_radii(const anatomy::AnatomyModel& model);
 
 // ---- occlusion (paper §5.3) ----
 
@@ -205,17 +211,22 @@ struct RegionCylinders {
   std::vector<Link2d> links;
   std::vector<std::pair<double, double>> z_m;  ///< depth at a and b
   double radius_m = 0.1;
+  /// Per link, its own bone's cross-section radius (m); empty: `radius_m` for every link (the
+  /// paper's one radius per region, which puts the clavicles' cylinders 15 cm in front of the
+  /// shoulder and so over the arm).
+  std::vector<double> link_radius_m;
 };
 /// The synthetic depth (m) of a region at pixel p: the front of the nearest of its cylinders;
 /// beyond every cylinder's radius, the axis depth plus the distance past the radius.
 double synthetic_depth(const RegionCylinders& c, const Eigen::Vector2d& p, double focal_px);
 
 /// The cylinders of every region around the updated 2D skeleton, with the depths of the
-/// anatomy joints.
+/// anatomy joints; per-link radii when given (link_radii), else one per region.
 std::array<RegionCylinders, anatomy::kRegionCount> region_cylinders(const CorrectionResult& r,
                                                                     const core::JointPositions& anatomy_joints,
                                                                     const core::CameraModel& camera,
-                                                                    const std::array<double, anatomy::kRegionCount>& radius_m);
+                                                                    const std::array<double, anatomy::kRegionCount>& radius_m,
+                                                                    const std::array<std::vector<double>, anatomy::kRegionCount>* link_radius_m = nullptr);
 
 /// Layers the (warped) region images into one: per pixel, of the regions with alpha > 0 the
 /// one of least synthetic depth. `owner` (optional) gets the winning region per pixel, or 255.

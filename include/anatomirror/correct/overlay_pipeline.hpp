@@ -3,10 +3,11 @@
 /// The per-frame AR overlay with image-space correction (paper §4 + §5), GPU and CPU together,
 /// with no disk round trip and every buffer reused:
 ///
-///   skinned anatomy → region layers on the depth grid (512 × 424, for the correction and η)
-///   → Corrector (contours, features, splines, cages; η before and after)
+///   anatomy skinned once → region layers on the depth grid (512 × 424, for the correction and η)
+///   → Corrector (contours, features, splines, cages; η before and after), on a second thread
+///     while the region layers in the colour camera are drawn
 ///   → cages and cylinders mapped to the colour camera
-///   → region layers in the colour camera → WarpCompositor (cage warps + occlusion layering)
+///   → WarpCompositor (cage warps + occlusion layering)
 ///   → the overlay image (premultiplied RGBA) for render::composite_over.
 ///
 /// Without correction (`correct = false`) the overlay is the renderer's combined image (true
@@ -35,10 +36,13 @@
 namespace anatomirror::correct {
 
 /// Wall time of one frame's stages, ms (after glFinish, so GPU work is counted where it runs).
+/// The correction runs on a second thread while the colour camera's layers are drawn, so the
+/// stages overlap: frame_ms is less than their sum.
 struct StageTimes {
-  double skin_render_ms = 0;  ///< both renders and the depth-grid readback
+  double skin_render_ms = 0;  ///< skinning, both grids' layers and the depth-grid readback (GL thread)
   double correct_ms = 0;      ///< Corrector::correct (η included) and the mapping to colour
   double composite_ms = 0;    ///< warp + layering on the GPU and the readback
+  double frame_ms = 0;        ///< wall time of the whole frame()
 };
 
 class OverlayPipeline {
@@ -61,16 +65,21 @@ class OverlayPipeline {
   const std::array<render::ImageRGBA8, anatomy::kRegionCount>& depth_layers() const { return depth_layers_; }
   const std::array<render::ImageRGBA8, anatomy::kRegionCount>& warped_depth_layers() const { return warped_; }
   Corrector& corrector() { return *corrector_; }
+  /// How the corrected regions are layered (render/warp_compositor.hpp); default: their own
+  /// rendered depth.
+  void set_occlusion(render::Occlusion o) { occlusion_ = o; }
   render::AnatomyRenderer& colour_renderer() { return *colour_; }
 
  private:
   OverlayPipeline() = default;
-  std::optional<render::AnatomyRenderer> colour_, depth_;
+  std::optional<render::AnatomyRenderer> colour_;  // with the depth grid as its secondary layers
   std::optional<render::WarpCompositor> compositor_;
   std::optional<Corrector> corrector_;
   render::RenderSettings settings_, depth_settings_;
   core::CameraModel depth_camera_;
   std::array<double, anatomy::kRegionCount> radius_m_{};
+  std::array<std::vector<double>, anatomy::kRegionCount> link_radius_m_;
+  render::Occlusion occlusion_ = render::Occlusion::LayerDepth;
   std::array<render::ImageRGBA8, anatomy::kRegionCount> depth_layers_, warped_;
   std::array<render::RegionWarp, anatomy::kRegionCount> warps_;
   core::DepthImage16 no_depth_;

@@ -76,6 +76,9 @@ struct RenderSettings {
   /// region layers (what the per-region correction of §5 needs) and the combined image.
   bool draw_layers = true;
   bool draw_combined = true;
+  /// Skip skinning when the vertices were already skinned for the current pose (by an earlier
+  /// render() since set_pose): a second render() of the same pose draws only.
+  bool reuse_skinning = false;
 
   /// Fails (naming the field and value) on near/far, variation or colours out of range.
   Status validate() const;
@@ -146,10 +149,24 @@ class AnatomyRenderer {
   /// `window_width` × `window_height` px, the right way up. Call the window's swap afterwards.
   Status blit_to_window(int window_width, int window_height);
 
+  /// A second set of five region layers of another size (e.g. the depth camera's 512 × 424
+  /// grid, for the image-space correction), drawn by render_secondary_layers from the vertices
+  /// the last render() skinned: skinning (the larger part of a frame's vertex work on
+  /// llvmpipe, which does it on one thread) is not repeated. Fails on a bad size.
+  Status create_secondary_layers(int width, int height);
+  /// Draws the secondary layers for `settings` (its camera the secondary size) after a
+  /// render() of the current pose. Fails without create_secondary_layers, without a render()
+  /// since the last set_pose, or on invalid settings.
+  Status render_secondary_layers(const RenderSettings& settings);
+  /// Reads one secondary layer (as read_layer).
+  Status read_secondary_layer(anatomy::Region region, ImageRGBA8& colour, DepthImage* depth = nullptr);
+
   /// The GL name of the region layers' colour texture (a 2D array texture, one layer per
   /// region, premultiplied RGBA8, image row v in texture row v), for render::WarpCompositor;
   /// 0 before any render() that drew layers.
   unsigned layer_texture() const;
+  /// Likewise their depth texture (DEPTH_COMPONENT32F window depth of the render's projection).
+  unsigned layer_depth_texture() const;
 
   /// Blocks until the GL has finished all submitted work (glFinish), for timing stages.
   void finish();

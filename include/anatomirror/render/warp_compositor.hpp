@@ -6,7 +6,7 @@
 /// triangle), layered by a synthetic depth from cylinders around the region's links (the depth
 /// test keeps the nearest valid region per pixel), into one premultiplied RGBA image read back
 /// for compositing. A region that is not warped is drawn as rendered (an identity quad), and
-/// still takes part in the layering.
+/// still takes part in the layering. The depth per pixel: see Occlusion.
 ///
 /// Needs the GL context of the AnatomyRenderer current, and the renderer's last render() to
 /// have drawn its layers.
@@ -32,7 +32,18 @@ struct RegionWarp {
   std::vector<std::array<std::uint32_t, 3>> triangles;     ///< cage triangles
   std::vector<Eigen::Vector4f> links;  ///< cylinder axes (ua, va, ub, vb), px; at most 8
   std::vector<Eigen::Vector2f> z_m;    ///< depth at each axis end, m
-  float radius_m = 0.1f;               ///< the region's cylinder radius, m
+  std::vector<float> radius_m;         ///< each cylinder's radius, m
+};
+
+/// How the regions are ordered per pixel.
+enum class Occlusion : std::uint8_t {
+  /// Each region's rendered depth, warped with it: the true order where nothing moved, and
+  /// within the warp's displacement elsewhere (a forearm lying on the chest is 1–2 cm in front
+  /// of it, closer than cylinders can tell).
+  LayerDepth = 0,
+  /// The paper's synthetic depth: cylinders around the region's links (paper §5.3), for
+  /// layers that come without depth.
+  Cylinders = 1,
 };
 
 class WarpCompositor {
@@ -49,7 +60,7 @@ class WarpCompositor {
   /// differs, it drew no layers, a region has more than 8 links or a triangle indexes past its
   /// vertices, or on a GL error.
   Status compose(const AnatomyRenderer& renderer, const std::array<RegionWarp, anatomy::kRegionCount>& regions,
-                 float focal_px, ImageRGBA8& out);
+                 float focal_px, ImageRGBA8& out, Occlusion occlusion = Occlusion::LayerDepth);
 
   struct Impl;
 

@@ -1,0 +1,58 @@
+#!/usr/bin/env python3
+"""The image-space correction (paper 5) on virtual-Kinect subjects: synthesises squat and
+hand-crossing sessions for several subjects (both sexes, tight to loose clothing), runs
+`anatomirror run` on each (no video) and prints eta before / after, coverage and the area ratio as
+Markdown (docs/BENCHMARKS.md, "Image-space correction").
+
+usage: scripts/correction_table.py BINARY [SEEDS] [RUN ARGS...]
+
+SEEDS: how many subjects (default 4; seeds 11, 12, ...). RUN ARGS go to every `anatomirror run`
+(e.g. --skip-eta 2 --detail light). Subject i wears tight, normal or loose clothes in turn.
+"""
+import json, os, statistics, subprocess, sys, tempfile
+
+CLOTHING = ["loose", "tight", "normal"]
+MOTIONS = ["squat", "hand_crossing"]
+
+
+def main():
+    if len(sys.argv) < 2:
+        print(__doc__)
+        return 2
+    binary = sys.argv[1]
+    seeds = int(sys.argv[2]) if len(sys.argv) > 2 else 4
+    run_args = sys.argv[3:]
+    rows = {m: [] for m in MOTIONS}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(seeds):
+            seed = 11 + k
+            for motion in MOTIONS:
+                rec = os.path.join(tmp, f"s{seed}_{motion}")
+                clothing = CLOTHING[k % len(CLOTHING)]
+                synth = subprocess.run([binary, "synth", "--out", rec, "--seed", str(seed), "--motion", motion,
+                                        "--clothing", clothing], check=True, capture_output=True, text=True)
+                subject = [l for l in synth.stdout.splitlines() if l.startswith("subject:")][0]
+                rep = os.path.join(tmp, "run.json")
+                subprocess.run([binary, "run", rec, "--report", rep, "--no-video", "-q"] + run_args, check=True,
+                               stdout=subprocess.DEVNULL)
+                r = json.load(open(rep))
+                rows[motion].append((seed, subject.split(";")[0].replace("subject: ", ""), r))
+    print("| motion | seed | subject | eta before | eta after | coverage before → after | area after/before | regions warped |")
+    print("|---|---|---|---|---|---|---|---|")
+    for motion in MOTIONS:
+        for seed, subject, r in rows[motion]:
+            print(f"| {motion} | {seed} | {subject} | {r['eta_before_mean']:.4f} ± {r['eta_before_std']:.4f} | "
+                  f"{r['eta_after_mean']:.4f} ± {r['eta_after_std']:.4f} | {100 * r['coverage_before_mean']:.1f} → "
+                  f"{100 * r['coverage_after_mean']:.1f} % | {r['area_ratio']:.3f} | "
+                  f"{100 * r['regions_warped_fraction']:.0f} % |")
+    for motion in MOTIONS:
+        b = [r["eta_before_mean"] for _, _, r in rows[motion]]
+        a = [r["eta_after_mean"] for _, _, r in rows[motion]]
+        sa = [r["eta_after_std"] for _, _, r in rows[motion]]
+        print(f"\n{motion}: eta before {statistics.mean(b):.4f}, after {statistics.mean(a):.4f} "
+              f"(mean over {len(a)} subjects; worst after {min(a):.4f}, largest SD after {max(sa):.4f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,127 @@
+// End-to-end tests of `anatomirror run` (the whole per-frame pipeline with the image-space
+// correction of paper §5): a real run on the virtual Kinect writes the video and a report whose
+// figures hang together, the correction raises eta without shrinking the anatomy, the same
+// input gives the same report, and inputs it cannot correct fail with one clear line.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "support/cli.hpp"
+#include "support/data.hpp"
+
+namespace anatomirror::test {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const char* kInput = "'builtin:seed=3;motion=squat;detail=light;clothing=loose'";
+
+json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return json::parse(in);
+}
+
+TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
+  const fs::path dir = scratch_dir("run_builtin");
+  const CommandResult r = run(std::string("run ") + kInput + " --max-frames 45 --scale 0.25 --detail light -q --out " +
+                              (dir / "overlay.mp4").string() + " --report " + (dir / "run.json").string() +
+                              " --html " + (dir / "run.html").string());
+  if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(dir / "overlay.mp4"));
+  EXPECT_GT(fs::file_size(dir / "overlay.mp4"), 1000u);
+  EXPECT_FALSE(fs::exists(dir / "overlay.part.mp4"));
+  ASSERT_TRUE(fs::exists(dir / "run.html"));
+  const json j = read_json(dir / "run.json");
+  EXPECT_EQ(j["frames"].get<int>(), 45);
+  EXPECT_TRUE(j["correction"].get<bool>());
+  for (const char* k : {"eta_before_mean", "eta_before_std", "eta_after_mean", "eta_after_std", "coverage_before_mean",
+                        "coverage_after_mean", "area_ratio", "regions_warped_fraction"}) {
+    ASSERT_TRUE(j[k].is_number()) << k;
+  }
+  EXPECT_GT(j["eta_after_mean"].get<double>(), j["eta_before_mean"].get<double>());
+  EXPECT_GT(j["area_ratio"].get<double>(), 0.9) << "the correction shrank the anatomy";
+  EXPECT_GT(j["coverage_after_mean"].get<double>(), 0.95 * j["coverage_before_mean"].get<double>());
+  for (const char* region : {"head_torso", "left_arm", "right_arm", "left_leg", "right_leg"}) {
+    ASSERT_TRUE(j["regions"].contains(region)) << region;
+    EXPECT_TRUE(j["regions"][region]["eta_after_mean"].is_number()) << region;
+  }
+  for (const char* stage : {"track", "skin_render", "correct", "composite", "pipeline"}) {
+    ASSERT_TRUE(j["ms_per_frame"][stage].is_number()) << stage;
+    EXPECT_GT(j["ms_per_frame"][stage].get<double>(), 0.0) << stage;
+  }
+  ASSERT_EQ(j["per_frame"].size(), 45u);
+  const json& f = j["per_frame"][30];
+  ASSERT_EQ(f["eta_before"].size(), 5u);
+  ASSERT_EQ(f["region_status"].size(), 5u);
+}
+
+TEST(RunCli, NoCorrectMeasuresEtaAndWarpsNothing) {
+  const fs::path dir = scratch_dir("run_nocorrect");
+  const CommandResult r = run(std::string("run ") + kInput + " --max-frames 30 --scale 0.25 --detail light -q --no-video --no-correct --report " +
+                              (dir / "run.json").string());
+  if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json j = read_json(dir / "run.json");
+  EXPECT_FALSE(j["correction"].get<bool>());
+  EXPECT_EQ(j["regions_warped_fraction"].get<double>(), 0.0);
+  EXPECT_EQ(j["eta_after_mean"].get<double>(), j["eta_before_mean"].get<double>());
+}
+
+TEST(RunCli, SameInputSameReport) {
+  const fs::path dir = scratch_dir("run_determinism");
+  std::string eta[2];
+  for (int k = 0; k < 2; ++k) {
+    const fs::path rep = dir / ("run" + std::to_string(k) + ".json");
+    const CommandResult r = run(std::string("run ") + kInput + " --max-frames 30 --scale 0.25 --detail light -q --no-video --report " +
+                                rep.string());
+    if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    json j = read_json(rep);
+    // Everything but the timings.
+    j.erase("ms_per_frame");
+    j.erase("pipeline_fps");
+    j.erase("wall_s");
+    for (auto& f : j["per_frame"]) f.erase("ms");
+    eta[k] = j.dump();
+  }
+  EXPECT_EQ(eta[0], eta[1]);
+}
+
+TEST(RunCli, InputsItCannotCorrectFailClearly) {
+  const fs::path dir = scratch_dir("run_bad");
+  {  // a skeleton-only input: no depth, no body index
+    const CommandResult r = run("run scripted -q --no-video --report " + (dir / "a.json").string());
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.output.find("--no-correct"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "a.json"));
+  }
+  {  // which runs uncorrected when told so
+    const CommandResult r = run("run scripted -q --no-video --no-correct --detail light --scale 0.25 --max-frames 20 --report " +
+                                (dir / "b.json").string());
+    if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  }
+  {
+    const CommandResult r = run(std::string("run ") + kInput + " --occlusion spheres -q --no-video");
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.output.find("--occlusion"), std::string::npos) << r.output;
+  }
+  {
+    const CommandResult r = run(std::string("run ") + kInput + " --lambda -1 -q --no-video");
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.output.find("lambda"), std::string::npos) << r.output;
+  }
+  {
+    const CommandResult r = run("run /nonexistent/recording -q --no-video");
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.output.find("/nonexistent/recording"), std::string::npos) << r.output;
+  }
+}
+
+}  // namespace
+}  // namespace anatomirror::test
