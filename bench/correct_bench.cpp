@@ -2,8 +2,9 @@
 // squat frame (standard-detail generic anatomy fitted to the tracked skeleton):
 //   BM_Correct           Corrector::correct alone (contours, features, splines, cages, warps
 //                        and η at 512 × 424), one core. The bar: ≤ 5 ms.
-//   BM_PipelineFrame/c   track + skin/render + correct + composite at 1920 × 1080 (c = 1) or
-//                        without correction (c = 0); counters give each stage's ms. Bar: ≥ 30 fps.
+//   BM_PipelineFrame/c/d track + skin/render + correct + composite at 1920 × 1080 (c = 1) or
+//                        without correction (c = 0), standard (d = 1) or light (d = 0) anatomy;
+//                        counters give each stage's ms. Bar: ≥ 30 fps.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -28,7 +29,7 @@ struct Scene {
   std::vector<core::SensorFrame> frames;  // the last few, for the pipeline
   std::unique_ptr<track::Tracker> tracker;
   std::uint64_t main_id = 0;
-  anatomy::AnatomyModel model;
+  anatomy::AnatomyModel model, light;
   io::SourceInfo info;
   std::vector<track::TrackedBody> tracked;  // per kept frame
 };
@@ -64,6 +65,11 @@ Scene* scene() {
     auto m = anatomy::generate_anatomy(anatomy::BodyParameters{}, anatomy::GenerateOptions{}, *sk);
     if (!m) return nullptr;
     sc->model = std::move(*m);
+    anatomy::GenerateOptions light;
+    light.detail = anatomy::Detail::Light;
+    auto ml = anatomy::generate_anatomy(anatomy::BodyParameters{}, light, *sk);
+    if (!ml) return nullptr;
+    sc->light = std::move(*ml);
     core::SensorFrame f;
     for (int i = 0; i < kFirst + kKept; ++i) {
       auto got = (*src)->next(f);
@@ -144,9 +150,10 @@ void BM_PipelineFrame(benchmark::State& state) {
   Scene* s = scene();
   if (!s) return state.SkipWithError("no GL context or scene");
   const bool correct = state.range(0) != 0;
+  const anatomy::AnatomyModel& model = state.range(1) != 0 ? s->model : s->light;
   render::RenderSettings settings;
   settings.camera = s->info.colour_camera;
-  auto p = correct::OverlayPipeline::create(s->model, settings, s->info.depth_camera, correct::CorrectionOptions{});
+  auto p = correct::OverlayPipeline::create(model, settings, s->info.depth_camera, correct::CorrectionOptions{});
   if (!p) return state.SkipWithError(p.error().message.c_str());
   render::ImageRGBA8 overlay;
   render::ImageRGB8 background, composed;
@@ -165,7 +172,7 @@ void BM_PipelineFrame(benchmark::State& state) {
     const auto tf = tracker.update(s->stream.frames[kFirst + k]);
     track_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const track::TrackedBody* tb = tf.bodies.empty() ? &s->tracked[k] : &tf.bodies[0];
-    const auto X = anatomy::skinning_transforms(s->model, tb->pose);
+    const auto X = anatomy::skinning_transforms(model, tb->pose);
     if (!p->frame(X, core::positions_of(tb->body), raw, f.depth, f.body_index, slot, correct, overlay, result, times)) {
       return state.SkipWithError("pipeline frame failed");
     }
@@ -190,7 +197,9 @@ void BM_PipelineFrame(benchmark::State& state) {
   const double total = (track_ms + sum.frame_ms + composite_cpu_ms) / n;
   state.counters["pipeline_ms"] = total;
   state.counters["pipeline_fps"] = 1000.0 / total;
+  state.counters["triangles"] = static_cast<double>(model.triangle_count());
 }
-BENCHMARK(BM_PipelineFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(60);
+// Args: correction off/on, light (0) or standard (1) detail.
+BENCHMARK(BM_PipelineFrame)->Args({0, 1})->Args({1, 1})->Args({0, 0})->Args({1, 0})->Unit(benchmark::kMillisecond)->Iterations(60);
 
 }  // namespace
