@@ -77,6 +77,7 @@ std::string_view name(SkipReason r) {
     case SkipReason::ShiftTooLarge: return "shift_too_large";
     case SkipReason::OutOfView: return "out_of_view";
     case SkipReason::Disabled: return "correction_off";
+    case SkipReason::NoImprovement: return "no_improvement";
   }
   return "unknown";
 }
@@ -97,6 +98,8 @@ Status CorrectionOptions::validate() const {
   if (!(min_link_px >= 0)) return bad("min_link_px", min_link_px, ">= 0");
   if (!(max_turn_deg >= 0 && max_turn_deg <= 180)) return bad("max_turn_deg", max_turn_deg, "[0, 180]");
   if (!(max_stretch >= 1)) return bad("max_stretch", max_stretch, ">= 1");
+  if (!(min_area_ratio >= 0 && min_area_ratio <= 1)) return bad("min_area_ratio", min_area_ratio, "[0, 1]");
+  if (!(limb_search_deg >= 0 && limb_search_deg <= 90)) return bad("limb_search_deg", limb_search_deg, "[0, 90]");
   if (!(lateral_min > 0 && lateral_min <= 1 && lateral_max >= 1)) {
     return bad("lateral_min", lateral_min, "0 < lateral_min <= 1 <= lateral_max");
   }
@@ -190,7 +193,46 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     return make_error("Corrector::correct: body index is ", in.body_index->width, " x ", in.body_index->height,
                       " px, the depth camera ", W, " x ", H);
   } else {
-    auto e = measure_eta(layers, *in.body_index, in.slot, kCoveredAlpha);
+    // The box holding every user and anatomy pixel, grown by a margin for the warps: all the
+    // per-pixel work below looks only inside it.
+    roi_ = PixelBox{W, H, -1, -1};
+    const auto grow = [this](int u, int v) {
+      roi_.u0 = std::min(roi_.u0, u), roi_.u1 = std::max(roi_.u1, u);
+      roi_.v0 = std::min(roi_.v0, v), roi_.v1 = std::max(roi_.v1, v);
+    };
+    const std::uint8_t* bix = in.body_index->index.data();
+    for (int v = 0; v < H; ++v) {
+      const std::uint8_t* row = bix + static_cast<std::size_t>(v) * W;
+      int first = -1, last = -1;
+      for (int u = 0; u < W; ++u) {
+        if (row[u] == in.slot) {
+          if (first < 0) first = u;
+          last = u;
+        }
+      }
+      for (int r = 0; r < anatomy::kRegionCount && (first > 0 || last < W - 1); ++r) {
+        const std::uint8_t* a = layers[r].rgba.data() + static_cast<std::size_t>(v) * W * 4 + 3;
+        for (int u = 0; u < (first < 0 ? W : first); ++u) {
+          if (a[4 * u] != 0) {
+            first = u;
+            if (last < 0) last = u;
+            break;
+          }
+        }
+        for (int u = W - 1; u > std::max(last, 0); --u) {
+          if (a[4 * u] != 0) {
+            last = u;
+            break;
+          }
+        }
+      }
+      if (first >= 0) grow(first, v), grow(last, v);
+    }
+    const int m = 2 * options_.cage.cell_px + 4;
+    if (!roi_.empty()) {
+      roi_ = {std::max(0, roi_.u0 - m), std::max(0, roi_.v0 - m), std::min(W - 1, roi_.u1 + m), std::min(H - 1, roi_.v1 + m)};
+    }
+    auto e = measure_eta(layers, *in.body_index, in.slot, kCoveredAlpha, &roi_);
     if (!e) return e.error();
     out.eta_before = *e;
   }
@@ -237,9 +279,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   // on their row, and a 5 × 5 median removes flying pixels and small holes.
   depth8_.assign(n, 0);
   const double z_ref_mm = 1000.0 * in.anatomy_joints[core::index(JointId::SpineMid)].z();
-  for (int v = 0; v < H; ++v) {
+  for (int v = roi_.v0; v <= roi_.v1; ++v) {
     std::uint8_t last = 128;
-    for (int u = 0; u < W; ++u) {
+    for (int u = roi_.u0; u <= roi_.u1; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * W + u;
       if (bi[i] != in.slot) continue;
       if (mm[i] == 0) {
@@ -253,13 +295,16 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   }
   blurred_.resize(n);
   edges_.resize(n);
-  cv::Mat d8(H, W, CV_8UC1, depth8_.data()), bl(H, W, CV_8UC1, blurred_.data()), ed(H, W, CV_8UC1, edges_.data());
+  std::fill(edges_.begin(), edges_.end(), std::uint8_t{0});
+  const cv::Rect box(roi_.u0, roi_.v0, roi_.u1 - roi_.u0 + 1, roi_.v1 - roi_.v0 + 1);
+  cv::Mat d8 = cv::Mat(H, W, CV_8UC1, depth8_.data())(box), bl = cv::Mat(H, W, CV_8UC1, blurred_.data())(box),
+          ed = cv::Mat(H, W, CV_8UC1, edges_.data())(box);
   cv::medianBlur(d8, bl, 5);
   cv::Canny(bl, ed, options_.canny_low, options_.canny_high, 3, false);
   std::vector<std::vector<cv::Point>> contours;
   // RETR_LIST, not only the outermost: a hand in front of the torso has a closed depth contour
   // inside the silhouette's.
-  cv::findContours(ed, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  cv::findContours(ed, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE, cv::Point(roi_.u0, roi_.v0));
   // Every link of the Kinect 2D skeleton (the anatomy's where a joint is not tracked).
   struct LabelLink {
     Vec2 a, b;
@@ -373,13 +418,90 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     dst.clear();
     weight.clear();
     int feature_points = 0;
+    // Limb search (beyond the paper): a limb that moved fast is drawn where the lagging
+    // skeleton was, often beside its silhouette, too far for features. Each limb link in turn
+    // (upper arm, forearm; thigh, shank) is turned about its proximal joint, with everything
+    // distal to it, to the angle that puts most of those anatomy pixels on the user; the turned
+    // joints become constraints of the spline and the origins of the depth rays.
+    std::array<Vec2, core::kJointCount> searched = out.anatomy_2d;
+    std::array<bool, core::kJointCount> moved{};
+    if (r != static_cast<int>(anatomy::Region::HeadTorso) && options_.limb_search_deg > 0) {
+      const render::ImageRGBA8& L = layers[r];
+      // The region's anatomy pixels, each with its nearest link.
+      limb_px_.clear();
+      limb_link_.clear();
+      // Every second pixel each way: a quarter of them score a turn as well as all of them.
+      for (int v = roi_.v0; v <= roi_.v1; v += 2) {
+        for (int u = roi_.u0; u <= roi_.u1; u += 2) {
+          if (L.rgba[(static_cast<std::size_t>(v) * W + u) * 4 + 3] < kCoveredAlpha) continue;
+          const Vec2 p(u, v);
+          double best = 1e18;
+          int bl = 0;
+          for (std::size_t li = 0; li < links.size(); ++li) {
+            const double d = segment_distance(p, out.anatomy_2d[core::index(links[li].a)],
+                                              out.anatomy_2d[core::index(links[li].b)]);
+            if (d < best) best = d, bl = static_cast<int>(li);
+          }
+          limb_px_.push_back(p);
+          limb_link_.push_back(bl);
+        }
+      }
+      auto user_at = [&](const Vec2& q) {
+        const int u = static_cast<int>(std::lround(q.x())), v = static_cast<int>(std::lround(q.y()));
+        return u >= 0 && v >= 0 && u < W && v < H && bi[static_cast<std::size_t>(v) * W + u] == in.slot;
+      };
+      Eigen::Rotation2Dd total(0.0);
+      for (std::size_t li = 0; li < 2 && li < links.size(); ++li) {
+        const Vec2 a0 = out.anatomy_2d[core::index(links[li].a)];
+        const Vec2 a = searched[core::index(links[li].a)];
+        // The pixels of this link and the ones after it, as the turns so far have placed them.
+        std::vector<Vec2> pts;
+        for (std::size_t k = 0; k < limb_px_.size(); ++k) {
+          if (static_cast<std::size_t>(limb_link_[k]) < li) continue;
+          pts.push_back(total * (limb_px_[k] - a0) + a);
+        }
+        if (pts.size() < 8) break;
+        const double step_deg = 2.0;
+        const int n_steps = static_cast<int>(options_.limb_search_deg / step_deg);
+        long best_inside = -1, inside0 = 0;
+        int best_k = 0;
+        for (int k = -n_steps; k <= n_steps; ++k) {
+          const Eigen::Rotation2Dd R(k * step_deg * M_PI / 180.0);
+          long inside = 0;
+          for (const Vec2& p : pts) inside += user_at(R * (p - a) + a);
+          if (k == 0) inside0 = inside;
+          // Strictly better, or as good and a smaller turn.
+          if (inside > best_inside || (inside == best_inside && std::abs(k) < std::abs(best_k))) {
+            best_inside = inside;
+            best_k = k;
+          }
+        }
+        // Turn only for a clear gain (not to chase the silhouette's noise).
+        if (best_k == 0 || best_inside - inside0 < 0.03 * static_cast<double>(pts.size())) continue;
+        const Eigen::Rotation2Dd R(best_k * step_deg * M_PI / 180.0);
+        for (std::size_t lj = li; lj < links.size(); ++lj) {
+          const int ib = core::index(links[lj].b);
+          searched[ib] = R * (searched[ib] - a) + a;
+          moved[ib] = true;
+        }
+        total = R * total;
+      }
+    }
+    for (int j = 0; j < core::kJointCount; ++j) {
+      if (!moved[j]) continue;
+      src.push_back(out.anatomy_2d[j]);
+      dst.push_back(searched[j]);
+      weight.push_back(1.0);
+    }
     for (std::size_t li = 0; li < links.size(); ++li) {
       const RegionLink& l = links[li];
       if (!l.rays) continue;
       const int ia = core::index(l.a), ib = core::index(l.b);
       const Vec2 a = out.anatomy_2d[ia], b = out.anatomy_2d[ib];
-      const bool kinect_link = kinect_ok[ia] && kinect_ok[ib];
-      const Vec2 ka = kinect_link ? out.kinect_2d[ia] : a, kb = kinect_link ? out.kinect_2d[ib] : b;
+      const bool searched_link = moved[ia] || moved[ib];
+      const bool kinect_link = !searched_link && kinect_ok[ia] && kinect_ok[ib];
+      const Vec2 ka = searched_link ? searched[ia] : kinect_link ? out.kinect_2d[ia] : a;
+      const Vec2 kb = searched_link ? searched[ib] : kinect_link ? out.kinect_2d[ib] : b;
       if ((b - a).norm() < 2.0 || (kb - ka).norm() < 2.0) continue;
       {  // foreshortened links: their normals do not cross their outline
         const Eigen::Vector3d& A = in.anatomy_joints[ia];
@@ -461,6 +583,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         if (seen[i]) continue;
         seen[i] = true;
         const Vec2& a2 = out.anatomy_2d[i];
+        if (moved[i]) continue;  // constrained by the limb search already
         if (kinect_ok[i] && (out.kinect_2d[i] - a2).norm() <= options_.landmark_gate_px) {
           src.push_back(a2);
           dst.push_back(out.kinect_2d[i]);
@@ -588,7 +711,13 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     }
     mask_.resize(n);
     const auto& rgba = layers[r].rgba;
-    for (std::size_t i = 0; i < n; ++i) mask_[i] = rgba[i * 4 + 3] != 0;
+    std::fill(mask_.begin(), mask_.end(), std::uint8_t{0});
+    for (int v = roi_.v0; v <= roi_.v1; ++v) {
+      for (int u = roi_.u0; u <= roi_.u1; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * W + u;
+        mask_[i] = rgba[i * 4 + 3] != 0;
+      }
+    }
     const CageLinks cl{rc.from, rc.to, rc.lateral};
     if (Status s = build_cage(mask_, W, H, cl, options_.cage, rc.cage); !s) {
       rc.skipped = SkipReason::FitFailed;
@@ -598,9 +727,40 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     ++out.regions_warped;
   }
 
-  // ---- η after ----
-  auto e = measure_eta(warped, *in.body_index, in.slot, kCoveredAlpha);
+  // ---- η after; a warp that does not help is undone ----
+  // The box grows to wherever the cages moved anatomy (they may take it past the margin).
+  PixelBox after_box = roi_;
+  for (const RegionCorrection& rc : out.regions) {
+    if (!rc.warped()) continue;
+    for (const Eigen::Vector2f& q : rc.cage.dst) {
+      if (!q.allFinite()) continue;
+      after_box.u0 = std::min(after_box.u0, static_cast<int>(std::floor(q.x())) - 1);
+      after_box.v0 = std::min(after_box.v0, static_cast<int>(std::floor(q.y())) - 1);
+      after_box.u1 = std::max(after_box.u1, static_cast<int>(std::ceil(q.x())) + 1);
+      after_box.v1 = std::max(after_box.v1, static_cast<int>(std::ceil(q.y())) + 1);
+    }
+  }
+  auto e = measure_eta(warped, *in.body_index, in.slot, kCoveredAlpha, &after_box);
   if (!e) return e.error();
+  bool undone = false;
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    RegionCorrection& rc = out.regions[r];
+    if (!rc.warped()) continue;
+    const bool worse = e->eta[r] < rc.eta_before;
+    const bool shrunk = static_cast<double>(e->anatomy_pixels[r]) < options_.min_area_ratio * rc.pixels_before;
+    if (!worse && !shrunk) continue;
+    rc.skipped = SkipReason::NoImprovement;
+    rc.cage.src.clear();
+    rc.cage.dst.clear();
+    rc.cage.triangles.clear();
+    warped[r] = layers[r];
+    --out.regions_warped;
+    undone = true;
+  }
+  if (undone) {
+    e = measure_eta(warped, *in.body_index, in.slot, kCoveredAlpha, &after_box);
+    if (!e) return e.error();
+  }
   out.eta_after = *e;
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     out.regions[r].eta_after = out.eta_after.eta[r];

@@ -4,12 +4,14 @@
 #include "anatomirror/correct/eta.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <limits>
 
 namespace anatomirror::correct {
 
 Result<EtaFrame> measure_eta(const std::array<render::ImageRGBA8, anatomy::kRegionCount>& layers,
-                             const core::BodyIndexImage& body_index, std::uint8_t slot, std::uint8_t min_alpha) {
+                             const core::BodyIndexImage& body_index, std::uint8_t slot, std::uint8_t min_alpha,
+                             const PixelBox* box) {
   if (min_alpha == 0) return make_error("measure_eta: min_alpha 0 counts every pixel. Violated constraint: >= 1");
   const int W = body_index.width, H = body_index.height;
   if (W <= 0 || H <= 0) return make_error("measure_eta: empty body index");
@@ -21,18 +23,25 @@ Result<EtaFrame> measure_eta(const std::array<render::ImageRGBA8, anatomy::kRegi
   }
   EtaFrame e;
   long covered = 0, all = 0, all_inside = 0;
-  const std::size_t n = static_cast<std::size_t>(W) * H;
-  for (std::size_t i = 0; i < n; ++i) {
-    const bool user = body_index.index[i] == slot;
-    e.user_pixels += user;
-    bool any = false;
-    for (int r = 0; r < anatomy::kRegionCount; ++r) {
-      if (layers[r].rgba[i * 4 + 3] < min_alpha) continue;
-      any = true;
-      ++e.anatomy_pixels[r];
-      e.inside_pixels[r] += user;
+  PixelBox b{0, 0, W - 1, H - 1};
+  if (box != nullptr) {
+    b = {std::max(0, box->u0), std::max(0, box->v0), std::min(W - 1, box->u1), std::min(H - 1, box->v1)};
+  }
+  for (int v = b.v0; v <= b.v1; ++v) {
+    const std::size_t row = static_cast<std::size_t>(v) * W;
+    for (int u = b.u0; u <= b.u1; ++u) {
+      const std::size_t i = row + u;
+      const bool user = body_index.index[i] == slot;
+      e.user_pixels += user;
+      bool any = false;
+      for (int r = 0; r < anatomy::kRegionCount; ++r) {
+        if (layers[r].rgba[i * 4 + 3] < min_alpha) continue;
+        any = true;
+        ++e.anatomy_pixels[r];
+        e.inside_pixels[r] += user;
+      }
+      covered += any && user;
     }
-    covered += any && user;
   }
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int r = 0; r < anatomy::kRegionCount; ++r) {

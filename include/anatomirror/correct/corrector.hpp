@@ -5,6 +5,9 @@
 ///   1. depth contours: Canny on the user's depth (the user cut out of the room by the body
 ///      index), contours traced with OpenCV (Suzuki 1985), each contour point assigned to the
 ///      nearest link of the Kinect 2D skeleton and so to a region;
+///   1b. limb search (beyond the paper): each limb's links turned, about their proximal joint,
+///      to where most of their anatomy pixels lie on the user's silhouette (a fast limb is
+///      drawn where the lagging skeleton was);
 ///   2. features: normals at sub-landmarks (each feature link subdivided, 6 by default) of the
 ///      anatomy 2D skeleton, intersected with the region's anatomy contour (the anatomy
 ///      features S), and the same normals of the Kinect 2D skeleton intersected with the
@@ -19,7 +22,8 @@
 ///   5. occlusion: a synthetic depth per region from cylinders around its links (radius: the
 ///      region's largest cross-section), the nearest valid region winning per pixel;
 ///   6. η per region before and after (correct/eta.hpp), and the threshold skip: a region whose
-///      η before is at least `skip_eta` is not warped.
+///      η before is at least `skip_eta` is not warped; a warp that lowers the region's η or
+///      shrinks it below `min_area_ratio` of its pixels is undone.
 ///
 /// Targets: the paper maps the anatomy features onto the depth features, which inflates the
 /// anatomy to the clothing's outline and puts its edge on the sensor's noisiest pixels. Here
@@ -78,11 +82,17 @@ struct CorrectionOptions {
   double max_feature_gap_px = 16.0;  ///< a depth feature further than this from its anatomy feature is dropped
   double landmark_weight = 0.05;     ///< κ of a Kinect landmark constraint (features have 1; > 0)
   double landmark_gate_px = 20.0;    ///< Kinect landmarks further from the anatomy's are outliers (> 0)
-  double max_shift_px = 25.0;        ///< an updated landmark moved further: the region is not warped
+  double max_shift_px = 40.0;        ///< an updated landmark moved further: the region is not warped
   double lateral_min = 0.75, lateral_max = 1.1;  ///< clamp of the scale across a link
   double min_link_px = 12.0;   ///< a link shorter than this is only moved (its direction is noise)
   double max_turn_deg = 30.0;  ///< most a link is turned
   double max_stretch = 1.15;   ///< most a link is lengthened (or 1/this shortened)
+  /// A warp is kept only when it does not lower the region's η and keeps at least this share of
+  /// its pixels (no "alignment" by shrinking); otherwise the region is shown as rendered.
+  double min_area_ratio = 0.7;
+  /// Limb search: each limb's proximal and distal link turned by up to this much (2° steps)
+  /// to lie on the user's silhouette before the features are sought (0: off; beyond the paper).
+  double limb_search_deg = 40.0;
   double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
   int canny_low = 20, canny_high = 40;  ///< Canny thresholds on the 8-bit user depth (8 mm per level)
   double kalman_q_px2 = 0.3;   ///< process noise of the depth-feature filter, px² per frame
@@ -118,6 +128,7 @@ enum class SkipReason : std::uint8_t {
   ShiftTooLarge,
   OutOfView,        ///< a landmark of the region outside the image or behind the camera
   Disabled,         ///< correction switched off (run --no-correct)
+  NoImprovement,    ///< warped, but η fell or the region shrank below min_area_ratio: undone
 };
 std::string_view name(SkipReason r);
 
@@ -193,6 +204,9 @@ class Corrector {
   // Reused buffers.
   std::vector<std::uint8_t> depth8_, blurred_, edges_, edge_region_;
   std::vector<std::uint8_t> mask_;
+  PixelBox roi_;  // this frame's user and anatomy pixels, with a margin
+  std::vector<Eigen::Vector2d> limb_px_;
+  std::vector<int> limb_link_;
 };
 
 /// Each region's largest cross-section radius, m: the 95th percentile over the region's

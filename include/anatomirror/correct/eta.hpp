@@ -31,7 +31,16 @@ struct EtaFrame {
 /// bilinearly, which gives their outline a fringe of partly covered pixels: the corrector counts
 /// a pixel when it is at least half covered (min_alpha = 128), before and after alike. Fails on
 /// a size mismatch or min_alpha = 0.
+/// A box of pixels, inclusive: u0..u1, v0..v1.
+struct PixelBox {
+  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;
+  bool empty() const { return u1 < u0 || v1 < v0; }
+};
+
+/// `box` (optional): the pixels to look at; every anatomy and user pixel must lie inside it
+/// (the corrector passes the bounding box of both), which saves the rest of the image.
 Result<EtaFrame> measure_eta(const std::array<render::ImageRGBA8, anatomy::kRegionCount>& layers,
-                             const core::BodyIndexImage& body_index, std::uint8_t slot, std::uint8_t min_alpha = 1);
+                             const core::BodyIndexImage& body_index, std::uint8_t slot, std::uint8_t min_alpha = 1,
+                             const PixelBox* box = nullptr);
 
 }  // namespace anatomirror::correct
