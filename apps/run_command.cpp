@@ -66,6 +66,7 @@ struct RunArgs {
   int max_frames = 0;
   bool no_video = false;
   bool quiet = false;
+  bool no_per_frame = false;  // a long session: keep no per-frame records
   int debug_frame = -1;    // frame whose correction is drawn into debug_out
   std::string debug_out;   // PNG
 };
@@ -136,6 +137,14 @@ cv::Mat debug_image(const correct::CorrectionResult& r, const core::BodyIndexIma
 }
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+/// Resident set size, MB (Linux /proc/self/statm); NaN where unknown.
+double rss_mb() {
+  std::ifstream f("/proc/self/statm");
+  long pages = 0, resident = 0;
+  if (!(f >> pages >> resident)) return NAN;
+  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
 
 struct MeanSd {
   double s = 0, s2 = 0;
@@ -286,6 +295,7 @@ int run_pipeline(const RunArgs& a) {
   std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
   std::map<std::string, long> reasons;
   json per_frame = json::array();
+  json memory = json::array();  // resident memory and stage times once a minute of input
   std::vector<double> plot_t;
   std::array<std::vector<double>, anatomy::kRegionCount> plot_before, plot_after;
   long body_frames = 0;
@@ -402,7 +412,11 @@ int run_pipeline(const RunArgs& a) {
       fr["reason"] = tf.bodies.empty() && tf.skipped.empty() ? "no body in view" : "main body not tracked";
       ++reasons["no_body"];
     }
-    per_frame.push_back(std::move(fr));
+    if (!a.no_per_frame) per_frame.push_back(std::move(fr));
+    if ((i + 1) % 1800 == 0 || i + 1 == total) {
+      memory.push_back({{"frame", i + 1}, {"t_s", t_s}, {"rss_mb", rss_mb()},
+                        {"pipeline_ms_mean_so_far", t_pipeline.mean() + t_track.mean()}});
+    }
     if (!a.no_video) {
       t0 = Clock::now();
       cv::Mat rgb(height, width, CV_8UC3, composed.rgb.data());
@@ -481,7 +495,8 @@ int run_pipeline(const RunArgs& a) {
   rep["renderer"] = (*context)->renderer_name();
   rep["region_names"] = json::array();
   for (int r = 0; r < anatomy::kRegionCount; ++r) rep["region_names"].push_back(anatomy::name(static_cast<anatomy::Region>(r)));
-  rep["per_frame"] = std::move(per_frame);
+  rep["memory"] = std::move(memory);
+  if (!a.no_per_frame) rep["per_frame"] = std::move(per_frame);
   if (Status s = write_atomically(report_path, rep.dump(1) + "\n"); !s) return fail(s.error().message);
   if (!a.html.empty()) {
     static const char* colours[anatomy::kRegionCount] = {"#555", "#c33", "#36c", "#c80", "#393"};
@@ -558,6 +573,7 @@ void register_run(CLI::App& app, int* exit_code) {
   cmd->add_option("--scale", args->scale, "output size relative to the colour camera, in [0.1, 1]")->capture_default_str();
   cmd->add_option("--max-frames", args->max_frames, "at most this many frames (0: all)");
   cmd->add_flag("--no-video", args->no_video, "no video, only the report");
+  cmd->add_flag("--no-per-frame", args->no_per_frame, "no per-frame records in the report (long sessions)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->add_option("--debug-frame", args->debug_frame, "draw this frame's correction (depth grid) into --debug-out");
   cmd->add_option("--debug-out", args->debug_out, "PNG for --debug-frame");

@@ -420,7 +420,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     int feature_points = 0;
     // Limb search (beyond the paper): a limb that moved fast is drawn where the lagging
     // skeleton was, often beside its silhouette, too far for features. Each limb link in turn
-    // (upper arm, forearm; thigh, shank) is turned about its proximal joint, with everything
+    // (upper arm, forearm, hand; thigh, shank, foot) is turned about its proximal joint, with everything
     // distal to it, to the angle that puts most of those anatomy pixels on the user; the turned
     // joints become constraints of the spline and the origins of the depth rays.
     std::array<Vec2, core::kJointCount> searched = out.anatomy_2d;
@@ -451,7 +451,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         return u >= 0 && v >= 0 && u < W && v < H && bi[static_cast<std::size_t>(v) * W + u] == in.slot;
       };
       Eigen::Rotation2Dd total(0.0);
-      for (std::size_t li = 0; li < 2 && li < links.size(); ++li) {
+      for (std::size_t li = 0; li < 3 && li < links.size(); ++li) {
         const Vec2 a0 = out.anatomy_2d[core::index(links[li].a)];
         const Vec2 a = searched[core::index(links[li].a)];
         // The pixels of this link and the ones after it, as the turns so far have placed them.
@@ -597,7 +597,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       }
     }
     rc.features = feature_points;
-    if (feature_points < 4) {
+    int moved_count = 0;
+    for (bool m : moved) moved_count += m;
+    if (feature_points + 2 * moved_count < 4) {
       rc.skipped = SkipReason::TooFewFeatures;
       continue;
     }

@@ -78,7 +78,7 @@ struct CorrectionOptions {
   double max_link_angle_deg = 30.0;  ///< anatomy and Kinect link directions further apart: no features on it
   /// A link pointing so far toward or away from the camera that its image is shorter than this
   /// fraction of its length (foreshortened: its normals say nothing about its outline) gets no features.
-  double min_foreshortening = 0.5;
+  double min_foreshortening = 0.35;
   double max_feature_gap_px = 16.0;  ///< a depth feature further than this from its anatomy feature is dropped
   double landmark_weight = 0.05;     ///< κ of a Kinect landmark constraint (features have 1; > 0)
   double landmark_gate_px = 20.0;    ///< Kinect landmarks further from the anatomy's are outliers (> 0)
@@ -90,7 +90,7 @@ struct CorrectionOptions {
   /// A warp is kept only when it does not lower the region's η and keeps at least this share of
   /// its pixels (no "alignment" by shrinking); otherwise the region is shown as rendered.
   double min_area_ratio = 0.7;
-  /// Limb search: each limb's proximal and distal link turned by up to this much (2° steps)
+  /// Limb search: each limb's first three links turned by up to this much (2° steps)
   /// to lie on the user's silhouette before the features are sought (0: off; beyond the paper).
   double limb_search_deg = 40.0;
   double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
