@@ -27,6 +27,7 @@
 #include "anatomirror/render/composite.hpp"
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
+#include "batch_inputs.hpp"
 #include "commands.hpp"
 #include "interrupt.hpp"
 #include "progress.hpp"
@@ -46,6 +47,8 @@ using Clock = std::chrono::steady_clock;
 using nlohmann::json;
 
 struct RunArgs {
+  std::vector<std::string> inputs;  // one, or with out_dir any number (recordings, folders of them, builtin…)
+  std::string out_dir;              // batch mode
   std::string input;
   std::string out = "overlay.mp4";
   std::string report = "run.json";
@@ -175,9 +178,12 @@ Status write_atomically(const fs::path& path, const std::string& text) {
   return {};
 }
 
+std::string last_error;  // the last run_pipeline failure, for the batch summary
+
 int run_pipeline(const RunArgs& a) {
   auto fail = [](const std::string& msg) {
     std::cerr << "anatomirror run: error: " << msg << "\n";
+    last_error = msg;
     return 1;
   };
   install_interrupt_handler();
@@ -541,16 +547,104 @@ int run_pipeline(const RunArgs& a) {
   return 0;
 }
 
+// Batch mode: every input (a folder that is not a recording: its recordings), each to
+// DIR/<name>.overlay.mp4 and DIR/<name>.run.json; past a bad one with its error in
+// DIR/summary.json; exit 1 if any failed (130 when interrupted).
+int run_batch(const RunArgs& a) {
+  const fs::path dir(a.out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    std::cerr << "anatomirror run: error: --out-dir " << a.out_dir << ": cannot create the folder\n";
+    return 1;
+  }
+  const std::vector<BatchItem> items = expand_inputs(a.inputs);
+  json files = json::array();
+  int ok = 0, bad = 0, cut = 0;
+  for (std::size_t k = 0; k < items.size(); ++k) {
+    const BatchItem& it = items[k];
+    json f{{"input", it.input}, {"name", it.name}};
+    if (interrupted()) {
+      f["status"] = "skipped";
+      ++cut;
+      files.push_back(f);
+      continue;
+    }
+    int code = 1;
+    last_error.clear();
+    if (!it.error.empty()) {
+      last_error = it.error;
+      std::cerr << "anatomirror run: error: " << it.error << "\n";
+    } else {
+      if (!a.quiet) std::fprintf(stderr, "[%zu/%zu] %s\n", k + 1, items.size(), it.input.c_str());
+      RunArgs one = a;
+      one.input = it.input;
+      one.out = (dir / (it.name + ".overlay.mp4")).string();
+      one.report = (dir / (it.name + ".run.json")).string();
+      one.html.clear();
+      one.debug_out.clear();
+      code = run_pipeline(one);
+    }
+    if (code == 0) {
+      ++ok;
+      f["status"] = "ok";
+      f["report"] = it.name + ".run.json";
+      if (!a.no_video) f["video"] = it.name + ".overlay.mp4";
+      std::ifstream in(dir / (it.name + ".run.json"));
+      const json r = json::parse(in, nullptr, false);
+      if (!r.is_discarded()) {
+        for (const char* key : {"frames", "eta_before_mean", "eta_after_mean", "pipeline_fps"}) f[key] = r[key];
+      }
+    } else if (code == kInterruptedExitCode) {
+      ++cut;
+      f["status"] = "interrupted";
+    } else {
+      ++bad;
+      f["status"] = "failed";
+      f["error"] = last_error;
+    }
+    files.push_back(f);
+  }
+  const json summary{{"format", "anatomirror-run-batch"}, {"version", 1}, {"software_version", ANATOMIRROR_VERSION},
+                     {"files", files}, {"ok", ok}, {"failed", bad}, {"interrupted", cut > 0}};
+  const fs::path summary_path = dir / "summary.json";
+  const Status written = write_atomically(summary_path, summary.dump(2) + "\n");
+  std::printf("%d of %zu run, %d failed%s; %s %s\n", ok, items.size(), bad, cut ? ", some interrupted or skipped" : "",
+              written ? "wrote" : "could not write", summary_path.string().c_str());
+  if (cut > 0) return kInterruptedExitCode;
+  return bad > 0 || !written ? 1 : 0;
+}
+
+int run_command(RunArgs a) {
+  if (!a.out_dir.empty()) {
+    if (!a.html.empty() || !a.debug_out.empty()) {
+      std::cerr << "anatomirror run: error: --html and --debug-out name one file: they do not go with --out-dir\n";
+      return 1;
+    }
+    return run_batch(a);
+  }
+  if (a.inputs.size() != 1) {
+    std::cerr << "anatomirror run: error: " << a.inputs.size() << " inputs: several inputs need --out-dir DIR (batch mode)\n";
+    return 1;
+  }
+  a.input = a.inputs[0];
+  return run_pipeline(a);
+}
+
 }  // namespace
 
 void register_run(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* cmd = app.add_subcommand(
       "run", "The whole mirror pipeline per frame: track, render, image-space correction (paper 5), composite");
-  cmd->add_option("input", args->input, "recording folder with depth and body index, or 'builtin[:seed=N;...]'")
+  cmd->add_option("input", args->inputs, "recording folder with depth and body index, or 'builtin[:seed=N;...]'; "
+                                         "with --out-dir any number of them, or folders of recordings")
       ->required();
-  cmd->add_option("--out", args->out, "output video (.mp4)")->capture_default_str();
-  cmd->add_option("--report", args->report, "run report (JSON)")->capture_default_str();
+  CLI::Option* out_dir = cmd->add_option("--out-dir", args->out_dir,
+                                         "batch mode: run every input, write DIR/<name>.overlay.mp4 and .run.json, go on "
+                                         "past bad ones, write DIR/summary.json; exit 1 if any failed");
+  cmd->add_option("--out", args->out, "output video (.mp4)")->capture_default_str()->excludes(out_dir);
+  cmd->add_option("--report", args->report, "run report (JSON)")->capture_default_str()->excludes(out_dir);
   cmd->add_option("--html", args->html, "also a page with eta over time per region, before and after");
   cmd->add_option("--user", args->user, "user-specific model (.glb from 'anatomirror calibrate' or 'model'); default: "
                                         "the generic model fitted to the tracked skeleton");
@@ -577,7 +671,7 @@ void register_run(CLI::App& app, int* exit_code) {
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->add_option("--debug-frame", args->debug_frame, "draw this frame's correction (depth grid) into --debug-out");
   cmd->add_option("--debug-out", args->debug_out, "PNG for --debug-frame");
-  cmd->callback([args, exit_code] { *exit_code = run_pipeline(*args); });
+  cmd->callback([args, exit_code] { *exit_code = run_command(*args); });
 }
 
 }  // namespace anatomirror::apps

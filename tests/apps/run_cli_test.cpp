@@ -86,6 +86,7 @@ TEST(RunCli, SameInputSameReport) {
     j.erase("ms_per_frame");
     j.erase("pipeline_fps");
     j.erase("wall_s");
+    j.erase("memory");
     for (auto& f : j["per_frame"]) f.erase("ms");
     eta[k] = j.dump();
   }
@@ -121,6 +122,29 @@ TEST(RunCli, InputsItCannotCorrectFailClearly) {
     EXPECT_NE(r.exit_code, 0);
     EXPECT_NE(r.output.find("/nonexistent/recording"), std::string::npos) << r.output;
   }
+}
+
+TEST(RunCli, BatchGoesOnPastABadInput) {
+  const fs::path dir = scratch_dir("run_batch");
+  fs::remove_all(dir / "out");
+  const CommandResult r = run(std::string("run ") + kInput + " /nonexistent/recording --out-dir " + (dir / "out").string() +
+                              " --max-frames 20 --scale 0.25 --detail light -q --no-video");
+  if (r.output.find("EGL") != std::string::npos && r.output.find("1 of 2 run") == std::string::npos) {
+    GTEST_SKIP() << "no GL here: " << r.output;
+  }
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  const json s = read_json(dir / "out" / "summary.json");
+  EXPECT_EQ(s["ok"].get<int>(), 1);
+  EXPECT_EQ(s["failed"].get<int>(), 1);
+  ASSERT_EQ(s["files"].size(), 2u);
+  EXPECT_EQ(s["files"][0]["status"], "ok");
+  EXPECT_TRUE(fs::exists(dir / "out" / s["files"][0]["report"].get<std::string>()));
+  EXPECT_EQ(s["files"][1]["status"], "failed");
+  EXPECT_NE(s["files"][1]["error"].get<std::string>().find("/nonexistent/recording"), std::string::npos);
+  // Several inputs without --out-dir: a usage error.
+  const CommandResult two = run(std::string("run ") + kInput + " " + kInput + " -q --no-video");
+  EXPECT_NE(two.exit_code, 0);
+  EXPECT_NE(two.output.find("--out-dir"), std::string::npos) << two.output;
 }
 
 }  // namespace
