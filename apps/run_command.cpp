@@ -375,6 +375,13 @@ int run_pipeline(const RunArgs& a) {
         return fail(s.error().message);
       }
       const double composite_cpu = ms_since(t0);
+      if (static_cast<int>(i) == a.debug_frame && !a.debug_out.empty()) {  // the composited frame beside it
+        cv::Mat rgb(height, width, CV_8UC3, composed.rgb.data()), out_bgr;
+        cv::cvtColor(rgb, out_bgr, cv::COLOR_RGB2BGR);
+        const fs::path dp(a.debug_out);
+        const fs::path overlay_png = dp.parent_path() / (dp.stem().string() + "_overlay.png");
+        if (!cv::imwrite(overlay_png.string(), out_bgr)) return fail(overlay_png.string() + ": cannot write");
+      }
       t_skin.add(times.skin_render_ms);
       t_correct.add(times.correct_ms);
       t_composite.add(times.composite_ms + composite_cpu);
@@ -670,7 +677,7 @@ void register_run(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-per-frame", args->no_per_frame, "no per-frame records in the report (long sessions)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->add_option("--debug-frame", args->debug_frame, "draw this frame's correction (depth grid) into --debug-out");
-  cmd->add_option("--debug-out", args->debug_out, "PNG for --debug-frame");
+  cmd->add_option("--debug-out", args->debug_out, "PNG for --debug-frame (and <name>_overlay.png: the composited frame)");
   cmd->callback([args, exit_code] { *exit_code = run_command(*args); });
 }
 
