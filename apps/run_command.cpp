@@ -391,13 +391,16 @@ int run_pipeline(const RunArgs& a) {
       cov_before.add(result.eta_before.coverage);
       cov_after.add(result.eta_after.coverage);
       json eb = json::array(), ea = json::array(), wr = json::array(), why = json::array();
-      plot_t.push_back(t_s);
+      const bool plot = !a.html.empty();  // the page's series, kept only when asked for
+      if (plot) plot_t.push_back(t_s);
       for (int r = 0; r < anatomy::kRegionCount; ++r) {
         const auto& rc = result.regions[r];
         reg_before[r].add(rc.eta_before);
         reg_after[r].add(rc.eta_after);
-        plot_before[r].push_back(rc.eta_before);
-        plot_after[r].push_back(rc.eta_after);
+        if (plot) {
+          plot_before[r].push_back(rc.eta_before);
+          plot_after[r].push_back(rc.eta_after);
+        }
         if (rc.pixels_before > 0) {
           ++reg_frames[r];
           reg_warped[r] += rc.warped();

@@ -15,11 +15,11 @@ function(anatomirror_module_tests module)
     ANATOMIRROR_SHARED_DATA="${ANATOMIRROR_SHARED_DATA}"
     ANATOMIRROR_BINARY="$<TARGET_FILE:anatomirror>"
     ANATOMIRROR_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
-  # Under ASan, LeakSanitizer is off for the tests that load Mesa (render, and apps, whose CLI
+  # Under ASan, LeakSanitizer is off for the tests that load Mesa (render, kinect, correct, and apps, whose CLI
   # runs render and view): llvmpipe's LLVM JIT keeps small allocations whose stacks end in JIT
   # code, which LSan can neither attribute nor suppress. Address and UB checks stay on.
   set(env "")
-  if(ANATOMIRROR_SANITIZE AND module MATCHES "^(render|kinect|apps)$")
+  if(ANATOMIRROR_SANITIZE AND module MATCHES "^(render|kinect|correct|apps)$")
     set(env ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
   endif()
   gtest_discover_tests(${module}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module} ${env})
