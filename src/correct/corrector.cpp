@@ -537,14 +537,19 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         const double m = options_.margin_px;
         if (s_lo && s_hi) {
           const double lo = *s_lo + m, hi = *s_hi - m;
-          if (hi - lo < 2.0) continue;
-          if (t_hi - t_lo <= hi - lo) {
+          const double width = t_hi - t_lo, silhouette = *s_hi - *s_lo;
+          if (silhouette < 2.0) continue;
+          if (width <= hi - lo) {  // fits with the margin: moved the least distance into it
             const double shift = std::max(0.0, lo - t_lo) - std::max(0.0, t_hi - hi);
             g_lo += shift;
             g_hi += shift;
-          } else {
-            g_lo = lo;
-            g_hi = hi;
+          } else if (width <= silhouette) {  // fits only without it: centred, not narrowed
+            const double shift = 0.5 * (*s_lo + *s_hi) - 0.5 * (t_lo + t_hi);
+            g_lo += shift;
+            g_hi += shift;
+          } else {  // wider than the user: narrowed to the silhouette
+            g_lo = *s_lo;
+            g_hi = *s_hi;
           }
         } else if (s_hi) {
           const double shift = std::min(0.0, (*s_hi - m) - t_hi);

@@ -28,9 +28,10 @@
 /// Targets: the paper maps the anatomy features onto the depth features, which inflates the
 /// anatomy to the clothing's outline and puts its edge on the sensor's noisiest pixels. Here
 /// each anatomy cross-section is moved (the least distance) to lie inside the depth
-/// cross-section less `margin_px` on each side, and narrowed only where it is wider than that:
-/// aligned, never inflated, shrunk only where it cannot fit (so that coverage of the user is
-/// kept; run.json reports it beside η).
+/// cross-section less `margin_px` on each side; where it fits only without the margin it is
+/// centred on the silhouette; only where it is wider than the user's silhouette itself is it
+/// narrowed, to that width: aligned, never inflated, shrunk only where it cannot fit (so that
+/// coverage of the user is kept; run.json reports it beside η).
 ///
 /// Everything is on the depth grid in px (u right, v down, pixel centres at integers). Frames
 /// that cannot be corrected (no body, no depth, no user pixels, tracking lost, too few
