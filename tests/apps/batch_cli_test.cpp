@@ -239,6 +239,35 @@ struct Background {
 
 // Ctrl-C during a long render: it stops at the next frame, finishes the video of the frames
 // so far and renames it into place with its contact sheet, says so, and exits 130.
+// Ctrl-C during `run`: the video and run.json of the frames so far, renamed into place, exit 130.
+TEST(InterruptCli, RunKeepsTheFramesSoFar) {
+  const fs::path dir = scratch_dir("interrupt_run");
+  fs::remove(dir / "overlay.mp4");
+  fs::remove(dir / "run.json");
+  Background p({"run", "builtin:seed=3;motion=squat,hand_crossing,arm_raises;detail=light", "--detail", "light", "--scale", "0.25", "-q", "--out",
+                (dir / "overlay.mp4").string(), "--report", (dir / "run.json").string()},
+               dir / "log.txt");
+  ASSERT_GT(p.pid, 0);
+  const bool started = p.wait_for([&] { return fs::exists(dir / "overlay.part.mp4"); }, 120);
+  if (!started && no_gl(p.output(), p.exit_code)) GTEST_SKIP() << p.output();
+  ASSERT_TRUE(started) << p.output();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_EQ(kill(p.pid, SIGINT), 0);
+  const int code = p.finish(120);
+  const std::string out = p.output();
+  EXPECT_EQ(code, 130) << out;
+  EXPECT_NE(out.find("interrupted (SIGINT) after "), std::string::npos) << out;
+  ASSERT_TRUE(fs::exists(dir / "overlay.mp4")) << out;
+  ASSERT_TRUE(fs::exists(dir / "run.json")) << out;
+  EXPECT_FALSE(fs::exists(dir / "overlay.part.mp4"));
+  EXPECT_FALSE(fs::exists(dir / "run.json.part"));
+  std::ifstream in(dir / "run.json");
+  const json j = json::parse(in);
+  EXPECT_TRUE(j["interrupted"].get<bool>());
+  EXPECT_LT(j["frames"].get<int>(), j["frames_total"].get<int>());
+  EXPECT_EQ(j["per_frame"].size(), j["frames"].get<std::size_t>());
+}
+
 TEST(InterruptCli, RenderKeepsTheVideoSoFar) {
   const fs::path dir = scratch_dir("interrupt_render");
   // 240 frames at 1920 x 1080 in software: many seconds, so the signal lands mid-take.
