@@ -4,7 +4,6 @@
 #include "anatomirror/correct/overlay_pipeline.hpp"
 
 #include <chrono>
-#include <future>
 #include <cmath>
 #include <limits>
 
@@ -36,6 +35,44 @@ double link_depth(const std::vector<Link2d>& links, const std::vector<std::pair<
 }
 
 }  // namespace
+
+OverlayPipeline::Worker::Worker() {
+  thread_ = std::thread([this] {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      cv_.wait(lock, [this] { return stop_ || (pending_ && job_); });
+      if (stop_) return;
+      std::function<void()> job = std::move(job_);
+      job_ = nullptr;
+      lock.unlock();
+      job();
+      lock.lock();
+      pending_ = false;
+      cv_.notify_all();
+    }
+  });
+}
+
+OverlayPipeline::Worker::~Worker() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void OverlayPipeline::Worker::post(std::function<void()> job) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  job_ = std::move(job);
+  pending_ = true;
+  cv_.notify_all();
+}
+
+void OverlayPipeline::Worker::wait() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait(lock, [this] { return !pending_; });
+}
 
 Result<OverlayPipeline> OverlayPipeline::create(const anatomy::AnatomyModel& model,
                                                 const render::RenderSettings& settings,
@@ -95,7 +132,8 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
   in.slot = slot;
   in.anatomy_joints = anatomy_joints;
   in.kinect_body = kinect_body;
-  auto correction = std::async(std::launch::async, [&]() -> Status {
+  Status correction_status;
+  worker_->post([&]() {
     const auto tc = Clock::now();
     Status st;
     if (correct) {
@@ -114,7 +152,7 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
       result.eta_after = result.eta_before;
     }
     times.correct_ms = ms_since(tc);
-    return st;
+    correction_status = st;
   });
   t0 = Clock::now();
   settings_.draw_layers = correct;
@@ -124,7 +162,8 @@ Status OverlayPipeline::frame(const std::array<Eigen::Isometry3d, core::kJointCo
   if (drawn) colour_->finish();
   gl_ms += ms_since(t0);
   times.skin_render_ms = gl_ms;
-  if (Status s = correction.get(); !s) return s;
+  worker_->wait();
+  if (!correction_status) return correction_status;
   if (!drawn) return drawn;
   if (!correct) {
     result.regions_warped = 0;

@@ -22,6 +22,10 @@
 /// Needs a current GL context for its whole life.
 
 #include <array>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+#include <thread>
 #include <memory>
 #include <optional>
 
@@ -72,6 +76,24 @@ class OverlayPipeline {
 
  private:
   OverlayPipeline() = default;
+  /// The correction's thread, kept for the pipeline's life (a thread per frame left its
+  /// allocations in ever new malloc arenas): runs one job at a time, handed over by frame().
+  class Worker {
+   public:
+    Worker();
+    ~Worker();
+    Worker(const Worker&) = delete;
+    Worker& operator=(const Worker&) = delete;
+    void post(std::function<void()> job);  ///< starts `job` on the worker thread
+    void wait();                           ///< until the posted job has finished
+   private:
+    std::mutex mutex_;
+    std::condition_variable cv_;
+    std::function<void()> job_;
+    bool pending_ = false, stop_ = false;
+    std::thread thread_;
+  };
+  std::unique_ptr<Worker> worker_ = std::make_unique<Worker>();
   std::optional<render::AnatomyRenderer> colour_;  // with the depth grid as its secondary layers
   std::optional<render::WarpCompositor> compositor_;
   std::optional<Corrector> corrector_;
