@@ -294,6 +294,19 @@ struct AnatomyRenderer::Impl {
     glDisable(GL_BLEND);
   }
 
+  /// Clears each region layer's framebuffer and draws that region into it (program and vertex
+  /// array bound): the primary layers and the secondary ones alike.
+  void draw_layers(const std::array<Framebuffer, kRegionCount>& fbos, const RenderSettings& s) {
+    const float clear_colour[4] = {0, 0, 0, 0};
+    const float clear_depth = 1.0f;
+    for (int region = 0; region < kRegionCount; ++region) {
+      glBindFramebuffer(GL_FRAMEBUFFER, fbos[region].get());
+      glClearBufferfv(GL_COLOR, 0, clear_colour);
+      glClearBufferfv(GL_DEPTH, 0, &clear_depth);
+      draw_regions(region, region + 1, s, true);
+    }
+  }
+
   /// Skins every vertex by `method` for the current pose into `buffer` (SkinnedVertex each).
   void skin_into(Buffer& buffer, std::size_t& capacity, anatomy::Skinning method) {
     const std::size_t n = vertex_offsets.back();
@@ -677,12 +690,7 @@ Status AnatomyRenderer::render(const RenderSettings& settings) {
   glBindVertexArray(r.skinned_vao.get());
   const float clear_colour[4] = {0, 0, 0, 0};
   const float clear_depth = 1.0f;
-  for (int region = 0; region < (settings.draw_layers ? kRegionCount : 0); ++region) {
-    glBindFramebuffer(GL_FRAMEBUFFER, r.layer_fbo[region].get());
-    glClearBufferfv(GL_COLOR, 0, clear_colour);
-    glClearBufferfv(GL_DEPTH, 0, &clear_depth);
-    r.draw_regions(region, region + 1, settings, true);
-  }
+  if (settings.draw_layers) r.draw_layers(r.layer_fbo, settings);
   // The combined image draws the (already skinned) geometry again, all regions depth-tested
   // together: on llvmpipe this measured ~4x cheaper than a full-screen depth merge of the layers.
   if (settings.draw_combined) {
@@ -820,14 +828,7 @@ Status AnatomyRenderer::render_secondary_layers(const RenderSettings& settings) 
   glActiveTexture(GL_TEXTURE2);
   glBindTexture(GL_TEXTURE_BUFFER, r.colour_texture.get());
   glBindVertexArray(r.skinned_vao.get());
-  const float clear_colour[4] = {0, 0, 0, 0};
-  const float clear_depth = 1.0f;
-  for (int region = 0; region < kRegionCount; ++region) {
-    glBindFramebuffer(GL_FRAMEBUFFER, r.secondary_fbo[region].get());
-    glClearBufferfv(GL_COLOR, 0, clear_colour);
-    glClearBufferfv(GL_DEPTH, 0, &clear_depth);
-    r.draw_regions(region, region + 1, settings, true);
-  }
+  r.draw_layers(r.secondary_fbo, settings);
   glBindVertexArray(0);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   // Back to the primary camera (pick and draw_skeleton use it), and the primary's colours.
