@@ -13,6 +13,7 @@ option(ANATOMIRROR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSa
 option(ANATOMIRROR_BUILD_TESTS "Build the tests" ON)
 option(ANATOMIRROR_BUILD_BENCH "Build the benchmarks" ON)
 option(ANATOMIRROR_FUZZ "Build the libFuzzer targets (clang)" OFF)
+option(ANATOMIRROR_TSAN "Build with ThreadSanitizer" OFF)
 
 if(ANATOMIRROR_FUZZ)
   # Coverage for libFuzzer and the sanitizers on every target, so the library is fuzzed too.
@@ -22,6 +23,13 @@ endif()
 if(ANATOMIRROR_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(ANATOMIRROR_TSAN)
+  if(ANATOMIRROR_SANITIZE OR ANATOMIRROR_FUZZ)
+    message(FATAL_ERROR "ANATOMIRROR_TSAN cannot be combined with ANATOMIRROR_SANITIZE or ANATOMIRROR_FUZZ")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 

@@ -3,13 +3,14 @@
 #   make test   installs missing packages, builds, runs every test
 BUILD      ?= build
 ASAN_BUILD ?= build-asan
+TSAN_BUILD ?= build-tsan
 JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
 DEMO_OUT   ?= out/demo
 
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
 
-.PHONY: all deps build demo test test-asan bench fuzz clean
+.PHONY: all deps build demo test test-asan test-tsan bench fuzz clean
 
 all: build
 
@@ -36,6 +37,18 @@ test-asan: deps
 	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DANATOMIRROR_SANITIZE=ON -DANATOMIRROR_BUILD_BENCH=OFF
 	cmake --build $(ASAN_BUILD) -j $(JOBS)
 	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(XVFB) ctest --output-on-failure -j $(JOBS)
+
+# ThreadSanitizer on the tests that run threads: the correction's worker (OverlayPipeline:
+# correct, and `run`/`view` through apps) and the virtual Kinect's writer thread (kinect).
+# Mesa's own threads are not instrumented; scripts/tsan.supp names what is suppressed and why.
+TSAN_LABELS ?= ^(correct|kinect)$$
+TSAN_APPS   ?= RunCli|InterruptCli|ViewCli
+test-tsan: deps
+	cmake -S . -B $(TSAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DANATOMIRROR_TSAN=ON -DANATOMIRROR_BUILD_BENCH=OFF
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target anatomirror correct_tests kinect_tests apps_tests
+	cd $(TSAN_BUILD) && export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/scripts/tsan.supp" && \
+	  $(XVFB) ctest --output-on-failure -j $(JOBS) -L '$(TSAN_LABELS)' && \
+	  $(XVFB) ctest --output-on-failure -j $(JOBS) -L '^apps$$' -R '$(TSAN_APPS)'
 
 bench: build
 	$(BUILD)/bench/anatomirror_bench --benchmark_min_time=0.5

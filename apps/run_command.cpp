@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -149,10 +150,26 @@ double rss_mb() {
   return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
 }
 
+/// Peak resident set size of the process so far (VmHWM), MB; NaN where /proc does not say.
+double peak_rss_mb() {
+  std::ifstream f("/proc/self/status");
+  std::string key;
+  while (f >> key) {
+    if (key == "VmHWM:") {
+      double kb = NAN;
+      f >> kb;
+      return kb / 1024.0;
+    }
+    f.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
+  }
+  return NAN;
+}
+
 struct MeanSd {
-  double s = 0, s2 = 0;
+  double s = 0, s2 = 0, last = NAN;
   long n = 0;
   void add(double x) {
+    last = x;
     if (!std::isfinite(x)) return;
     s += x;
     s2 += x * x;
@@ -301,7 +318,11 @@ int run_pipeline(const RunArgs& a) {
   std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
   std::map<std::string, long> reasons;
   json per_frame = json::array();
-  json memory = json::array();  // resident memory and stage times once a minute of input
+  json memory = json::array();  // resident memory, frame time and bone lengths once a minute of input
+  MeanSd win_pipeline, win_eta_after;  // this minute's frames
+  std::array<double, core::kBoneCount> first_bone_m{};  // the main body's tracked bone lengths, first frame
+  bool have_first_bones = false;
+  double win_bone_change_m = 0;  // largest |length - first length| of any bone this minute
   std::vector<double> plot_t;
   std::array<std::vector<double>, anatomy::kRegionCount> plot_before, plot_after;
   long body_frames = 0;
@@ -386,6 +407,15 @@ int run_pipeline(const RunArgs& a) {
       t_correct.add(times.correct_ms);
       t_composite.add(times.composite_ms + composite_cpu);
       t_pipeline.add(times.frame_ms + composite_cpu);  // the stages overlap (overlay_pipeline.hpp)
+      win_pipeline.add(times.frame_ms + composite_cpu + t_track.last);
+      win_eta_after.add(result.eta_after.eta_all);
+      for (int b = 0; b < core::kBoneCount; ++b) {
+        const auto& bone = core::bones()[b];
+        const double len = (tb->body[bone.child].p_D - tb->body[bone.parent].p_D).norm();
+        if (!have_first_bones) first_bone_m[b] = len;
+        win_bone_change_m = std::max(win_bone_change_m, std::abs(len - first_bone_m[b]));
+      }
+      have_first_bones = true;
       eta_before.add(result.eta_before.eta_all);
       eta_after.add(result.eta_after.eta_all);
       cov_before.add(result.eta_before.coverage);
@@ -430,8 +460,17 @@ int run_pipeline(const RunArgs& a) {
     }
     if (!a.no_per_frame) per_frame.push_back(std::move(fr));
     if ((i + 1) % 1800 == 0 || i + 1 == total) {
-      memory.push_back({{"frame", i + 1}, {"t_s", t_s}, {"rss_mb", rss_mb()},
-                        {"pipeline_ms_mean_so_far", t_pipeline.mean() + t_track.mean()}});
+      memory.push_back({{"frame", i + 1},
+                        {"t_s", t_s},
+                        {"rss_mb", rss_mb()},
+                        {"peak_rss_mb", finite_or_null(peak_rss_mb())},
+                        {"pipeline_ms_mean_so_far", finite_or_null(t_pipeline.mean() + t_track.mean())},
+                        {"pipeline_ms_mean", finite_or_null(win_pipeline.mean())},
+                        {"eta_after_mean", finite_or_null(win_eta_after.mean())},
+                        {"bone_length_max_change_mm", have_first_bones ? json(win_bone_change_m * 1000.0) : json()}});
+      win_pipeline = MeanSd{};
+      win_eta_after = MeanSd{};
+      win_bone_change_m = 0;
     }
     if (!a.no_video) {
       t0 = Clock::now();

@@ -3,6 +3,11 @@
 // a model in its bind pose with an orbit camera. Toggle systems, opacity, skinning and mirror;
 // click a structure to see its name and system; the frame rate is shown. `--screenshot` saves
 // the whole window (with the UI) after a few frames and exits: used under xvfb-run.
+//
+// An input with images (a recording of the virtual Kinect or a sensor, or `builtin`) is shown
+// as the mirror: the colour frames with the overlay of the whole per-frame pipeline of `run`
+// (correct::OverlayPipeline), the image-space correction (paper §5) switched on and off in the
+// window, and a heads-up display of η before and after, per region, and the stage times.
 #define GL_GLEXT_PROTOTYPES
 #include <GL/gl.h>
 #include <GLFW/glfw3.h>
@@ -13,16 +18,22 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <string>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/correct/overlay_pipeline.hpp"
 #include "anatomirror/render/anatomy_renderer.hpp"
+#include "anatomirror/render/composite.hpp"
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
@@ -40,6 +51,153 @@ struct ViewArgs {
   int width = 1280, height = 720;
   std::string screenshot;
   int frames = 30;
+  bool no_correct = false;  ///< start with the image-space correction off
+  bool model_view = false;  ///< show the renderer's own view even when the input has images
+};
+
+/// The mirror of an input with images: each loop step reads the next sensor frame (the source
+/// plays in order and starts again at the end), runs the per-frame pipeline of `run` on it and
+/// shows the composited colour frame. Frame i of the source is frame i of the tracked take.
+class MirrorPlayer {
+ public:
+  /// `width` × `height`: the composited image (the colour camera scaled to it). `model` must
+  /// outlive the player.
+  static Result<std::unique_ptr<MirrorPlayer>> create(const anatomy::AnatomyModel& model, const io::SourceInfo& info,
+                                                      int width, int height) {
+    std::unique_ptr<MirrorPlayer> p(new MirrorPlayer);
+    p->model_ = &model;  // outlives the player
+    p->can_correct_ = info.has_depth && info.has_body_index;
+    render::RenderSettings settings;
+    settings.camera = render::scale_camera(info.has_colour ? info.colour_camera : core::kinect_v2_color(), width, height);
+    auto pipeline = correct::OverlayPipeline::create(model, settings, info.depth_camera, correct::CorrectionOptions{});
+    if (!pipeline) return pipeline.error();
+    p->pipeline_.emplace(std::move(*pipeline));
+    p->composed_.resize(width, height);
+    p->background_.resize(width, height);
+    glGenTextures(1, &p->texture_);
+    glBindTexture(GL_TEXTURE_2D, p->texture_);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, width, height, 0, GL_RGB, GL_UNSIGNED_BYTE, nullptr);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glGenFramebuffers(1, &p->fbo_);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, p->fbo_);
+    glFramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, p->texture_, 0);
+    if (glCheckFramebufferStatus(GL_READ_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      return make_error("the mirror's framebuffer is incomplete");
+    }
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    return p;
+  }
+  ~MirrorPlayer() {
+    if (fbo_) glDeleteFramebuffers(1, &fbo_);
+    if (texture_) glDeleteTextures(1, &texture_);
+  }
+  MirrorPlayer(const MirrorPlayer&) = delete;
+  MirrorPlayer& operator=(const MirrorPlayer&) = delete;
+
+  bool can_correct() const { return can_correct_; }
+  std::int64_t frame_index() const { return index_; }
+  const correct::CorrectionResult& result() const { return result_; }
+  const correct::StageTimes& times() const { return times_; }
+  bool body_shown() const { return body_shown_; }
+  render::AnatomyRenderer& renderer() { return pipeline_->colour_renderer(); }
+
+  /// Reads the next frame (`advance`; otherwise redraws the current one with the current
+  /// switches) and draws the composited mirror image into the texture. The window's context
+  /// is made current again afterwards (the virtual Kinect renders in its own).
+  Status step(TrackedTake& take, render::GlContext& context, bool advance, bool correct_on, float opacity,
+              const std::array<bool, anatomy::kSystemCount>& systems) {
+    io::FrameSource& source = *take.source;
+    if (advance || !have_frame_) {
+      auto got = source.next(frame_);
+      if (!got) return got.error();
+      if (!*got || frame_.index >= static_cast<std::int64_t>(take.frames.size())) {
+        if (auto s = source.rewind(); !s) return s;
+        got = source.next(frame_);
+        if (!got) return got.error();
+        if (!*got) return make_error(source.info().source, ": no frames after rewinding");
+      }
+      have_frame_ = true;
+      index_ = frame_.index;
+    }
+    if (auto s = context.make_current(); !s) return s;
+    const int w = composed_.width, h = composed_.height;
+    if (frame_.colour.width == w && frame_.colour.height == h) {
+      background_.rgb = frame_.colour.rgb;
+    } else if (!frame_.colour.empty()) {
+      const cv::Mat src(frame_.colour.height, frame_.colour.width, CV_8UC3, frame_.colour.rgb.data());
+      cv::Mat dst(h, w, CV_8UC3, background_.rgb.data());
+      cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
+    } else {
+      std::fill(background_.rgb.begin(), background_.rgb.end(), std::uint8_t{40});
+    }
+    const track::TrackedBody* tb = index_ < static_cast<std::int64_t>(take.frames.size())
+                                       ? take.main_body(static_cast<std::size_t>(index_))
+                                       : nullptr;
+    const core::Body* raw = nullptr;
+    std::uint8_t slot = core::BodyIndexImage::kNoBody;
+    for (std::size_t b = 0; b < frame_.bodies.bodies.size(); ++b) {
+      if (frame_.bodies.bodies[b].id != take.main_id) continue;
+      raw = &frame_.bodies.bodies[b];
+      if (b < frame_.body_slot.size()) slot = frame_.body_slot[b];
+    }
+    body_shown_ = tb != nullptr;
+    if (tb) {
+      if (systems != pipeline_->systems()) pipeline_->set_systems(systems);
+      const auto X_DA = anatomy::skinning_transforms(*model_, tb->pose);
+      if (Status s = pipeline_->frame(X_DA, core::positions_of(tb->body), raw, frame_.depth, frame_.body_index, slot,
+                                      correct_on && can_correct_, overlay_, result_, times_);
+          !s) {
+        return make_error(source.info().source, ": frame ", index_, ": ", s.error().message);
+      }
+      if (Status s = render::composite_over(background_, overlay_, opacity, composed_); !s) return s;
+    } else {
+      composed_.rgb = background_.rgb;
+      result_ = correct::CorrectionResult{};
+    }
+    glBindTexture(GL_TEXTURE_2D, texture_);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, composed_.rgb.data());
+    return {};
+  }
+
+  /// Shows the image in the window's framebuffer, letterboxed, the right way up; `mirror`
+  /// false flips it left–right (the true camera view).
+  void blit(int fb_w, int fb_h, bool mirror) const {
+    const int w = composed_.width, h = composed_.height;
+    const double s = std::min(static_cast<double>(fb_w) / w, static_cast<double>(fb_h) / h);
+    const int dw = static_cast<int>(w * s), dh = static_cast<int>(h * s);
+    const int x0 = (fb_w - dw) / 2, y0 = (fb_h - dh) / 2;
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+    // Row 0 of the image (its top) is the texture's first row, GL's bottom: flip vertically.
+    const int dx0 = mirror ? x0 : x0 + dw, dx1 = mirror ? x0 + dw : x0;
+    glBlitFramebuffer(0, 0, w, h, dx0, y0 + dh, dx1, y0, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+  }
+  /// The image pixel under window framebuffer pixel (x, y from the top), or nullopt outside it.
+  std::optional<std::pair<int, int>> image_pixel(double x, double y, int fb_w, int fb_h, bool mirror) const {
+    const int w = composed_.width, h = composed_.height;
+    const double s = std::min(static_cast<double>(fb_w) / w, static_cast<double>(fb_h) / h);
+    const double x0 = (fb_w - w * s) / 2, y0 = (fb_h - h * s) / 2;
+    int u = static_cast<int>((x - x0) / s), v = static_cast<int>((y - y0) / s);
+    if (u < 0 || v < 0 || u >= w || v >= h) return std::nullopt;
+    if (!mirror) u = w - 1 - u;
+    return std::make_pair(u, v);
+  }
+
+ private:
+  MirrorPlayer() = default;
+  const anatomy::AnatomyModel* model_ = nullptr;
+  std::optional<correct::OverlayPipeline> pipeline_;
+  core::SensorFrame frame_;
+  render::ImageRGB8 background_, composed_;
+  render::ImageRGBA8 overlay_;
+  correct::CorrectionResult result_;
+  correct::StageTimes times_;
+  bool can_correct_ = false, have_frame_ = false, body_shown_ = false;
+  std::int64_t index_ = 0;
+  GLuint texture_ = 0, fbo_ = 0;
 };
 
 /// An orbit camera around `target` (frame D = A for a model in its bind pose): yaw about +y,
@@ -108,6 +266,23 @@ int run_view(const ViewArgs& a) {
   auto renderer = render::AnatomyRenderer::create(model, fb_w, fb_h);
   if (!renderer) return fail(renderer.error().message);
 
+  // An input with images is shown as the mirror: its colour frames and the pipeline's overlay.
+  std::unique_ptr<MirrorPlayer> mirror_player;
+  if (!tracked.empty() && !a.model_view) {
+    const io::SourceInfo& info = take.source->info();
+    if (info.has_colour || info.has_depth) {
+      const core::CameraModel cc = info.has_colour ? info.colour_camera : core::kinect_v2_color();
+      const double s = std::min(static_cast<double>(fb_w) / cc.width, static_cast<double>(fb_h) / cc.height);
+      const int w = std::max(16, static_cast<int>(std::lround(cc.width * s)) / 2 * 2);
+      const int h = std::max(16, static_cast<int>(std::lround(cc.height * s)) / 2 * 2);
+      if (auto r = take.source->rewind(); !r) return fail(r.error().message);
+      auto p = MirrorPlayer::create(model, info, w, h);
+      if (!p) return fail(p.error().message);
+      mirror_player = std::move(*p);
+    }
+  }
+  bool correct_on = !a.no_correct;
+
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();
   ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini next to the user's files
@@ -136,35 +311,48 @@ int run_view(const ViewArgs& a) {
     const double dt = std::chrono::duration<double>(now - t_last).count();
     t_last = now;
 
-    // Pose: the current tracked frame, or the bind pose.
-    const track::TrackedBody* tb = nullptr;
-    if (!tracked.empty()) {
-      if (playing) frame_clock += dt;
-      frame_index = static_cast<int>(frame_clock * fps) % static_cast<int>(tracked.size());
-      tb = take.main_body(static_cast<std::size_t>(frame_index));
-    }
-    renderer->set_pose(anatomy::skinning_transforms(model, tb ? tb->pose : bind));
-
     glfwGetFramebufferSize(window, &fb_w, &fb_h);
     const int W = renderer->width(), H = renderer->height();
-    if (camera_view && !tracked.empty()) {
-      settings.camera = render::scale_camera(core::kinect_v2_color(), W, H);
+    const track::TrackedBody* tb = nullptr;
+    if (mirror_player) {
+      // The mirror: one sensor frame per window frame, in order (paused: the same one again).
+      if (auto s = mirror_player->step(take, **context, playing, correct_on, opacity, settings.systems); !s) {
+        return fail(s.error().message);
+      }
+      frame_index = static_cast<int>(mirror_player->frame_index());
+      tb = take.main_body(static_cast<std::size_t>(frame_index));
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+      glViewport(0, 0, fb_w, fb_h);
+      glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
+      glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+      mirror_player->blit(fb_w, fb_h, settings.mirror);
     } else {
-      // Orbit around the body: in the recording's camera space the body stands at its root.
-      Eigen::Vector3d target = centre;
-      if (tb) target = tb->pose.p_root;
-      settings.camera = orbit_camera(W, H, target, yaw, pitch, distance);
-    }
-    settings.skinning = dqs ? anatomy::Skinning::DualQuaternion : anatomy::Skinning::Linear;
-    for (int k = 0; k < anatomy::kSystemCount; ++k) settings.colours[k][3] = base_colours[k][3] * opacity;
-    if (auto s = renderer->render(settings); !s) return fail(s.error().message);
-    if (show_skeleton && tb) (void)renderer->draw_skeleton(core::positions_of(tb->body));
+      // Pose: the current tracked frame, or the bind pose.
+      if (!tracked.empty()) {
+        if (playing) frame_clock += dt;
+        frame_index = static_cast<int>(frame_clock * fps) % static_cast<int>(tracked.size());
+        tb = take.main_body(static_cast<std::size_t>(frame_index));
+      }
+      renderer->set_pose(anatomy::skinning_transforms(model, tb ? tb->pose : bind));
+      if (camera_view && !tracked.empty()) {
+        settings.camera = render::scale_camera(core::kinect_v2_color(), W, H);
+      } else {
+        // Orbit around the body: in the recording's camera space the body stands at its root.
+        Eigen::Vector3d target = centre;
+        if (tb) target = tb->pose.p_root;
+        settings.camera = orbit_camera(W, H, target, yaw, pitch, distance);
+      }
+      settings.skinning = dqs ? anatomy::Skinning::DualQuaternion : anatomy::Skinning::Linear;
+      for (int k = 0; k < anatomy::kSystemCount; ++k) settings.colours[k][3] = base_colours[k][3] * opacity;
+      if (auto s = renderer->render(settings); !s) return fail(s.error().message);
+      if (show_skeleton && tb) (void)renderer->draw_skeleton(core::positions_of(tb->body));
 
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-    glViewport(0, 0, fb_w, fb_h);
-    glClearColor(0.12f, 0.13f, 0.15f, 1.0f);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    if (auto s = renderer->blit_to_window(fb_w, fb_h); !s) return fail(s.error().message);
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+      glViewport(0, 0, fb_w, fb_h);
+      glClearColor(0.12f, 0.13f, 0.15f, 1.0f);
+      glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+      if (auto s = renderer->blit_to_window(fb_w, fb_h); !s) return fail(s.error().message);
+    }
 
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
@@ -180,11 +368,18 @@ int run_view(const ViewArgs& a) {
         last_y = my;
         int ww, wh;
         glfwGetWindowSize(window, &ww, &wh);
-        const int u = static_cast<int>(mx * W / std::max(1, ww));
-        const int v = static_cast<int>(my * H / std::max(1, wh));
-        picked = renderer->pick(u, v);
+        if (mirror_player) {
+          // The structure drawn there before the correction.
+          const auto uv = mirror_player->image_pixel(mx * fb_w / std::max(1, ww), my * fb_h / std::max(1, wh), fb_w,
+                                                     fb_h, settings.mirror);
+          picked = uv ? mirror_player->renderer().pick(uv->first, uv->second) : -1;
+        } else {
+          const int u = static_cast<int>(mx * W / std::max(1, ww));
+          const int v = static_cast<int>(my * H / std::max(1, wh));
+          picked = renderer->pick(u, v);
+        }
       }
-      if (dragging && ImGui::IsMouseDown(ImGuiMouseButton_Left)) {
+      if (dragging && !mirror_player && ImGui::IsMouseDown(ImGuiMouseButton_Left)) {
         yaw += 0.01 * (mx - last_x);
         pitch = std::clamp(pitch + 0.01 * (my - last_y), -1.4, 1.4);
         last_x = mx;
@@ -195,7 +390,7 @@ int run_view(const ViewArgs& a) {
     if (!ImGui::IsMouseDown(ImGuiMouseButton_Left)) dragging = false;
 
     ImGui::SetNextWindowPos(ImVec2(10, 10), ImGuiCond_Once);
-    ImGui::Begin("anatomirror");
+    ImGui::Begin("anatomirror", nullptr, ImGuiWindowFlags_AlwaysAutoResize);
     ImGui::Text("%.1f fps (%.1f ms)  %s", io.Framerate, 1000.0f / std::max(io.Framerate, 1e-3f),
                 (*context)->renderer_name().c_str());
     ImGui::Text("%zu structures, %zu vertices, %zu triangles", model.structures.size(), model.vertex_count(),
@@ -210,10 +405,49 @@ int run_view(const ViewArgs& a) {
       }
     }
     ImGui::SliderFloat("opacity", &opacity, 0.05f, 1.0f);
-    ImGui::Checkbox("dual-quaternion skinning", &dqs);
-    ImGui::SameLine();
+    if (!mirror_player) {
+      ImGui::Checkbox("dual-quaternion skinning", &dqs);
+      ImGui::SameLine();
+    }
     ImGui::Checkbox("mirror", &settings.mirror);
-    if (!tracked.empty()) {
+    if (mirror_player) {
+      ImGui::SameLine();
+      ImGui::Checkbox("play", &playing);
+      ImGui::Text("frame %d of %zu, %s", frame_index, tracked.size(), tb ? "body tracked" : "no body in this frame");
+      ImGui::Separator();
+      if (mirror_player->can_correct()) {
+        ImGui::Checkbox("image-space correction (paper 5)", &correct_on);
+      } else {
+        ImGui::TextDisabled("image-space correction: the input has no depth or body index");
+      }
+      const correct::CorrectionResult& cr = mirror_player->result();
+      const correct::StageTimes& st = mirror_player->times();
+      if (mirror_player->body_shown()) {
+        ImGui::Text("eta %.4f -> %.4f   coverage %.3f -> %.3f", cr.eta_before.eta_all, cr.eta_after.eta_all,
+                    cr.eta_before.coverage, cr.eta_after.coverage);
+        if (ImGui::BeginTable("regions", 4, ImGuiTableFlags_SizingFixedFit)) {
+          for (const char* h : {"region", "eta before", "eta after", "status"}) ImGui::TableSetupColumn(h);
+          ImGui::TableHeadersRow();
+          for (int r = 0; r < anatomy::kRegionCount; ++r) {
+            const auto& rc = cr.regions[r];
+            ImGui::TableNextRow();
+            ImGui::TableNextColumn();
+            ImGui::TextUnformatted(std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str());
+            ImGui::TableNextColumn();
+            ImGui::Text("%.4f", rc.eta_before);
+            ImGui::TableNextColumn();
+            ImGui::Text("%.4f", rc.eta_after);
+            ImGui::TableNextColumn();
+            ImGui::TextUnformatted(rc.warped() ? "warped" : std::string(correct::name(rc.skipped)).c_str());
+          }
+          ImGui::EndTable();
+        }
+        ImGui::Text("ms: skin+render %.1f, correct %.1f, composite %.1f, frame %.1f", st.skin_render_ms, st.correct_ms,
+                    st.composite_ms, st.frame_ms);
+      } else {
+        ImGui::Text("eta: no body tracked in this frame");
+      }
+    } else if (!tracked.empty()) {
       ImGui::Checkbox("skeleton", &show_skeleton);
       ImGui::SameLine();
       ImGui::Checkbox("camera view", &camera_view);
@@ -248,6 +482,13 @@ int run_view(const ViewArgs& a) {
       if (!cv::imwrite(a.screenshot, flipped)) return fail(a.screenshot + ": cannot write the screenshot");
       std::cout << "wrote " << fs::absolute(a.screenshot).string() << " after " << rendered << " frames ("
                 << io.Framerate << " fps)\n";
+      if (mirror_player && mirror_player->body_shown()) {
+        const correct::CorrectionResult& cr = mirror_player->result();
+        std::printf("mirror: frame %d, correction %s, eta %.4f -> %.4f, regions warped %d\n", frame_index,
+                    correct_on && mirror_player->can_correct() ? "on" : "off", cr.eta_before.eta_all,
+                    cr.eta_after.eta_all, cr.regions_warped);
+        std::fflush(stdout);
+      }
       glfwSetWindowShouldClose(window, GLFW_TRUE);
     }
     glfwSwapBuffers(window);
@@ -273,6 +514,10 @@ void register_view(CLI::App& app, int* exit_code) {
   cmd->add_option("--height", args->height, "window height, px")->capture_default_str();
   cmd->add_option("--screenshot", args->screenshot, "save the window to this PNG after --frames frames and exit");
   cmd->add_option("--frames", args->frames, "frames before the screenshot")->capture_default_str();
+  cmd->add_flag("--no-correct", args->no_correct,
+                "start with the image-space correction off (a switch in the window turns it on)");
+  cmd->add_flag("--model-view", args->model_view,
+                "an input with images: show the renderer's own view (orbit camera) instead of the mirror");
   cmd->callback([args, exit_code] { *exit_code = run_view(*args); });
 }
 

@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include "support/cli.hpp"
 #include "support/data.hpp"
@@ -139,6 +141,43 @@ TEST(ViewCli, ScreenshotUnderXvfb) {
   ASSERT_EQ(r.exit_code, 0) << output;
   ASSERT_TRUE(fs::exists(dir / "view.png")) << output;
   EXPECT_TRUE(starts_with_bytes(dir / "view.png", 1, "PNG"));
+}
+
+/// The η pair of the "mirror: …, eta B -> A, …" line `view --screenshot` prints; NaNs if absent.
+std::pair<double, double> mirror_eta(const std::string& output) {
+  const auto at = output.find("eta ", output.find("mirror: frame"));
+  double before = NAN, after = NAN;
+  if (at == std::string::npos || std::sscanf(output.c_str() + at, "eta %lf -> %lf", &before, &after) != 2) {
+    return {NAN, NAN};
+  }
+  return {before, after};
+}
+
+TEST(ViewCli, MirrorShowsTheCorrectedOverlayAndItsEta) {
+  // An input with images plays as the mirror: the whole per-frame pipeline of `run`, the
+  // correction switched on by default and off by --no-correct, η in the heads-up display.
+  if (std::system("command -v xvfb-run > /dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed";
+  const fs::path dir = scratch_dir("view_mirror");
+  const std::string input = "'builtin:seed=3;motion=squat;detail=light;clothing=loose'";
+  auto view = [&](const std::string& extra, const fs::path& png) {
+    return run_shell("xvfb-run -a -s '-screen 0 1280x800x24' " + std::string(ANATOMIRROR_BINARY) + " view " + input +
+                     " --detail light --width 640 --height 360 --frames 4 --screenshot " + png.string() + extra);
+  };
+  const CommandResult on = view("", dir / "on.png");
+  ASSERT_EQ(on.exit_code, 0) << on.output;
+  ASSERT_TRUE(starts_with_bytes(dir / "on.png", 1, "PNG"));
+  EXPECT_NE(on.output.find("correction on"), std::string::npos) << on.output;
+  const auto [on_before, on_after] = mirror_eta(on.output);
+  EXPECT_GT(on_before, 0.5) << on.output;
+  EXPECT_LE(on_before, 1.0) << on.output;
+  EXPECT_GE(on_after, on_before - 0.01) << on.output;
+
+  const CommandResult off = view(" --no-correct", dir / "off.png");
+  ASSERT_EQ(off.exit_code, 0) << off.output;
+  EXPECT_NE(off.output.find("correction off"), std::string::npos) << off.output;
+  const auto [off_before, off_after] = mirror_eta(off.output);
+  EXPECT_EQ(off_before, off_after) << off.output;  // measured, nothing warped
+  EXPECT_NEAR(off_before, on_before, 1e-9) << "the same frame before correction";
 }
 
 }  // namespace

@@ -73,6 +73,12 @@ class OverlayPipeline {
   /// rendered depth.
   void set_occlusion(render::Occlusion o) { occlusion_ = o; }
   render::AnatomyRenderer& colour_renderer() { return *colour_; }
+  /// The systems drawn, on both grids (η is measured on what is shown); from the next frame().
+  void set_systems(const std::array<bool, anatomy::kSystemCount>& systems) {
+    settings_.systems = systems;
+    depth_settings_.systems = systems;
+  }
+  const std::array<bool, anatomy::kSystemCount>& systems() const { return settings_.systems; }
 
  private:
   OverlayPipeline() = default;
