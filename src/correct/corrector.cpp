@@ -50,17 +50,17 @@ const std::vector<RegionLink>& region_links(anatomy::Region region) {
       {{J::SpineBase, J::SpineMid, true},
        {J::SpineMid, J::SpineShoulder, true},
        {J::SpineShoulder, J::Neck, false},
-       {J::Neck, J::Head, true, 2.0},
-       {J::SpineShoulder, J::ShoulderLeft, false},
-       {J::SpineShoulder, J::ShoulderRight, false},
+       {J::Neck, J::Head, true, 2.0, true},
+       {J::SpineShoulder, J::ShoulderLeft, true},
+       {J::SpineShoulder, J::ShoulderRight, true},
        {J::SpineBase, J::HipLeft, false},
        {J::SpineBase, J::HipRight, false}},
       {{J::ShoulderLeft, J::ElbowLeft, true}, {J::ElbowLeft, J::WristLeft, true}, {J::WristLeft, J::HandLeft, true},
        {J::HandLeft, J::HandTipLeft, true}},
       {{J::ShoulderRight, J::ElbowRight, true}, {J::ElbowRight, J::WristRight, true},
        {J::WristRight, J::HandRight, true}, {J::HandRight, J::HandTipRight, true}},
-      {{J::HipLeft, J::KneeLeft, true}, {J::KneeLeft, J::AnkleLeft, true}, {J::AnkleLeft, J::FootLeft, false}},
-      {{J::HipRight, J::KneeRight, true}, {J::KneeRight, J::AnkleRight, true}, {J::AnkleRight, J::FootRight, false}},
+      {{J::HipLeft, J::KneeLeft, true}, {J::KneeLeft, J::AnkleLeft, true, 1.0, true}, {J::AnkleLeft, J::FootLeft, false}},
+      {{J::HipRight, J::KneeRight, true}, {J::KneeRight, J::AnkleRight, true, 1.0, true}, {J::AnkleRight, J::FootRight, false}},
   }};
   return links[static_cast<int>(region)];
 }
@@ -115,7 +115,8 @@ Status CorrectionOptions::validate() const {
 Corrector::Corrector(const core::CameraModel& depth_camera,
                      const std::array<double, anatomy::kRegionCount>& region_radius_m, const CorrectionOptions& options)
     : camera_(depth_camera), radius_m_(region_radius_m), options_(options) {
-  filters_.resize(static_cast<std::size_t>(anatomy::kRegionCount) * kMaxLinks * options_.subdivisions * 2);
+  // Two per sub-landmark of every link (its sides), then one per link for its end (caps).
+  filters_.resize(static_cast<std::size_t>(anatomy::kRegionCount) * kMaxLinks * (options_.subdivisions * 2 + 1));
 }
 
 void Corrector::reset() {
@@ -409,6 +410,8 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   std::vector<Vec2> src, dst;
   std::vector<double> weight;
   std::array<std::vector<Pair>, anatomy::kRegionCount> pairs;
+  // Per region and link, the anatomy end its cap feature found (the top of the skull).
+  std::array<std::array<std::optional<Vec2>, kMaxLinks>, anatomy::kRegionCount> cap_end;
   const double cos_limit = std::cos(options_.max_link_angle_deg * M_PI / 180.0);
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     RegionCorrection& rc = out.regions[r];
@@ -518,11 +521,14 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       for (int k = 0; k < S; ++k) {
         const double t = l.extent * (k + 0.5) / S;
         const Vec2 pa = a + t * (b - a), pk = ka + t * (kb - ka);
+        // Anatomy features: where the region ends on either side of the link. A side that runs
+        // on past the longest ray (the torso below a clavicle) has none; the other is kept.
         const auto am = march_anatomy(layers[r], pa, -na), ap = march_anatomy(layers[r], pa, na);
-        if (!am || !ap) continue;
-        const double t_lo = -*am, t_hi = *ap;
-        const auto dm = march_depth(r, pk, -nk), dp = march_depth(r, pk, nk);
+        if (!am && !ap) continue;
+        const auto dm = am ? march_depth(r, pk, -nk) : std::nullopt;
+        const auto dp = ap ? march_depth(r, pk, nk) : std::nullopt;
         if (!dm && !dp) continue;
+        const double t_lo = am ? -*am : kNaN, t_hi = ap ? *ap : kNaN;
         const std::size_t id = ((static_cast<std::size_t>(r) * kMaxLinks + li) * S + k) * 2;
         // Depth features in the anatomy ray's coordinate (signed distance along na from pa).
         std::optional<double> s_lo, s_hi;
@@ -560,23 +566,50 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           g_lo += shift;
           g_hi += shift;
         }
-        const Vec2 f_lo = pa + t_lo * na, f_hi = pa + t_hi * na;
-        src.push_back(f_lo);
-        dst.push_back(pa + g_lo * na);
-        src.push_back(f_hi);
-        dst.push_back(pa + g_hi * na);
-        weight.push_back(1.0);
-        weight.push_back(1.0);
-        feature_points += 2;
-        pairs[r].push_back({static_cast<int>(li), f_lo, f_hi});
-        out.features.anatomy.push_back(f_lo);
-        out.features.anatomy.push_back(f_hi);
-        out.features.depth.push_back(s_lo ? Vec2(pa + *s_lo * na) : Vec2(kNaN, kNaN));
-        out.features.depth.push_back(s_hi ? Vec2(pa + *s_hi * na) : Vec2(kNaN, kNaN));
-        out.features.target.push_back(dst[dst.size() - 2]);
-        out.features.target.push_back(dst.back());
-        out.features.region.push_back(static_cast<std::uint8_t>(r));
-        out.features.region.push_back(static_cast<std::uint8_t>(r));
+        // Each anatomy side found gives a constraint (a side without one moves with the map).
+        for (const bool hi_side : {false, true}) {
+          const double tf = hi_side ? t_hi : t_lo;
+          if (!std::isfinite(tf)) continue;
+          const std::optional<double>& sd = hi_side ? s_hi : s_lo;
+          src.push_back(pa + tf * na);
+          dst.push_back(pa + (hi_side ? g_hi : g_lo) * na);
+          weight.push_back(1.0);
+          ++feature_points;
+          out.features.anatomy.push_back(src.back());
+          out.features.depth.push_back(sd ? Vec2(pa + *sd * na) : Vec2(kNaN, kNaN));
+          out.features.target.push_back(dst.back());
+          out.features.region.push_back(static_cast<std::uint8_t>(r));
+        }
+        if (am && ap) pairs[r].push_back({static_cast<int>(li), pa + t_lo * na, pa + t_hi * na});
+      }
+      if (l.cap) {
+        // The end of the region along the link (the top of the skull past the head joint, the
+        // sole past the ankle): pulled inside the user's silhouette if it is beyond it, else
+        // kept where it is. The ray starts inside the anatomy, at the middle of the extended
+        // head link or three quarters down the shank.
+        const double t = l.extent > 1.0 ? 0.5 * l.extent : 0.75;
+        const Vec2 d = (b - a).normalized(), dk = (kb - ka).normalized();
+        const Vec2 pa = a + t * (b - a), pk = ka + t * (kb - ka);
+        const auto ae = march_anatomy(layers[r], pa, d);
+        const auto de = ae ? march_depth(r, pk, dk) : std::nullopt;
+        if (ae && de) {
+          const std::size_t id = static_cast<std::size_t>(anatomy::kRegionCount) * kMaxLinks * S * 2 +  // past the rays'
+                                 static_cast<std::size_t>(r) * kMaxLinks + li;
+          const double se = filtered(id, (pk + *de * dk - pa).dot(d));
+          // Ends are farther apart than sides when the limb is foreshortened (a squat's shank).
+          if (std::abs(se - *ae) <= 2.0 * options_.max_feature_gap_px) {
+            const double g = std::min(*ae, se - options_.margin_px);
+            cap_end[r][li] = pa + *ae * d;
+            src.push_back(pa + *ae * d);
+            dst.push_back(pa + g * d);
+            weight.push_back(1.0);
+            ++feature_points;
+            out.features.anatomy.push_back(src.back());
+            out.features.depth.push_back(pa + se * d);
+            out.features.target.push_back(dst.back());
+            out.features.region.push_back(static_cast<std::uint8_t>(r));
+          }
+        }
       }
     }
     // Landmarks: anatomy → Kinect as soft constraints (gated against outliers and swaps);
@@ -673,8 +706,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       const int ia = core::index(links[li].a), ib = core::index(links[li].b);
       cage_links.push_back({li, {out.anatomy_2d[ia], out.anatomy_2d[ib]}, {out.updated_2d[ia], out.updated_2d[ib]}});
       if (links[li].extent > 1.0) {
+        // To the region's end where the cap found it (the spline maps it onto its target).
         const Vec2 a = out.anatomy_2d[ia], b = out.anatomy_2d[ib];
-        const Vec2 tip = b + (links[li].extent - 1.0) * (b - a);
+        const Vec2 tip = cap_end[r][li] ? *cap_end[r][li] : Vec2(b + (links[li].extent - 1.0) * (b - a));
         cage_links.push_back({li, {b, tip}, {out.updated_2d[ib], (*maps[r])(tip)}});
       }
     }

@@ -137,6 +137,78 @@ TEST(Corrector, AWideAnatomyIsNarrowedToFitNotInflatedWhenNarrow) {
   EXPECT_LT(r.regions[kArm].pixels_after, r.regions[kArm].pixels_before);
 }
 
+TEST(Corrector, TheTopOfTheHeadIsPulledIntoTheSilhouette) {
+  // Head and torso as one upright bar, 40 px wide: the user's from row 100, the anatomy's from
+  // row 92, so the skull pokes 8 px out of the top of the silhouette. The side features see a
+  // bar that fits; only the feature at the end of the head link (its cap) sees the top.
+  const core::CameraModel camera = core::kinect_v2_depth();
+  const int W = camera.width, H = camera.height;
+  Layers layers;
+  for (auto& L : layers) {
+    L.resize(W, H);
+    std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
+  }
+  core::DepthImage16 depth;
+  core::BodyIndexImage body_index;
+  depth.resize(W, H);
+  body_index.resize(W, H);
+  const int u0 = 190, u1 = 230;
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * W + u;
+      const bool user = v >= 100 && v < 400 && u >= u0 - 1 && u < u1 + 1;
+      body_index.index[i] = user ? 0 : core::BodyIndexImage::kNoBody;
+      depth.mm[i] = user ? 2500 : 4000;
+      if (v >= 92 && v < 390 && u >= u0 && u < u1) {
+        std::uint8_t* p = layers[static_cast<int>(anatomy::Region::HeadTorso)].at(u, v);
+        p[0] = 200, p[1] = 200, p[2] = 200, p[3] = 255;
+      }
+    }
+  }
+  core::JointPositions joints{};
+  core::Body kinect;
+  kinect.id = 1;
+  for (int j = 0; j < core::kJointCount; ++j) joints[j] = camera.unproject({420, 200}, kZ);
+  const double c = 0.5 * (u0 + u1);
+  const std::pair<JointId, Eigen::Vector2d> torso[] = {
+      {JointId::Head, {c, 130}},          {JointId::Neck, {c, 150}},          {JointId::SpineShoulder, {c, 160}},
+      {JointId::SpineMid, {c, 250}},      {JointId::SpineBase, {c, 340}},     {JointId::ShoulderLeft, {c - 15, 165}},
+      {JointId::ShoulderRight, {c + 15, 165}}, {JointId::HipLeft, {c - 10, 340}}, {JointId::HipRight, {c + 10, 340}}};
+  for (auto [j, uv] : torso) joints[core::index(j)] = camera.unproject(uv, kZ);
+  for (int j = 0; j < core::kJointCount; ++j) {
+    kinect.joints[j].p_D = joints[j];
+    kinect.joints[j].state = core::TrackingState::Tracked;
+  }
+  CorrectionInput in;
+  in.layers = &layers;
+  in.depth = &depth;
+  in.body_index = &body_index;
+  in.slot = 0;
+  in.anatomy_joints = joints;
+  in.kinect_body = &kinect;
+  CorrectionOptions o;
+  o.skip_eta = 2.0;  // warp it whatever its eta
+  Corrector corrector(camera, kRadii, o);
+  CorrectionResult r;
+  Layers warped;
+  ASSERT_TRUE(corrector.correct(in, r, warped));
+  const RegionCorrection& head = r.regions[static_cast<int>(anatomy::Region::HeadTorso)];
+  ASSERT_EQ(head.skipped, SkipReason::None) << name(head.skipped);
+  auto above_the_user = [&](const render::ImageRGBA8& L) {
+    long n = 0;
+    for (int v = 0; v < 100; ++v) {
+      for (int u = 0; u < W; ++u) n += L.at(u, v)[3] >= 128;
+    }
+    return n;
+  };
+  const long before = above_the_user(layers[0]), after = above_the_user(warped[0]);
+  EXPECT_EQ(before, 8 * (u1 - u0));
+  EXPECT_LT(after, before / 3) << "anatomy pixels above the silhouette: " << before << " -> " << after;
+  EXPECT_GT(head.eta_after, head.eta_before);
+  // Pulled in, not shrunk away: the bar keeps most of its pixels.
+  EXPECT_GT(static_cast<double>(head.pixels_after) / head.pixels_before, 0.95);
+}
+
 TEST(Corrector, SkipsRegionsAboveTheEtaThreshold) {
   ArmScene scene(200, 207);
   CorrectionOptions o;
@@ -420,7 +492,9 @@ TEST(Occlusion, HandCrossingIsLayeredInTheTrueDepthOrder) {
     const double share = static_cast<double>(same) / std::max(1L, n);
     std::printf("hand crossing, GPU layering by %s: %ld of %ld overlap pixels as the true depth order (%.1f %%)\n",
                 mode == render::Occlusion::LayerDepth ? "layer depth" : "cylinders", same, n, 100.0 * share);
-    if (mode == render::Occlusion::LayerDepth) EXPECT_GT(share, 0.97);
+    if (mode == render::Occlusion::LayerDepth) {
+      EXPECT_GT(share, 0.97);
+    }
   }
 }
 

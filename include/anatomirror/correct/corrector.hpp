@@ -65,8 +65,9 @@ using core::JointId;
 struct RegionLink {
   JointId a;
   JointId b;
-  bool rays;
-  double extent = 1.0;
+  bool rays;            ///< features along normals at its sub-landmarks
+  double extent = 1.0;  ///< the sub-landmarks span a + [0, extent]·(b − a) (the head: past the joint)
+  bool cap = false;     ///< also a feature at the region's end along the link (the top of the skull)
 };
 /// The links of each region (head and torso: spine, neck, head, clavicles and hips; arms:
 /// upper arm, forearm, hand; legs: thigh, shank, foot).
@@ -83,7 +84,7 @@ struct CorrectionOptions {
   double max_feature_gap_px = 16.0;  ///< a depth feature further than this from its anatomy feature is dropped
   double landmark_weight = 0.05;     ///< κ of a Kinect landmark constraint (features have 1; > 0)
   double landmark_gate_px = 20.0;    ///< Kinect landmarks further from the anatomy's are outliers (> 0)
-  double max_shift_px = 40.0;        ///< an updated landmark moved further: the region is not warped
+  double max_shift_px = 60.0;        ///< an updated landmark moved further: the region is not warped
   double lateral_min = 0.75, lateral_max = 1.1;  ///< clamp of the scale across a link
   double min_link_px = 12.0;   ///< a link shorter than this is only moved (its direction is noise)
   double max_turn_deg = 30.0;  ///< most a link is turned
