@@ -54,8 +54,8 @@ bench: build
 	$(BUILD)/bench/anatomirror_bench --benchmark_min_time=0.5
 
 # libFuzzer on every reader: each target for FUZZ_SECONDS with its own corpus (needs clang; not
-# part of `make test`). Seeds from fuzz_seeds; undefined behaviour stops a run like a crash;
-# crashing inputs land in $(FUZZ_BUILD)/artifacts/.
+# part of `make test`, but .ci/run runs it for 60 s a target). Seeds from fuzz_seeds; undefined
+# behaviour stops a run like a crash; crashing inputs land in $(FUZZ_BUILD)/artifacts/.
 FUZZ_TARGETS ?= reader_fuzz recording_fuzz anatomy_fuzz ground_truth_fuzz
 fuzz:
 	@scripts/install-deps.sh fuzz

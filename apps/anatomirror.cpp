@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <malloc.h>
+#include <opencv2/core/utility.hpp>
 
 #include "commands.hpp"
 
@@ -23,6 +24,11 @@ void tune_malloc() {
 
 int main(int argc, char** argv) {
   tune_malloc();
+  // OpenCV's own worker threads off: the per-frame pipeline already runs two threads of its
+  // own on the two cores (GL and the correction, correct/overlay_pipeline.hpp), and the
+  // correction is meant for one core; OpenCV's pool only competed with them
+  // (docs/BENCHMARKS.md, BM_PipelineFrame's third argument).
+  cv::setNumThreads(1);
   CLI::App app{"anatomirror: anatomical augmented reality after Bauer et al. 2017"};
   app.set_version_flag("--version", std::string("anatomirror ") + ANATOMIRROR_VERSION);
   app.require_subcommand(1);

@@ -6,6 +6,7 @@
 //                        without correction (c = 0), standard (d = 1) or light (d = 0) anatomy;
 //                        counters give each stage's ms. Bar: ≥ 30 fps.
 #include <benchmark/benchmark.h>
+#include <opencv2/core/utility.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -99,9 +100,17 @@ std::uint8_t slot_of(const core::SensorFrame& f, std::uint64_t id, const core::B
   return 0;
 }
 
+/// OpenCV's own worker threads for the benchmark's run: 1 (off, what `anatomirror` sets at
+/// start-up) or 0 (OpenCV's default, a thread per core); restored to the default afterwards.
+struct OpenCvThreads {
+  explicit OpenCvThreads(std::int64_t arg) { cv::setNumThreads(arg == 1 ? 1 : -1); }
+  ~OpenCvThreads() { cv::setNumThreads(-1); }
+};
+
 void BM_Correct(benchmark::State& state) {
   Scene* s = scene();
   if (!s) return state.SkipWithError("no GL context or scene");
+  const OpenCvThreads cv_threads(state.range(0));
   render::RenderSettings settings;
   settings.camera = s->info.colour_camera;
   correct::CorrectionOptions o;
@@ -144,13 +153,15 @@ void BM_Correct(benchmark::State& state) {
   }
   state.counters["regions_warped"] = static_cast<double>(warped_regions) / std::max(1L, frames);
 }
-BENCHMARK(BM_Correct)->Unit(benchmark::kMillisecond);
+// Arg: OpenCV's threads, 1 (off) or 0 (its default).
+BENCHMARK(BM_Correct)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 void BM_PipelineFrame(benchmark::State& state) {
   Scene* s = scene();
   if (!s) return state.SkipWithError("no GL context or scene");
   const bool correct = state.range(0) != 0;
   const anatomy::AnatomyModel& model = state.range(1) != 0 ? s->model : s->light;
+  const OpenCvThreads cv_threads(state.range(2));
   render::RenderSettings settings;
   settings.camera = s->info.colour_camera;
   auto p = correct::OverlayPipeline::create(model, settings, s->info.depth_camera, correct::CorrectionOptions{});
@@ -199,7 +210,16 @@ void BM_PipelineFrame(benchmark::State& state) {
   state.counters["pipeline_fps"] = 1000.0 / total;
   state.counters["triangles"] = static_cast<double>(model.triangle_count());
 }
-// Args: correction off/on, light (0) or standard (1) detail.
-BENCHMARK(BM_PipelineFrame)->Args({0, 1})->Args({1, 1})->Args({0, 0})->Args({1, 0})->Unit(benchmark::kMillisecond)->Iterations(60);
+// Args: correction off/on, light (0) or standard (1) detail, OpenCV's threads 1 (off, as in
+// `anatomirror`) or 0 (its default).
+BENCHMARK(BM_PipelineFrame)
+    ->Args({0, 1, 1})
+    ->Args({1, 1, 1})
+    ->Args({0, 0, 1})
+    ->Args({1, 0, 1})
+    ->Args({1, 1, 0})
+    ->Args({1, 0, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(60);
 
 }  // namespace
