@@ -98,6 +98,7 @@ Status CorrectionOptions::validate() const {
   if (!(min_link_px >= 0)) return bad("min_link_px", min_link_px, ">= 0");
   if (!(max_turn_deg >= 0 && max_turn_deg <= 180)) return bad("max_turn_deg", max_turn_deg, "[0, 180]");
   if (!(max_stretch >= 1)) return bad("max_stretch", max_stretch, ">= 1");
+  if (!(min_shrink > 0 && min_shrink <= 1)) return bad("min_shrink", min_shrink, "in (0, 1]");
   if (!(min_area_ratio >= 0 && min_area_ratio <= 1)) return bad("min_area_ratio", min_area_ratio, "[0, 1]");
   if (!(limb_search_deg >= 0 && limb_search_deg <= 90)) return bad("limb_search_deg", limb_search_deg, "[0, 90]");
   if (!(lateral_min > 0 && lateral_min <= 1 && lateral_max >= 1)) {
@@ -728,7 +729,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         double angle = std::atan2(d0.x() * d1.y() - d0.y() * d1.x(), d0.dot(d1));
         const double max_turn = options_.max_turn_deg * M_PI / 180.0;
         angle = std::clamp(angle, -max_turn, max_turn);
-        const double len = d0.norm() * std::clamp(d1.norm() / d0.norm(), 1.0 / options_.max_stretch, options_.max_stretch);
+        const double len = d0.norm() * std::clamp(d1.norm() / d0.norm(), options_.min_shrink, options_.max_stretch);
         const Vec2 dir = Eigen::Rotation2Dd(angle) * d0.normalized();
         to = {mid - 0.5 * len * dir, mid + 0.5 * len * dir};
       }

@@ -326,6 +326,12 @@ TEST(Corrector, BadOptionsAreNamed) {
   o = {};
   o.canny_high = 1;
   EXPECT_FALSE(o.validate());
+  for (double shrink : {0.0, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    o = {};
+    o.min_shrink = shrink;
+    ASSERT_FALSE(o.validate()) << shrink;
+    EXPECT_NE(o.validate().error().message.find("min_shrink"), std::string::npos);
+  }
 }
 
 TEST(Occlusion, TheNearerCylinderWins) {

@@ -88,7 +88,10 @@ struct CorrectionOptions {
   double lateral_min = 0.75, lateral_max = 1.1;  ///< clamp of the scale across a link
   double min_link_px = 12.0;   ///< a link shorter than this is only moved (its direction is noise)
   double max_turn_deg = 30.0;  ///< most a link is turned
-  double max_stretch = 1.15;   ///< most a link is lengthened (or 1/this shortened)
+  double max_stretch = 1.15;   ///< most a link is lengthened
+  /// Least length a link is shortened to, as a fraction: a limb turned toward the camera (a
+  /// squat's thigh and shank) looks much shorter than it is, never longer. In (0, 1].
+  double min_shrink = 0.6;
   /// A warp is kept only when it does not lower the region's η and keeps at least this share of
   /// its pixels (no "alignment" by shrinking); otherwise the region is shown as rendered.
   double min_area_ratio = 0.7;
