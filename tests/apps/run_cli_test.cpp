@@ -58,6 +58,19 @@ TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
   const json& f = j["per_frame"][30];
   ASSERT_EQ(f["eta_before"].size(), 5u);
   ASSERT_EQ(f["region_status"].size(), 5u);
+  // The long-session record (docs/formats.md): one at the end of a take shorter than a minute.
+  ASSERT_EQ(j["memory"].size(), 1u);
+  const json& m = j["memory"][0];
+  EXPECT_EQ(m["frame"].get<int>(), 45);
+  EXPECT_GT(m["rss_mb"].get<double>(), 10.0);
+  EXPECT_GE(m["peak_rss_mb"].get<double>(), m["rss_mb"].get<double>());
+  // One window, the whole take (tracking is averaged over the frames with the user there,
+  // over all frames in ms_per_frame).
+  const double pipeline_ms = j["ms_per_frame"]["pipeline"].get<double>();
+  EXPECT_NEAR(m["pipeline_ms_mean"].get<double>(), pipeline_ms, 0.01 * pipeline_ms);
+  EXPECT_NEAR(m["eta_after_mean"].get<double>(), j["eta_after_mean"].get<double>(), 1e-9);
+  // The tracker fixes the bone lengths: no drift, to rounding.
+  EXPECT_LT(m["bone_length_max_change_mm"].get<double>(), 1e-6);
 }
 
 TEST(RunCli, NoCorrectMeasuresEtaAndWarpsNothing) {
