@@ -519,6 +519,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       const double c = na.dot(nk);
       if (std::abs(c) < cos_limit) continue;
       if (c < 0) nk = -nk;
+      double end_shift = 0.0;  // the across-link shift of the cross-section nearest the link's end
       for (int k = 0; k < S; ++k) {
         const double t = l.extent * (k + 0.5) / S;
         const Vec2 pa = a + t * (b - a), pk = ka + t * (kb - ka);
@@ -582,6 +583,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           out.features.region.push_back(static_cast<std::uint8_t>(r));
         }
         if (am && ap) pairs[r].push_back({static_cast<int>(li), pa + t_lo * na, pa + t_hi * na});
+        end_shift = std::isfinite(t_lo) && std::isfinite(t_hi) ? 0.5 * ((g_lo - t_lo) + (g_hi - t_hi))
+                    : std::isfinite(t_lo)                      ? g_lo - t_lo
+                                                               : g_hi - t_hi;
       }
       if (l.cap) {
         // The end of the region along the link (the top of the skull past the head joint, the
@@ -602,7 +606,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
             const double g = std::min(*ae, se - options_.margin_px);
             cap_end[r][li] = pa + *ae * d;
             src.push_back(pa + *ae * d);
-            dst.push_back(pa + g * d);
+            // Along the link to inside the silhouette, and across it with the cross-sections
+            // near the end (a head offset sideways moves as a whole).
+            dst.push_back(pa + g * d + end_shift * na);
             weight.push_back(1.0);
             ++feature_points;
             out.features.anatomy.push_back(src.back());
