@@ -27,6 +27,7 @@
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
+#include "frame_parts.hpp"
 #include "eta_meter.hpp"
 #include "interrupt.hpp"
 #include "progress.hpp"
@@ -208,18 +209,7 @@ int run_render(const RenderArgs& a) {
       if (!*got) return fail(source.info().source + ": ended after " + std::to_string(i) + " colour frames");
       if (auto s = (*context)->make_current(); !s) return fail(s.error().message);  // the source may render too
       if (has_colour) {  // else the neutral background made before the loop stays
-        if (sensor_frame.colour.empty()) {
-          neutral_background(background, width, height);
-        } else if (sensor_frame.colour.width == width && sensor_frame.colour.height == height) {
-          background.resize(width, height);
-          std::swap(background.rgb, sensor_frame.colour.rgb);
-        } else {
-          background.resize(width, height);
-          const cv::Mat src(sensor_frame.colour.height, sensor_frame.colour.width, CV_8UC3,
-                            sensor_frame.colour.rgb.data());
-          cv::Mat dst(height, width, CV_8UC3, background.rgb.data());
-          cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
-        }
+        if (!take_colour(sensor_frame.colour, width, height, background)) neutral_background(background, width, height);
         if (a.no_mirror) render::flip_horizontal(background);
       }
     }

@@ -30,6 +30,7 @@
 #include "anatomirror/track/tracker.hpp"
 #include "batch_inputs.hpp"
 #include "commands.hpp"
+#include "frame_parts.hpp"
 #include "interrupt.hpp"
 #include "progress.hpp"
 #include "report_html.hpp"
@@ -166,10 +167,9 @@ double peak_rss_mb() {
 }
 
 struct MeanSd {
-  double s = 0, s2 = 0, last = NAN;
+  double s = 0, s2 = 0;
   long n = 0;
   void add(double x) {
-    last = x;
     if (!std::isfinite(x)) return;
     s += x;
     s2 += x * x;
@@ -340,28 +340,15 @@ int run_pipeline(const RunArgs& a) {
 
     t0 = Clock::now();
     const track::TrackedFrame tf = tracker.update(stream.frames[i]);
-    t_track.add(ms_since(t0));
+    const double track_ms = ms_since(t0);
+    t_track.add(track_ms);
     const track::TrackedBody* tb = nullptr;
     for (const auto& b : tf.bodies) {
       if (b.body.id == *main_id) tb = &b;
     }
-    const core::Body* raw = nullptr;
-    std::uint8_t slot = core::BodyIndexImage::kNoBody;
-    for (std::size_t b = 0; b < frame.bodies.bodies.size(); ++b) {
-      if (frame.bodies.bodies[b].id != *main_id) continue;
-      raw = &frame.bodies.bodies[b];
-      if (b < frame.body_slot.size()) slot = frame.body_slot[b];
-    }
-    if (frame.colour.width == width && frame.colour.height == height) {
-      std::swap(background.rgb, frame.colour.rgb);
-      background.width = width;
-      background.height = height;
-    } else if (!frame.colour.empty()) {
-      background.resize(width, height);
-      const cv::Mat src(frame.colour.height, frame.colour.width, CV_8UC3, frame.colour.rgb.data());
-      cv::Mat dst(height, width, CV_8UC3, background.rgb.data());
-      cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
-    } else if (background.width != width || background.height != height) {
+    const auto [raw, slot] = raw_body(frame, *main_id);
+    if (!take_colour(frame.colour, width, height, background) &&
+        (background.width != width || background.height != height)) {
       background.resize(width, height);
       std::fill(background.rgb.begin(), background.rgb.end(), std::uint8_t{40});
     }
@@ -407,7 +394,7 @@ int run_pipeline(const RunArgs& a) {
       t_correct.add(times.correct_ms);
       t_composite.add(times.composite_ms + composite_cpu);
       t_pipeline.add(times.frame_ms + composite_cpu);  // the stages overlap (overlay_pipeline.hpp)
-      win_pipeline.add(times.frame_ms + composite_cpu + t_track.last);
+      win_pipeline.add(times.frame_ms + composite_cpu + track_ms);
       win_eta_after.add(result.eta_after.eta_all);
       for (int b = 0; b < core::kBoneCount; ++b) {
         const auto& bone = core::bones()[b];

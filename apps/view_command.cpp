@@ -27,7 +27,6 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
@@ -37,6 +36,7 @@
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
+#include "frame_parts.hpp"
 #include "tracked_take.hpp"
 
 namespace anatomirror::apps {
@@ -119,28 +119,17 @@ class MirrorPlayer {
       }
       have_frame_ = true;
       index_ = frame_.index;
+      // A redraw of the same frame keeps the background it has.
+      if (!take_colour(frame_.colour, composed_.width, composed_.height, background_)) {
+        std::fill(background_.rgb.begin(), background_.rgb.end(), std::uint8_t{40});
+      }
     }
     if (auto s = context.make_current(); !s) return s;
     const int w = composed_.width, h = composed_.height;
-    if (frame_.colour.width == w && frame_.colour.height == h) {
-      background_.rgb = frame_.colour.rgb;
-    } else if (!frame_.colour.empty()) {
-      const cv::Mat src(frame_.colour.height, frame_.colour.width, CV_8UC3, frame_.colour.rgb.data());
-      cv::Mat dst(h, w, CV_8UC3, background_.rgb.data());
-      cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
-    } else {
-      std::fill(background_.rgb.begin(), background_.rgb.end(), std::uint8_t{40});
-    }
     const track::TrackedBody* tb = index_ < static_cast<std::int64_t>(take.frames.size())
                                        ? take.main_body(static_cast<std::size_t>(index_))
                                        : nullptr;
-    const core::Body* raw = nullptr;
-    std::uint8_t slot = core::BodyIndexImage::kNoBody;
-    for (std::size_t b = 0; b < frame_.bodies.bodies.size(); ++b) {
-      if (frame_.bodies.bodies[b].id != take.main_id) continue;
-      raw = &frame_.bodies.bodies[b];
-      if (b < frame_.body_slot.size()) slot = frame_.body_slot[b];
-    }
+    const auto [raw, slot] = raw_body(frame_, take.main_id);
     body_shown_ = tb != nullptr;
     if (tb) {
       if (systems != pipeline_->systems()) pipeline_->set_systems(systems);

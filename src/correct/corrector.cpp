@@ -414,6 +414,16 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   // Per region and link, the anatomy end its cap feature found (the top of the skull).
   std::array<std::array<std::optional<Vec2>, kMaxLinks>, anatomy::kRegionCount> cap_end;
   const double cos_limit = std::cos(options_.max_link_angle_deg * M_PI / 180.0);
+  // One feature of region r: the anatomy point, its depth feature (NaN: none) and its target.
+  auto add_feature = [&](int r, const Vec2& anatomy_pt, const Vec2& depth_pt, const Vec2& target) {
+    src.push_back(anatomy_pt);
+    dst.push_back(target);
+    weight.push_back(1.0);
+    out.features.anatomy.push_back(anatomy_pt);
+    out.features.depth.push_back(depth_pt);
+    out.features.target.push_back(target);
+    out.features.region.push_back(static_cast<std::uint8_t>(r));
+  };
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     RegionCorrection& rc = out.regions[r];
     if (rc.skipped != SkipReason::None) continue;
@@ -573,14 +583,8 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           const double tf = hi_side ? t_hi : t_lo;
           if (!std::isfinite(tf)) continue;
           const std::optional<double>& sd = hi_side ? s_hi : s_lo;
-          src.push_back(pa + tf * na);
-          dst.push_back(pa + (hi_side ? g_hi : g_lo) * na);
-          weight.push_back(1.0);
+          add_feature(r, pa + tf * na, sd ? Vec2(pa + *sd * na) : Vec2(kNaN, kNaN), pa + (hi_side ? g_hi : g_lo) * na);
           ++feature_points;
-          out.features.anatomy.push_back(src.back());
-          out.features.depth.push_back(sd ? Vec2(pa + *sd * na) : Vec2(kNaN, kNaN));
-          out.features.target.push_back(dst.back());
-          out.features.region.push_back(static_cast<std::uint8_t>(r));
         }
         if (am && ap) pairs[r].push_back({static_cast<int>(li), pa + t_lo * na, pa + t_hi * na});
         end_shift = std::isfinite(t_lo) && std::isfinite(t_hi) ? 0.5 * ((g_lo - t_lo) + (g_hi - t_hi))
@@ -605,16 +609,10 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           if (std::abs(se - *ae) <= 2.0 * options_.max_feature_gap_px) {
             const double g = std::min(*ae, se - options_.margin_px);
             cap_end[r][li] = pa + *ae * d;
-            src.push_back(pa + *ae * d);
             // Along the link to inside the silhouette, and across it with the cross-sections
             // near the end (a head offset sideways moves as a whole).
-            dst.push_back(pa + g * d + end_shift * na);
-            weight.push_back(1.0);
+            add_feature(r, pa + *ae * d, pa + se * d, pa + g * d + end_shift * na);
             ++feature_points;
-            out.features.anatomy.push_back(src.back());
-            out.features.depth.push_back(pa + se * d);
-            out.features.target.push_back(dst.back());
-            out.features.region.push_back(static_cast<std::uint8_t>(r));
           }
         }
       }

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <limits>
 #include <memory>
 
@@ -137,71 +138,91 @@ TEST(Corrector, AWideAnatomyIsNarrowedToFitNotInflatedWhenNarrow) {
   EXPECT_LT(r.regions[kArm].pixels_after, r.regions[kArm].pixels_before);
 }
 
+/// Head and torso on the depth grid: the user's silhouette where `user(u, v)`, the head-and-torso
+/// layer where `anatomy(u, v)`; the `placed` joints (px) for both skeletons, the others off to
+/// the side. Corrected with every region warped whatever its η.
+struct TorsoScene {
+  core::CameraModel camera = core::kinect_v2_depth();
+  Layers layers, warped;
+  core::DepthImage16 depth;
+  core::BodyIndexImage body_index;
+  core::JointPositions joints{};
+  core::Body kinect;
+  CorrectionResult result;
+
+  template <class User, class Anatomy>
+  TorsoScene(User user, Anatomy anatomy, std::initializer_list<std::pair<JointId, Eigen::Vector2d>> placed) {
+    const int W = camera.width, H = camera.height;
+    for (auto& L : layers) {
+      L.resize(W, H);
+      std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
+    }
+    depth.resize(W, H);
+    body_index.resize(W, H);
+    for (int v = 0; v < H; ++v) {
+      for (int u = 0; u < W; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * W + u;
+        body_index.index[i] = user(u, v) ? 0 : core::BodyIndexImage::kNoBody;
+        depth.mm[i] = user(u, v) ? 2500 : 4000;
+        if (anatomy(u, v)) {
+          std::uint8_t* p = layers[static_cast<int>(anatomy::Region::HeadTorso)].at(u, v);
+          p[0] = 200, p[1] = 200, p[2] = 200, p[3] = 255;
+        }
+      }
+    }
+    kinect.id = 1;
+    for (int j = 0; j < core::kJointCount; ++j) joints[j] = camera.unproject({420, 200}, kZ);
+    for (auto [j, uv] : placed) joints[core::index(j)] = camera.unproject(uv, kZ);
+    for (int j = 0; j < core::kJointCount; ++j) {
+      kinect.joints[j].p_D = joints[j];
+      kinect.joints[j].state = core::TrackingState::Tracked;
+    }
+  }
+
+  Status correct() {
+    CorrectionInput in;
+    in.layers = &layers;
+    in.depth = &depth;
+    in.body_index = &body_index;
+    in.slot = 0;
+    in.anatomy_joints = joints;
+    in.kinect_body = &kinect;
+    CorrectionOptions o;
+    o.skip_eta = 2.0;  // warp it whatever its eta
+    Corrector corrector(camera, kRadii, o);
+    return corrector.correct(in, result, warped);
+  }
+  const RegionCorrection& head() const { return result.regions[static_cast<int>(anatomy::Region::HeadTorso)]; }
+};
+
 TEST(Corrector, TheTopOfTheHeadIsPulledIntoTheSilhouette) {
   // Head and torso as one upright bar, 40 px wide: the user's from row 100, the anatomy's from
   // row 92, so the skull pokes 8 px out of the top of the silhouette. The side features see a
   // bar that fits; only the feature at the end of the head link (its cap) sees the top.
-  const core::CameraModel camera = core::kinect_v2_depth();
-  const int W = camera.width, H = camera.height;
-  Layers layers;
-  for (auto& L : layers) {
-    L.resize(W, H);
-    std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
-  }
-  core::DepthImage16 depth;
-  core::BodyIndexImage body_index;
-  depth.resize(W, H);
-  body_index.resize(W, H);
   const int u0 = 190, u1 = 230;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * W + u;
-      const bool user = v >= 100 && v < 400 && u >= u0 - 1 && u < u1 + 1;
-      body_index.index[i] = user ? 0 : core::BodyIndexImage::kNoBody;
-      depth.mm[i] = user ? 2500 : 4000;
-      if (v >= 92 && v < 390 && u >= u0 && u < u1) {
-        std::uint8_t* p = layers[static_cast<int>(anatomy::Region::HeadTorso)].at(u, v);
-        p[0] = 200, p[1] = 200, p[2] = 200, p[3] = 255;
-      }
-    }
-  }
-  core::JointPositions joints{};
-  core::Body kinect;
-  kinect.id = 1;
-  for (int j = 0; j < core::kJointCount; ++j) joints[j] = camera.unproject({420, 200}, kZ);
   const double c = 0.5 * (u0 + u1);
-  const std::pair<JointId, Eigen::Vector2d> torso[] = {
-      {JointId::Head, {c, 130}},          {JointId::Neck, {c, 150}},          {JointId::SpineShoulder, {c, 160}},
-      {JointId::SpineMid, {c, 250}},      {JointId::SpineBase, {c, 340}},     {JointId::ShoulderLeft, {c - 15, 165}},
-      {JointId::ShoulderRight, {c + 15, 165}}, {JointId::HipLeft, {c - 10, 340}}, {JointId::HipRight, {c + 10, 340}}};
-  for (auto [j, uv] : torso) joints[core::index(j)] = camera.unproject(uv, kZ);
-  for (int j = 0; j < core::kJointCount; ++j) {
-    kinect.joints[j].p_D = joints[j];
-    kinect.joints[j].state = core::TrackingState::Tracked;
-  }
-  CorrectionInput in;
-  in.layers = &layers;
-  in.depth = &depth;
-  in.body_index = &body_index;
-  in.slot = 0;
-  in.anatomy_joints = joints;
-  in.kinect_body = &kinect;
-  CorrectionOptions o;
-  o.skip_eta = 2.0;  // warp it whatever its eta
-  Corrector corrector(camera, kRadii, o);
-  CorrectionResult r;
-  Layers warped;
-  ASSERT_TRUE(corrector.correct(in, r, warped));
-  const RegionCorrection& head = r.regions[static_cast<int>(anatomy::Region::HeadTorso)];
+  TorsoScene scene([&](int u, int v) { return v >= 100 && v < 400 && u >= u0 - 1 && u < u1 + 1; },
+                   [&](int u, int v) { return v >= 92 && v < 390 && u >= u0 && u < u1; },
+                   {{JointId::Head, {c, 130}},
+                    {JointId::Neck, {c, 150}},
+                    {JointId::SpineShoulder, {c, 160}},
+                    {JointId::SpineMid, {c, 250}},
+                    {JointId::SpineBase, {c, 340}},
+                    {JointId::ShoulderLeft, {c - 15, 165}},
+                    {JointId::ShoulderRight, {c + 15, 165}},
+                    {JointId::HipLeft, {c - 10, 340}},
+                    {JointId::HipRight, {c + 10, 340}}});
+  ASSERT_TRUE(scene.correct());
+  const RegionCorrection& head = scene.head();
   ASSERT_EQ(head.skipped, SkipReason::None) << name(head.skipped);
   auto above_the_user = [&](const render::ImageRGBA8& L) {
     long n = 0;
     for (int v = 0; v < 100; ++v) {
-      for (int u = 0; u < W; ++u) n += L.at(u, v)[3] >= 128;
+      for (int u = 0; u < L.width; ++u) n += L.at(u, v)[3] >= 128;
     }
     return n;
   };
-  const long before = above_the_user(layers[0]), after = above_the_user(warped[0]);
+  const long before = above_the_user(scene.layers[0]), after = above_the_user(scene.warped[0]);
   EXPECT_EQ(before, 8 * (u1 - u0));
   EXPECT_LT(after, before / 3) << "anatomy pixels above the silhouette: " << before << " -> " << after;
   EXPECT_GT(head.eta_after, head.eta_before);
@@ -213,70 +234,35 @@ TEST(Corrector, AHeadDrawnBesideTheUsersMovesOntoIt) {
   // The user: a torso 40 px wide (rows 160..399) under a head 20 px wide (rows 100..159). The
   // anatomy: the same torso, its head 6 px to the right. The head's side features (and its
   // end feature, which follows them across) move it onto the user's.
-  const core::CameraModel camera = core::kinect_v2_depth();
-  const int W = camera.width, H = camera.height;
-  Layers layers;
-  for (auto& L : layers) {
-    L.resize(W, H);
-    std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
-  }
-  core::DepthImage16 depth;
-  core::BodyIndexImage body_index;
-  depth.resize(W, H);
-  body_index.resize(W, H);
   const int dx = 6;
   auto body = [](int u, int v, int shift) {
     if (v >= 160 && v < 400) return u >= 190 && u < 230;
     return v >= 100 && v < 160 && u >= 200 + shift && u < 220 + shift;
   };
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * W + u;
-      const bool user = body(u, v, 0) || body(u + 1, v, 0) || body(u - 1, v, 0);  // a pixel wider
-      body_index.index[i] = user ? 0 : core::BodyIndexImage::kNoBody;
-      depth.mm[i] = user ? 2500 : 4000;
-      if (v < 390 && body(u, v, dx)) {
-        std::uint8_t* p = layers[static_cast<int>(anatomy::Region::HeadTorso)].at(u, v);
-        p[0] = 200, p[1] = 200, p[2] = 200, p[3] = 255;
-      }
-    }
-  }
-  core::JointPositions joints{};
-  core::Body kinect;
-  kinect.id = 1;
-  for (int j = 0; j < core::kJointCount; ++j) joints[j] = camera.unproject({420, 200}, kZ);
-  const std::pair<JointId, Eigen::Vector2d> torso[] = {
-      {JointId::Head, {210.0 + dx, 128}},  {JointId::Neck, {210.0 + dx / 2.0, 158}}, {JointId::SpineShoulder, {210, 168}},
-      {JointId::SpineMid, {210, 260}},     {JointId::SpineBase, {210, 350}},          {JointId::ShoulderLeft, {195, 172}},
-      {JointId::ShoulderRight, {225, 172}}, {JointId::HipLeft, {200, 350}},           {JointId::HipRight, {220, 350}}};
-  for (auto [j, uv] : torso) joints[core::index(j)] = camera.unproject(uv, kZ);
-  for (int j = 0; j < core::kJointCount; ++j) {
-    kinect.joints[j].p_D = joints[j];
-    kinect.joints[j].state = core::TrackingState::Tracked;
-  }
-  CorrectionInput in;
-  in.layers = &layers;
-  in.depth = &depth;
-  in.body_index = &body_index;
-  in.slot = 0;
-  in.anatomy_joints = joints;
-  in.kinect_body = &kinect;
-  CorrectionOptions o;
-  o.skip_eta = 2.0;
-  Corrector corrector(camera, kRadii, o);
-  CorrectionResult r;
-  Layers warped;
-  ASSERT_TRUE(corrector.correct(in, r, warped));
-  const RegionCorrection& head = r.regions[static_cast<int>(anatomy::Region::HeadTorso)];
+  TorsoScene scene([&](int u, int v) { return body(u, v, 0) || body(u + 1, v, 0) || body(u - 1, v, 0); },  // a pixel wider
+                   [&](int u, int v) { return v < 390 && body(u, v, dx); },
+                   {{JointId::Head, {210.0 + dx, 128}},
+                    {JointId::Neck, {210.0 + dx / 2.0, 158}},
+                    {JointId::SpineShoulder, {210, 168}},
+                    {JointId::SpineMid, {210, 260}},
+                    {JointId::SpineBase, {210, 350}},
+                    {JointId::ShoulderLeft, {195, 172}},
+                    {JointId::ShoulderRight, {225, 172}},
+                    {JointId::HipLeft, {200, 350}},
+                    {JointId::HipRight, {220, 350}}});
+  ASSERT_TRUE(scene.correct());
+  const RegionCorrection& head = scene.head();
   ASSERT_EQ(head.skipped, SkipReason::None) << name(head.skipped);
   auto outside_in_head_rows = [&](const render::ImageRGBA8& L) {
     long n = 0;
     for (int v = 90; v < 160; ++v) {
-      for (int u = 0; u < W; ++u) n += L.at(u, v)[3] >= 128 && body_index.index[static_cast<std::size_t>(v) * W + u] != 0;
+      for (int u = 0; u < L.width; ++u) {
+        n += L.at(u, v)[3] >= 128 && scene.body_index.index[static_cast<std::size_t>(v) * L.width + u] != 0;
+      }
     }
     return n;
   };
-  const long before = outside_in_head_rows(layers[0]), after = outside_in_head_rows(warped[0]);
+  const long before = outside_in_head_rows(scene.layers[0]), after = outside_in_head_rows(scene.warped[0]);
   EXPECT_GT(before, 200);
   EXPECT_LT(after, before / 2) << "head pixels outside the user: " << before << " -> " << after;
   EXPECT_GT(head.eta_after, head.eta_before);
