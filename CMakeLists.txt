@@ -67,6 +67,8 @@ target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/
 # Image-space correction (paper §5): contours, features, thin-plate splines, cage warps, layering, η.
 anatomirror_module(correct PUBLIC anatomirror_render anatomirror_anatomy anatomirror_core
                    PRIVATE opencv::core opencv::imgproc Threads::Threads)
+# Calibration (paper §2.1): poses, bone fits, silhouette, the user's body size.
+anatomirror_module(calibrate PUBLIC anatomirror_anatomy anatomirror_track anatomirror_io anatomirror_core)
 # The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
 anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
                    anatomirror_track anatomirror_metrics
@@ -74,9 +76,9 @@ anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomi
 
 add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp
                apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp apps/synth_command.cpp
-               apps/inspect_command.cpp apps/run_command.cpp)
+               apps/inspect_command.cpp apps/run_command.cpp apps/calibrate_command.cpp)
 target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track anatomirror_kinect
-                      anatomirror_correct
+                      anatomirror_correct anatomirror_calibrate
                       anatomirror_metrics anatomirror_anatomy anatomirror_render CLI11::CLI11
                       nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs
                       opencv::videoio glfw OpenGL::OpenGL PkgConfig::IMGUI)

@@ -26,4 +26,7 @@ void register_inspect(CLI::App& app, int* exit_code);
 /// `anatomirror run INPUT --out overlay.mp4 --report run.json`: the whole per-frame pipeline (apps/run_command.cpp)
 void register_run(CLI::App& app, int* exit_code);
 
+/// `anatomirror calibrate RECORDING --out user.glb --report calib.json` (apps/calibrate_command.cpp)
+void register_calibrate(CLI::App& app, int* exit_code);
+
 }  // namespace anatomirror::apps

@@ -34,4 +34,5 @@ anatomirror_module_tests(anatomy anatomirror_anatomy anatomirror_synth anatomirr
 anatomirror_module_tests(render anatomirror_render anatomirror_anatomy)
 anatomirror_module_tests(kinect anatomirror_kinect nlohmann_json::nlohmann_json)
 anatomirror_module_tests(correct anatomirror_correct opencv::core)
+anatomirror_module_tests(calibrate anatomirror_calibrate)
 anatomirror_module_tests(apps anatomirror_core nlohmann_json::nlohmann_json opencv::core opencv::videoio)

@@ -20,8 +20,10 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 /// Shoulder abduction of the bind pose: the arms hang clear of the hips (anatomical position).
 /// At 6° the forearm skin came within 1 cm of the hip and the smooth union fused them, so
-/// the skin's arm and trunk were one surface there; 10° leaves a 4 cm gap.
-constexpr double kBindAbduction = 10 * kDeg;
+/// the skin's arm and trunk were one surface there; 10° left a 4 cm gap at girth 1 but fused
+/// them for the heaviest subjects (girth ≥ 1.2), whose T-pose then pulled a web of skin from the
+/// arm down to the hip (seen in the calibration's silhouettes); 25° keeps them apart.
+constexpr double kBindAbduction = 25 * kDeg;
 
 std::string shortest(double v) {
   std::array<char, 32> buf{};

@@ -222,7 +222,7 @@ TEST(Rig, TheSideOfTheTrunkDoesNotFollowTheArm) {
   for (std::size_t v = 0; v < skin->mesh.positions.size(); ++v) {
     const auto& p = skin->mesh.positions[v];
     // The flank: at elbow height, between the mid-line and the arm, on the trunk.
-    if (std::abs(p.y() - elbow_y) > 0.05 || p.x() < 0.3 * shoulder_x || p.x() > 0.75 * shoulder_x) continue;
+    if (std::abs(p.y() - elbow_y) > 0.08 || p.x() < 0.3 * shoulder_x || p.x() > 0.75 * shoulder_x) continue;
     ++checked;
     for (int k = 0; k < kMaxInfluences; ++k) {
       const Region r = region_of(core::joint_at(skin->weights[v].joint[k]));

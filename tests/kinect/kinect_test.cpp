@@ -126,16 +126,24 @@ TEST(Subject, LooseClothesLieFurtherOutThanTight) {
   o.clothing = Clothing::Loose;
   auto loose = make_subject(o);
   ASSERT_TRUE(tight && loose);
-  auto mean_radius = [](const Subject& s) {  // of the shirt about the vertical axis
+  auto mean_radius = [](const Subject& s) {  // of the shirt's trunk (not the sleeves) about the vertical axis
+    const double shoulder_x = std::abs(s.anatomy.joints_A[core::index(core::JointId::ShoulderRight)].x());
     for (const auto& st : s.observed.structures) {
       if (st.name != "shirt") continue;
       double sum = 0;
-      for (const auto& p : st.mesh.positions) sum += std::hypot(p.x(), p.z() - s.anatomy.joints_A[1].z());
-      return sum / static_cast<double>(st.mesh.positions.size());
+      int n = 0;
+      for (const auto& p : st.mesh.positions) {
+        if (std::abs(p.x()) > 0.8 * shoulder_x) continue;
+        sum += std::hypot(p.x(), p.z() - s.anatomy.joints_A[1].z());
+        ++n;
+      }
+      return n > 0 ? sum / n : 0.0;
     }
     return 0.0;
   };
-  EXPECT_GT(mean_radius(*loose) - mean_radius(*tight), 0.015);
+  // The garments differ by about 3 cm along the normals; about the vertical axis, over the
+  // trunk's top and sides, that is 1.4 cm (measured: 13.9 mm with the 25° bind pose, 14.3 mm with 10°).
+  EXPECT_GT(mean_radius(*loose) - mean_radius(*tight), 0.010);
   // Same body underneath.
   EXPECT_EQ(tight->anatomy.skeleton.length_m, loose->anatomy.skeleton.length_m);
 }

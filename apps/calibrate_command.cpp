@@ -1,0 +1,382 @@
+// `anatomirror calibrate RECORDING --out user.glb --report calib.json [--html calib.html]`:
+// the user's body size from the calibration poses and the silhouette (paper §2.1), the
+// user-specific anatomy built around it, and, for a virtual-Kinect recording, the errors
+// against its ground truth (which the calibration itself never reads).
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "anatomirror/anatomy/generate.hpp"
+#include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/calibrate/calibration.hpp"
+#include "anatomirror/kinect/session.hpp"
+#include "commands.hpp"
+#include "report_html.hpp"
+#include "tracked_take.hpp"
+
+namespace anatomirror::apps {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using core::JointId;
+
+struct CalibrateArgs {
+  std::string input, out = "user.glb", report = "calib.json", html, sex, detail = "standard", systems = "all", clothing = "normal";
+  bool allow_missing_poses = false;
+  bool quiet = false;
+};
+
+Status write_text(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".part";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << text;
+    f.close();
+    if (!f) return make_error(path.string(), ": cannot write");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) return make_error(path.string(), ": ", ec.message());
+  return {};
+}
+
+/// Errors of a skeleton (and its widths) against the truth, in percent.
+json errors_against(const track::SkeletonModel& s, const kinect::GroundTruth& truth, double stature_m) {
+  json bones = json::object();
+  double sum = 0, worst = 0;
+  std::string worst_bone;
+  for (const core::Bone& bone : core::bones()) {
+    const int j = core::index(bone.child);
+    const double t = truth.bone_length_m[j], e = s.length_m[j];
+    const double pct = 100.0 * std::abs(e - t) / t;
+    bones[kinect::bone_name(bone)] = {{"true_m", t}, {"estimated_m", e}, {"error_pct", pct}};
+    sum += pct;
+    if (pct > worst) {
+      worst = pct;
+      worst_bone = kinect::bone_name(bone);
+    }
+  }
+  track::Pose rest;
+  const core::JointPositions p = track::forward_kinematics(rest, s);
+  const double sw = (p[core::index(JointId::ShoulderLeft)] - p[core::index(JointId::ShoulderRight)]).norm();
+  const double hw = (p[core::index(JointId::HipLeft)] - p[core::index(JointId::HipRight)]).norm();
+  return {{"bone_length_error_pct_mean", sum / core::kBoneCount},
+          {"bone_length_error_pct_max", worst},
+          {"worst_bone", worst_bone},
+          {"stature_error_pct", 100.0 * std::abs(stature_m - truth.stature_m) / truth.stature_m},
+          {"shoulder_width_error_pct", 100.0 * std::abs(sw - truth.shoulder_width_m) / truth.shoulder_width_m},
+          {"hip_width_error_pct", 100.0 * std::abs(hw - truth.hip_width_m) / truth.hip_width_m},
+          {"bones", bones}};
+}
+
+/// The key frame on the depth grid, 2x: the user's silhouette, the raw skeleton, the key points.
+cv::Mat key_frame_image(const calibrate::Calibration& c, const core::CameraModel& cam) {
+  const auto& bi = c.key_body_index;
+  cv::Mat img(bi.height, bi.width, CV_8UC3, cv::Scalar(30, 30, 30));
+  for (int v = 0; v < bi.height; ++v) {
+    for (int u = 0; u < bi.width; ++u) {
+      if (bi.at(u, v) == c.key_slot) img.at<cv::Vec3b>(v, u) = cv::Vec3b(150, 150, 150);
+    }
+  }
+  cv::resize(img, img, cv::Size(), 2.0, 2.0, cv::INTER_NEAREST);
+  auto px = [&](const Eigen::Vector2d& uv) { return cv::Point(static_cast<int>(2 * uv.x()), static_cast<int>(2 * uv.y())); };
+  for (const core::Bone& bone : core::bones()) {
+    const auto a = cam.project(c.key_body[bone.parent].p_D), b = cam.project(c.key_body[bone.child].p_D);
+    if (a && b) cv::line(img, px(*a), px(*b), cv::Scalar(0, 200, 255), 2, cv::LINE_AA);
+  }
+  for (const auto& k : c.key_sample.key_points) {
+    const cv::Scalar colour = k.reliable ? cv::Scalar(60, 220, 60) : cv::Scalar(60, 60, 230);
+    cv::line(img, px(k.uv_a), px(k.uv_b), colour, 1, cv::LINE_AA);
+    cv::circle(img, px(k.uv_a), 4, colour, -1, cv::LINE_AA);
+    cv::circle(img, px(k.uv_b), 4, colour, -1, cv::LINE_AA);
+  }
+  return img;
+}
+
+std::string calibration_html(const json& rep, const std::string& png_name) {
+  using html_detail::esc;
+  using html_detail::num;
+  std::string h = "<!doctype html><meta charset=utf-8><title>anatomirror calibration</title><style>body{font:14px "
+                  "sans-serif;margin:2em;max-width:70em}table{border-collapse:collapse}td,th{border:1px solid "
+                  "#ccc;padding:3px 8px;text-align:right}th{background:#eee}td:first-child{text-align:left}</style>";
+  h += "<h1>Calibration of " + esc(rep["input"].get<std::string>()) + "</h1>";
+  h += "<p>Sex of the template: " + esc(rep["sex"].get<std::string>()) +
+       (rep["sex_estimated"].get<bool>() ? " (estimated from the silhouette's widths)" : " (given)") +
+       ". Stature " + num(rep["stature_m"].get<double>(), 3) + " m; shoulder joints " +
+       num(rep["shoulder_width_m"].get<double>(), 3) + " m apart, hip joints " + num(rep["hip_width_m"].get<double>(), 3) +
+       " m. Calibrated in " + num(rep["seconds"].get<double>(), 1) + " s.</p>";
+  const bool truth = rep.contains("truth");
+  h += "<h2>Bone lengths</h2><table><tr><th>bone</th><th>calibrated (m)</th><th>from</th>";
+  if (truth) h += "<th>true (m)</th><th>error %</th><th>stature only, error %</th><th>median of the stream, error %</th>";
+  h += "</tr>";
+  for (const auto& [name, b] : rep["bone_lengths"].items()) {
+    h += "<tr><td>" + esc(name) + "</td><td>" + num(b.get<double>(), 4) + "</td><td>" +
+         esc(rep["bone_sources"][name].get<std::string>()) + "</td>";
+    if (truth) {
+      const auto& t = rep["truth"]["bones"][name];
+      h += "<td>" + num(t["true_m"].get<double>(), 4) + "</td><td>" + num(t["error_pct"].get<double>(), 2) + "</td><td>" +
+           num(rep["baselines"]["stature_only"]["bones"][name]["error_pct"].get<double>(), 2) + "</td><td>" +
+           num(rep["baselines"]["stream_median"]["bones"][name]["error_pct"].get<double>(), 2) + "</td>";
+    }
+    h += "</tr>";
+  }
+  h += "</table>";
+  if (truth) {
+    h += "<h2>Against the ground truth</h2><table><tr><th>error %</th><th>calibrated</th><th>stature only</th><th>median "
+         "of the stream</th></tr>";
+    for (const char* k : {"bone_length_error_pct_mean", "bone_length_error_pct_max", "stature_error_pct",
+                          "shoulder_width_error_pct", "hip_width_error_pct"}) {
+      h += std::string("<tr><td>") + k + "</td><td>" + num(rep["truth"][k].get<double>(), 2) + "</td><td>" +
+           num(rep["baselines"]["stature_only"][k].get<double>(), 2) + "</td><td>" +
+           num(rep["baselines"]["stream_median"][k].get<double>(), 2) + "</td></tr>";
+    }
+    h += "</table>";
+  }
+  h += "<h2>Silhouette (T-pose, frame " + std::to_string(rep["key_frame"].get<long>()) +
+       ")</h2><p>Grey: the user's body index; orange: the Kinect skeleton; green: the key points (red: not used). "
+       "Breadths (median over " +
+       std::to_string(rep["widths"]["frames"].get<int>()) + " frames): chest " +
+       num(rep["widths"]["chest_m"].get<double>(), 3) + " m, waist " + num(rep["widths"]["waist_m"].get<double>(), 3) +
+       " m, hips " + num(rep["widths"]["hips_m"].get<double>(), 3) + " m.</p><img src=\"" + esc(png_name) + "\">";
+  h += "<h2>Poses</h2><table><tr><th>pose</th><th>held (s)</th></tr>";
+  for (const auto& [k, v] : rep["poses"]["longest_s"].items()) {
+    h += "<tr><td>" + esc(k) + "</td><td>" + num(v.get<double>(), 1) + "</td></tr>";
+  }
+  h += "</table>";
+  return h;
+}
+
+int calibrate_command(const CalibrateArgs& a) {
+  const auto t_start = std::chrono::steady_clock::now();
+  auto fail = [](const std::string& msg) {
+    std::cerr << "anatomirror calibrate: error: " << msg << "\n";
+    return 1;
+  };
+  const fs::path out_path(a.out), report_path(a.report);
+  if (out_path.extension() != ".glb") return fail("--out " + a.out + ": expected a .glb file name");
+  for (const fs::path& p : {out_path, report_path}) {
+    if (!p.parent_path().empty() && !fs::is_directory(p.parent_path())) {
+      return fail(p.string() + ": folder " + p.parent_path().string() + " does not exist");
+    }
+  }
+  calibrate::CalibrationOptions opt;
+  opt.require_poses = !a.allow_missing_poses;
+  if (!a.sex.empty()) {
+    auto s = anatomy::parse_sex(a.sex);
+    if (!s) return fail("--sex '" + a.sex + "' (expected f or m)");
+    opt.sex = *s;
+  }
+ const auto allowance = calibrate::clothing_allowance(a.clothing);
+  if (!allowance) return fail("--clothing '" + a.clothing + "' (expected tight, normal or loose)");
+  opt.shirt_allowance_m = allowance->first;
+  opt.trousers_allowance_m = allowance->second;
+  if (a.detail != "standard" && a.detail != "light") return fail("--detail '" + a.detail + "' (expected standard or light)");
+  std::array<bool, anatomy::kSystemCount> systems{true, true, true, true};
+  if (a.systems != "all") {
+    systems.fill(false);
+    std::stringstream ss(a.systems);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      auto s = anatomy::parse_system(item);
+      if (!s) return fail("--systems: unknown system '" + item + "' (skin, bone, muscle, organ or all)");
+      systems[static_cast<int>(*s)] = true;
+    }
+  }
+
+  auto source_r = open_input(a.input);
+  if (!source_r) return fail(source_r.error().message);
+  io::FrameSource& source = **source_r;
+  auto stream_r = bodies_of(source);
+  if (!stream_r) return fail(stream_r.error().message);
+  const core::BodyStream& stream = *stream_r;
+  if (stream.frames.empty()) return fail(source.info().source + ": no frames");
+  // The user: the body seen in most frames (docs/RELIABILITY.md, "Two bodies").
+  std::map<std::uint64_t, long> seen;
+  for (const auto& f : stream.frames) {
+    for (const auto& b : f.bodies) ++seen[b.id];
+  }
+  if (seen.empty()) return fail(source.info().source + ": no body in any frame");
+  std::uint64_t user = seen.begin()->first;
+  for (const auto& [id, count] : seen) {
+    if (count > seen[user]) user = id;
+  }
+  const bool show = !a.quiet && isatty(STDERR_FILENO);
+  std::string shown;
+  auto progress_fn = [&](const std::string& stage, double f) {
+    if (!a.quiet && stage != shown) {
+      std::fprintf(stderr, "%s%s", shown.empty() ? "" : "\n", ("calibrate: " + stage).c_str());
+      shown = stage;
+    }
+    if (show) std::fprintf(stderr, "\rcalibrate: %s %3.0f%%", stage.c_str(), 100.0 * f);
+  };
+  auto cal_r = calibrate::calibrate_body(source, stream, user, opt, progress_fn);
+  if (!a.quiet && !shown.empty()) std::fprintf(stderr, "\n");
+  if (!cal_r) return fail(cal_r.error().message);
+  calibrate::Calibration& cal = *cal_r;
+  const calibrate::BodySize& size = cal.size;
+
+  // The user's anatomy: the generic model built around the calibrated skeleton and widths.
+  auto t0 = std::chrono::steady_clock::now();
+  if (!a.quiet) std::fprintf(stderr, "calibrate: anatomy (%s)\n", a.detail.c_str());
+  anatomy::GenerateOptions go;
+  go.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
+  go.systems = systems;
+  auto model = anatomy::generate_anatomy(size.body, go, size.skeleton);
+  if (!model) return fail("building the user's anatomy: " + model.error().message);
+  cal.stage_s.emplace_back("anatomy", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  const fs::path tmp_glb = out_path.parent_path() / (out_path.stem().string() + ".part.glb");
+  if (Status s = anatomy::write_gltf(*model, tmp_glb.string()); !s) return fail(s.error().message);
+
+  // ---- the report ----
+  json rep;
+  rep["format"] = "anatomirror-calibration";
+  rep["version"] = 1;
+  rep["software_version"] = ANATOMIRROR_VERSION;
+  rep["input"] = source.info().source;
+  rep["body_id"] = std::to_string(user);
+  rep["sex"] = std::string(anatomy::name(size.body.sex));
+  rep["sex_estimated"] = size.sex_estimated;
+  rep["stature_m"] = size.stature_m;
+  rep["stature_silhouette_m"] = size.stature_silhouette_m;
+  rep["shoulder_width_m"] = size.shoulder_width_m;
+  rep["hip_width_m"] = size.hip_width_m;
+  json lengths = json::object(), sources = json::object(), fits = json::object();
+  for (const core::Bone& bone : core::bones()) {
+    const int j = core::index(bone.child);
+    const std::string n = kinect::bone_name(bone);
+    lengths[n] = size.skeleton.length_m[j];
+    sources[n] = calibrate::name(size.source[j]);
+    const auto& f = size.fit[j];
+    fits[n] = {{"length_m", f.length_m}, {"samples", f.samples}, {"residual_mm", f.residual_mm},
+               {"turned_deg", f.spread_rad * 180.0 / M_PI}, {"offset_mm", f.offset_mm}, {"sd_mm", 1000.0 * f.sd_m},
+               {"weight", f.weight}};
+  }
+  rep["bone_lengths"] = lengths;
+  rep["bone_sources"] = sources;
+  rep["bone_fits"] = fits;
+  rep["body_parameters"] = {{"stature_m", size.body.stature_m}, {"shoulder_width", size.body.shoulder_width},
+                            {"hip_width", size.body.hip_width}, {"girth", size.body.girth},
+                            {"muscle_bulk", size.body.muscle_bulk}};
+  rep["clothing"] = a.clothing;
+  rep["widths"] = {{"chest_m", size.chest_m}, {"waist_m", size.waist_m}, {"hips_m", size.hips_m},
+                   {"frames", size.silhouette_frames},
+                   {"template", {{"chest_m", size.template_breadths.chest_m}, {"waist_m", size.template_breadths.waist_m},
+                                 {"hips_m", size.template_breadths.hips_m}}}};
+  json kp = json::array();
+  for (const auto& k : cal.key_sample.key_points) {
+    kp.push_back({{"link", k.link}, {"width_m", k.width_m}, {"reliable", k.reliable},
+                  {"uv", {k.uv_a.x(), k.uv_a.y(), k.uv_b.x(), k.uv_b.y()}},
+                  {"p_D_m", {k.p_a_D.x(), k.p_a_D.y(), k.p_a_D.z(), k.p_b_D.x(), k.p_b_D.y(), k.p_b_D.z()}}});
+  }
+  rep["key_frame"] = cal.key_frame;
+  rep["key_points"] = kp;
+  // The residual of each energy the calibration minimises (so far: the bones' sphere fits).
+  double res_ss = 0;
+  int res_n = 0;
+  for (const auto& f : size.fit) {
+    if (f.samples > 0) {
+      res_ss += f.residual_mm * f.residual_mm * f.samples;
+      res_n += f.samples;
+    }
+  }
+  rep["residuals"] = {{"bone_fit_rms_mm", res_n ? std::sqrt(res_ss / res_n) : 0.0}};
+  json poses = {{"longest_s", json::object()}, {"holds", json::array()}, {"missing", cal.poses.problems()}};
+  for (int p = 0; p < calibrate::kCalibrationPoseCount; ++p) {
+    poses["longest_s"][calibrate::pose_key(static_cast<calibrate::CalibrationPose>(p))] = cal.poses.longest_s[p];
+  }
+  for (const auto& h : cal.poses.holds) {
+    poses["holds"].push_back({{"pose", calibrate::pose_key(h.pose)}, {"first", h.first}, {"last", h.last}, {"seconds", h.seconds}});
+  }
+  rep["poses"] = poses;
+  rep["notes"] = size.notes;
+  json stages = json::object();
+  for (const auto& [k, v] : cal.stage_s) stages[k] = v;
+  rep["stage_s"] = stages;
+
+  // Against the ground truth, when the recording has one (read here, after the calibration).
+  if (const fs::path gt = source.ground_truth_file(); !gt.empty()) {
+    auto truth = kinect::read_ground_truth(gt);
+    if (!truth) return fail(truth.error().message);
+    json e = errors_against(size.skeleton, *truth, size.stature_m);
+    for (auto it = e.begin(); it != e.end(); ++it) rep[it.key()] = it.value();
+    rep.erase("bones");
+    rep["truth"] = e;
+    anatomy::BodyParameters baseline = size.body;
+    baseline.shoulder_width = baseline.hip_width = baseline.girth = 1.0;
+    const track::SkeletonModel stature_only = calibrate::template_skeleton(baseline);
+    rep["baselines"]["stature_only"] = errors_against(stature_only, *truth, calibrate::stature_of(stature_only));
+    rep["baselines"]["stature_only"]["what"] = "the template scaled to the calibrated stature alone";
+    auto median = track::estimate_skeleton_model(stream, user);
+    if (median) {
+      rep["baselines"]["stream_median"] = errors_against(*median, *truth, calibrate::stature_of(*median));
+      rep["baselines"]["stream_median"]["what"] = "per bone the median length over the stream (what track and run use)";
+    }
+  }
+  rep["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+
+  if (!a.html.empty()) {
+    const fs::path html_path(a.html);
+    const fs::path png = html_path.parent_path() / (html_path.stem().string() + "_silhouette.png");
+    if (!cv::imwrite(png.string(), key_frame_image(cal, source.info().depth_camera))) {
+      return fail(png.string() + ": cannot write");
+    }
+    if (Status s = write_text(html_path, calibration_html(rep, png.filename().string())); !s) return fail(s.error().message);
+  }
+  if (Status s = write_text(report_path, rep.dump(2) + "\n"); !s) return fail(s.error().message);
+  std::error_code ec;
+  fs::rename(tmp_glb, out_path, ec);
+  if (ec) return fail(out_path.string() + ": " + ec.message());
+
+  std::printf("%s: %s, stature %.3f m, shoulders %.3f m, hips %.3f m; %d bones fitted, %d from the template\n",
+              source.info().source.c_str(), std::string(anatomy::name(size.body.sex)).c_str(), size.stature_m,
+              size.shoulder_width_m, size.hip_width_m,
+              static_cast<int>(std::count(size.source.begin() + 1, size.source.end(), calibrate::LengthSource::SphereFit)),
+              static_cast<int>(std::count(size.source.begin() + 1, size.source.end(), calibrate::LengthSource::Template)));
+  if (rep.contains("truth")) {
+    std::printf("  against the ground truth: bone length error %.2f%% mean, %.2f%% max (%s); stature %.2f%%, shoulders "
+                "%.2f%%, hips %.2f%%\n",
+                rep["truth"]["bone_length_error_pct_mean"].get<double>(), rep["truth"]["bone_length_error_pct_max"].get<double>(),
+                rep["truth"]["worst_bone"].get<std::string>().c_str(), rep["truth"]["stature_error_pct"].get<double>(),
+                rep["truth"]["shoulder_width_error_pct"].get<double>(), rep["truth"]["hip_width_error_pct"].get<double>());
+    std::printf("  stature-only baseline: %.2f%% mean, %.2f%% max\n",
+                rep["baselines"]["stature_only"]["bone_length_error_pct_mean"].get<double>(),
+                rep["baselines"]["stature_only"]["bone_length_error_pct_max"].get<double>());
+  }
+  std::printf("wrote %s and %s%s%s (%.1f s)\n", out_path.string().c_str(), report_path.string().c_str(),
+              a.html.empty() ? "" : " and ", a.html.c_str(), rep["seconds"].get<double>());
+  return 0;
+}
+
+}  // namespace
+
+void register_calibrate(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<CalibrateArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate", "The user's body size from the calibration poses and the silhouette (paper 2.1), and their anatomy");
+  cmd->add_option("input", args->input, "recording with the calibration poses, depth and body index, or 'builtin[:...]'")
+      ->required();
+  cmd->add_option("--out", args->out, "the user's anatomy (.glb, for render, view and run --user)")->capture_default_str();
+  cmd->add_option("--report", args->report, "calibration report (JSON)")->capture_default_str();
+  cmd->add_option("--html", args->html, "also a page with the measurements and the silhouette (and NAME_silhouette.png)");
+  cmd->add_option("--sex", args->sex, "sex of the template: f or m (default: estimated from the silhouette)");
+  cmd->add_option("--clothing", args->clothing, "what the user wears: tight, normal or loose (taken off the silhouette's widths)")
+      ->capture_default_str();
+  cmd->add_option("--detail", args->detail, "anatomy detail: standard or light")->capture_default_str();
+  cmd->add_option("--systems", args->systems, "systems in the model: skin,bone,muscle,organ or all")->capture_default_str();
+  cmd->add_flag("--allow-missing-poses", args->allow_missing_poses,
+                "go on when the elbow or a knee flexion is missing (bones that did not turn keep the template's length)");
+  cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
+  cmd->callback([args, exit_code] { *exit_code = calibrate_command(*args); });
+}
+
+}  // namespace anatomirror::apps

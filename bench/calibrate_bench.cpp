@@ -1,0 +1,134 @@
+// The calibration's stages (paper §2.1, calibrate/calibration.hpp) on a virtual-Kinect
+// calibration take (seed 204, 627 frames): finding the poses, the 24 bones' sphere fits, one
+// T-pose frame's silhouette (depth grid 512 × 424), the template's torso breadths, and the
+// user's anatomy built around the result (light and standard detail), which is the largest
+// part of `anatomirror calibrate`. The bar: the whole calibration in 10 s.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "anatomirror/anatomy/generate.hpp"
+#include "anatomirror/calibrate/calibration.hpp"
+#include "anatomirror/kinect/session.hpp"
+#include "anatomirror/render/gl_context.hpp"
+
+namespace {
+
+using namespace anatomirror;
+
+kinect::SessionOptions take_options() {
+  kinect::SessionOptions o;
+  o.seed = 204;
+  o.subject.sex = anatomy::Sex::Male;
+  o.subject.stature_m = 1.66;
+  o.subject.clothing = kinect::Clothing::Tight;
+  o.subject.detail = anatomy::Detail::Light;
+  o.motions = {synth::MotionSpec{synth::MotionKind::Calibration, {}}};
+  return o;
+}
+
+struct Take {
+  std::unique_ptr<io::FrameSource> source;
+  core::BodyStream stream;
+  std::uint64_t id = 0;
+  calibrate::PoseDetection poses;
+  core::SensorFrame tpose_frame;
+  std::size_t tpose_body = 0;
+};
+
+Take* take() {
+  static std::unique_ptr<Take> t = []() -> std::unique_ptr<Take> {
+    auto src = kinect::open_session_source(take_options());
+    if (!src) {
+      std::fprintf(stderr, "calibrate_bench: %s\n", src.error().message.c_str());
+      return nullptr;
+    }
+    auto out = std::make_unique<Take>();
+    out->source = std::move(*src);
+    auto s = out->source->body_stream();
+    if (!s || s->frames.empty() || s->frames.front().bodies.empty()) return nullptr;
+    out->stream = std::move(*s);
+    out->id = out->stream.frames[100].bodies.front().id;
+    out->poses = calibrate::detect_poses(out->stream, out->id);
+    // The middle of the first T-pose hold.
+    for (const auto& h : out->poses.holds) {
+      if (h.pose != calibrate::CalibrationPose::TPose) continue;
+      const std::size_t target = (h.first + h.last) / 2;
+      for (std::size_t i = 0; i <= target; ++i) {
+        auto more = out->source->next(out->tpose_frame);
+        if (!more || !*more) return nullptr;
+      }
+      return out;
+    }
+    return nullptr;
+  }();
+  return t.get();
+}
+
+void BM_CalibratePoses(benchmark::State& state) {
+  Take* t = take();
+  if (!t) return state.SkipWithError("no virtual-Kinect take (GL context?)");
+  for (auto _ : state) benchmark::DoNotOptimize(calibrate::detect_poses(t->stream, t->id));
+  state.counters["frames"] = static_cast<double>(t->stream.frames.size());
+}
+BENCHMARK(BM_CalibratePoses)->Unit(benchmark::kMillisecond);
+
+void BM_CalibrateBoneFits(benchmark::State& state) {
+  Take* t = take();
+  if (!t) return state.SkipWithError("no virtual-Kinect take (GL context?)");
+  for (auto _ : state) {
+    for (const core::Bone& b : core::bones()) {
+      if (core::mirror(b.child) != b.child && core::index(core::mirror(b.child)) < core::index(b.child)) continue;
+      benchmark::DoNotOptimize(calibrate::fit_bone(t->stream, t->id, b, {}));
+    }
+  }
+}
+BENCHMARK(BM_CalibrateBoneFits)->Unit(benchmark::kMillisecond);
+
+void BM_CalibrateSilhouetteFrame(benchmark::State& state) {
+  Take* t = take();
+  if (!t) return state.SkipWithError("no virtual-Kinect take (GL context?)");
+  const core::SensorFrame& f = t->tpose_frame;
+  if (f.bodies.bodies.empty() || f.body_slot.empty()) return state.SkipWithError("no body in the T-pose frame");
+  const core::CameraModel cam = t->source->info().depth_camera;
+  for (auto _ : state) {
+    auto s = calibrate::measure_silhouette(f, f.bodies.bodies[0], f.body_slot[0], cam);
+    if (!s) return state.SkipWithError(s.error().message.c_str());
+    benchmark::DoNotOptimize(s->height_m);
+  }
+}
+BENCHMARK(BM_CalibrateSilhouetteFrame)->Unit(benchmark::kMicrosecond);
+
+void BM_CalibrateTemplateBreadths(benchmark::State& state) {
+  for (auto _ : state) {
+    anatomy::BodyParameters b;
+    b.stature_m = 1.66;
+    anatomy::GenerateOptions go;
+    go.detail = anatomy::Detail::Light;
+    go.systems = {true, false, false, false};
+    go.rig = false;
+    auto m = anatomy::generate_anatomy(b, go);
+    if (!m) return state.SkipWithError(m.error().message.c_str());
+    benchmark::DoNotOptimize(calibrate::torso_breadths(*m));
+  }
+}
+BENCHMARK(BM_CalibrateTemplateBreadths)->Unit(benchmark::kMillisecond);
+
+/// Argument: 0 light, 1 standard detail.
+void BM_CalibrateUserAnatomy(benchmark::State& state) {
+  anatomy::BodyParameters b;
+  b.stature_m = 1.66;
+  b.girth = 1.2;
+  const track::SkeletonModel s = anatomy::skeleton_for(b);
+  anatomy::GenerateOptions go;
+  go.detail = state.range(0) == 0 ? anatomy::Detail::Light : anatomy::Detail::Standard;
+  for (auto _ : state) {
+    auto m = anatomy::generate_anatomy(b, go, s);
+    if (!m) return state.SkipWithError(m.error().message.c_str());
+    benchmark::DoNotOptimize(m->structures.size());
+  }
+}
+BENCHMARK(BM_CalibrateUserAnatomy)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+}  // namespace

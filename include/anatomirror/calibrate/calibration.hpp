@@ -1,0 +1,69 @@
+#pragma once
+/// \file
+/// The calibration of paper §2.1 over a recording: find the calibration poses, fit the bones,
+/// measure the silhouette in the T-pose, and combine them with the template into the user's
+/// body size (body_size.hpp). The user-specific anatomy is then the generic model built around
+/// that skeleton and those widths (anatomy/generate.hpp).
+
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "anatomirror/calibrate/body_size.hpp"
+#include "anatomirror/calibrate/poses.hpp"
+#include "anatomirror/io/frame_source.hpp"
+
+namespace anatomirror::calibrate {
+
+struct CalibrationOptions {
+  std::optional<anatomy::Sex> sex;  ///< the template's sex; estimated from the widths when absent
+  PoseOptions poses;
+  BoneFitOptions bones;
+  SilhouetteOptions silhouette;
+  /// Between-person spread of a bone's length at a given stature (anchors.md §5: 3–7 %): how
+  /// much the template's length is trusted against a fitted one.
+  double template_cv = 0.04;
+  /// What the clothes add to the silhouette on each side, m: the shirt at the waist, the
+  /// trousers at the hips (clothing_allowance() gives the presets).
+  double shirt_allowance_m = 0.010, trousers_allowance_m = 0.014;
+  /// Fail when a calibration pose is missing (otherwise only noted).
+  bool require_poses = true;
+};
+
+/// Per-side allowance (shirt, trousers) for "tight", "normal" or "loose" clothing, m; nullopt
+/// for another name. Typical garment thicknesses: a T-shirt and jeans about 1 cm, loose
+/// clothes 3–4 cm, tight sportswear a few mm.
+std::optional<std::pair<double, double>> clothing_allowance(const std::string& clothing);
+
+/// Stage name and fraction done (0..1), for a progress display.
+using StageProgress = std::function<void(const std::string& stage, double fraction)>;
+
+struct Calibration {
+  PoseDetection poses;
+  BodySize size;
+  std::uint64_t body_id = 0;
+  /// The middle frame of the longest T-pose hold and its measurements (for the report).
+  std::size_t key_frame = 0;
+  SilhouetteSample key_sample;
+  core::BodyIndexImage key_body_index;  ///< that frame's body index (depth grid)
+  std::uint8_t key_slot = 0;            ///< the user's value in it
+  core::Body key_body;                  ///< the user's raw skeleton in that frame
+  /// Seconds per stage: "poses", "bones", "silhouette", "template".
+  std::vector<std::pair<std::string, double>> stage_s;
+};
+
+/// Calibrates body `body_id` of `stream` (the body stream of `source`), reading the images of
+/// `source` for the silhouette. Fails with what is missing: a calibration pose (when
+/// require_poses), depth or body index images, a T-pose frame with the whole user in view.
+Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStream& stream, std::uint64_t body_id,
+                                   const CalibrationOptions& options = {}, const StageProgress& progress = {});
+
+/// The template's skeleton for `body` (the ANSUR proportions at its stature and widths): the
+/// stature-only baseline, and what calibrate_body starts from.
+track::SkeletonModel template_skeleton(const anatomy::BodyParameters& body);
+
+/// Stature of a skeleton as the generator measures it (anatomy/generate.cpp): head joint to the
+/// foot joint at rest over (0.936 − 0.014), m.
+double stature_of(const track::SkeletonModel& skeleton);
+
+}  // namespace anatomirror::calibrate

@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""The calibration on virtual-Kinect subjects (issue 5's acceptance table).
+
+    python3 scripts/calibration_table.py build/anatomirror [WORK_DIR]
+
+Synthesises 12 subjects (both sexes, statures 1.50-1.95 m, tight, normal and loose clothing)
+doing the calibration poses, runs `anatomirror calibrate` on each (told the sex and the
+clothing, as a user would say what they are and wear), and prints a Markdown table of its errors against the ground
+truth next to the stature-only baseline and the stream median, plus the tight/loose pair.
+The calibration never reads the ground truth; the table does, afterwards.
+"""
+import json
+import os
+import subprocess
+import sys
+
+SUBJECTS = [  # seed, sex, stature m, clothing
+    (201, "f", 1.52, "tight"), (202, "m", 1.58, "normal"), (203, "f", 1.60, "loose"),
+    (204, "m", 1.66, "tight"), (205, "f", 1.68, "normal"), (206, "m", 1.72, "loose"),
+    (207, "f", 1.75, "tight"), (208, "m", 1.79, "normal"), (209, "f", 1.82, "loose"),
+    (210, "m", 1.86, "tight"), (211, "f", 1.90, "normal"), (212, "m", 1.94, "loose"),
+]
+# The same subject in tight and in loose clothes (repeatability, paper: 1.2 % and 2.5 %).
+PAIR = [(220, "m", 1.76, "tight"), (220, "m", 1.76, "loose")]
+
+
+def run(cmd):
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}\n{r.stderr}")
+    return r
+
+
+def calibrate(binary, work, seed, sex, stature, clothing):
+    rec = os.path.join(work, f"s{seed}_{clothing}")
+    if not os.path.exists(os.path.join(rec, "manifest.json")):
+        run([binary, "synth", "--out", rec, "--seed", str(seed), "--sex", sex, "--stature", str(stature),
+             "--clothing", clothing, "--motion", "calibration", "--detail", "light", "--no-anatomy", "-q"])
+    report = rec + ".calib.json"
+    run([binary, "calibrate", rec, "--out", rec + ".user.glb", "--report", report, "--clothing", clothing, "--sex", sex,
+         "--detail", "light", "-q"])
+    with open(report) as f:
+        return json.load(f)
+
+
+def main():
+    if len(sys.argv) < 2:
+        sys.exit(__doc__)
+    binary = sys.argv[1]
+    work = sys.argv[2] if len(sys.argv) > 2 else "out/calibration_table"
+    os.makedirs(work, exist_ok=True)
+    keys = ["bone_length_error_pct_mean", "bone_length_error_pct_max", "stature_error_pct",
+            "shoulder_width_error_pct", "hip_width_error_pct"]
+    print("| seed | sex | stature m | clothing | bones mean % | bones max % (bone) | stature % | shoulders % | hips % "
+          "| stature-only: mean / max % | stream median: mean / max % | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    sums = {k: [] for k in keys}
+    base = {k: [] for k in keys}
+    med = {k: [] for k in keys}
+    for seed, sex, stature, clothing in SUBJECTS:
+        r = calibrate(binary, work, seed, sex, stature, clothing)
+        t, b, m = r["truth"], r["baselines"]["stature_only"], r["baselines"]["stream_median"]
+        for k in keys:
+            sums[k].append(t[k])
+            base[k].append(b[k])
+            med[k].append(m[k])
+        print(f"| {seed} | {sex} | {stature:.2f} | {clothing} | {t[keys[0]]:.2f} | {t[keys[1]]:.2f} ({t['worst_bone']}) "
+              f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {b[keys[0]]:.2f} / {b[keys[1]]:.2f} "
+              f"| {m[keys[0]]:.2f} / {m[keys[1]]:.2f} | {r['seconds']:.1f} |")
+    mean = lambda v: sum(v) / len(v)
+    print(f"| **mean** | | | | {mean(sums[keys[0]]):.2f} | {mean(sums[keys[1]]):.2f} (worst {max(sums[keys[1]]):.2f}) "
+          f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} "
+          f"| {mean(base[keys[0]]):.2f} / {mean(base[keys[1]]):.2f} | {mean(med[keys[0]]):.2f} / {mean(med[keys[1]]):.2f} | |")
+    print()
+    print("Baselines on the same subjects: stature-only (the template at the calibrated stature):",
+          ", ".join(f"{k} {mean(base[k]):.2f}" for k in keys))
+    # Repeatability.
+    a, b = (calibrate(binary, work, *p) for p in PAIR)
+    bones = [abs(a["bone_lengths"][k] - b["bone_lengths"][k]) / a["bone_lengths"][k] * 100 for k in a["bone_lengths"]]
+    widths = {k: abs(a["widths"][k] - b["widths"][k]) / a["widths"][k] * 100 for k in ("chest_m", "waist_m", "hips_m")}
+    print(f"\nSame subject (seed {PAIR[0][0]}) tight vs loose: bone lengths {mean(bones):.2f} % apart on average "
+          f"(max {max(bones):.2f} %); girth {a['body_parameters']['girth']:.3f} vs {b['body_parameters']['girth']:.3f}; "
+          "silhouette breadths (clothes included) " + ", ".join(f"{k} {v:.1f} %" for k, v in widths.items()))
+
+
+if __name__ == "__main__":
+    main()

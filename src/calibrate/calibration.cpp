@@ -1,0 +1,289 @@
+// The calibration over a recording (calibrate/calibration.hpp).
+#include "anatomirror/calibrate/calibration.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "anatomirror/track/pose.hpp"
+
+namespace anatomirror::calibrate {
+
+using core::JointId;
+using Eigen::Vector3d;
+
+namespace {
+
+double median(std::vector<double> x) {
+  x.erase(std::remove_if(x.begin(), x.end(), [](double v) { return !(v > 0); }), x.end());
+  if (x.empty()) return 0.0;
+  const auto mid = x.begin() + static_cast<std::ptrdiff_t>(x.size() / 2);
+  std::nth_element(x.begin(), mid, x.end());
+  return *mid;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The template's sex, when none is given: the one whose hips-to-waist breadth ratio is nearer
+// the silhouette's (the female template's hips are wider for its waist; a weak cue, so the
+// report says it was estimated).
+double sex_cost(double user_hips_m, double user_waist_m, const TorsoBreadths& t) {
+  if (!(user_hips_m > 0 && user_waist_m > 0 && t.hips_m > 0 && t.waist_m > 0)) return 0.0;
+  return std::pow(std::log((user_hips_m / user_waist_m) / (t.hips_m / t.waist_m)), 2);
+}
+
+/// Vertical extent of the bones from the foot to the head in the rest pose, per bone: how much
+/// one unit of each bone's length adds to the stature (rest directions are fixed).
+std::array<double, core::kJointCount> vertical_share(const track::SkeletonModel& s) {
+  std::array<double, core::kJointCount> share{};
+  for (JointId j : {JointId::SpineMid, JointId::SpineShoulder, JointId::Neck, JointId::Head}) {
+    share[core::index(j)] = std::abs(s.rest_dir[core::index(j)].y());
+  }
+  return share;
+}
+
+}  // namespace
+
+double stature_of(const track::SkeletonModel& skeleton) {
+  track::Pose rest;
+  rest.p_root = Vector3d::Zero();
+  const core::JointPositions p = track::forward_kinematics(rest, skeleton);
+  const double foot_y = std::min(p[core::index(JointId::FootLeft)].y(), p[core::index(JointId::FootRight)].y());
+  return (p[core::index(JointId::Head)].y() - foot_y) / (0.936 - 0.014);
+}
+
+std::optional<std::pair<double, double>> clothing_allowance(const std::string& clothing) {
+  if (clothing == "tight") return std::pair{0.003, 0.004};
+  if (clothing == "normal") return std::pair{0.010, 0.014};
+  if (clothing == "loose") return std::pair{0.035, 0.038};
+  return std::nullopt;
+}
+
+track::SkeletonModel template_skeleton(const anatomy::BodyParameters& body) { return anatomy::skeleton_for(body); }
+
+Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStream& stream, std::uint64_t body_id,
+                                   const CalibrationOptions& o, const StageProgress& progress) {
+  auto report = [&](const std::string& stage, double f) {
+    if (progress) progress(stage, f);
+  };
+  Calibration c;
+  c.body_id = body_id;
+  const std::string& src = stream.source.empty() ? source.info().source : stream.source;
+
+  // ── 1. The calibration poses ────────────────────────────────────────────────────────────
+  auto t0 = std::chrono::steady_clock::now();
+  report("poses", 0);
+  c.poses = detect_poses(stream, body_id, o.poses);
+  c.stage_s.emplace_back("poses", seconds_since(t0));
+  if (const auto problems = c.poses.problems(); !problems.empty() && o.require_poses) {
+    std::string msg = src + ": the calibration needs the T-pose, the elbow flexion and each knee flexion, held still;";
+    for (std::size_t i = 0; i < problems.size(); ++i) msg += (i ? "; " : " ") + problems[i];
+    return make_error(msg);
+  }
+  if (!c.poses.found(CalibrationPose::TPose)) return make_error(src, ": no T-pose was held (the widths are measured in it)");
+
+  // ── 2. The bones that turn: sphere fits ─────────────────────────────────────────────────
+  t0 = std::chrono::steady_clock::now();
+  report("bones", 0);
+  BodySize& size = c.size;
+  std::array<BoneFit, core::kJointCount> fits{};
+  for (const core::Bone& bone : core::bones()) {
+    const int j = core::index(bone.child);
+    // Mirrors are fitted together: the left side's fit serves the right.
+    if (core::mirror(bone.child) != bone.child && fits[core::index(core::mirror(bone.child))].samples > 0) {
+      fits[j] = fits[core::index(core::mirror(bone.child))];
+      continue;
+    }
+    fits[j] = fit_bone(stream, body_id, bone, {}, o.bones);
+  }
+  size.fit = fits;
+  c.stage_s.emplace_back("bones", seconds_since(t0));
+
+  // ── 3. The silhouette in the T-pose: height and breadths ────────────────────────────────
+  t0 = std::chrono::steady_clock::now();
+  const io::SourceInfo& info = source.info();
+  if (!info.has_depth || !info.has_body_index) {
+    return make_error(info.source, ": no ", info.has_depth ? "body index" : "depth",
+                      " images: the calibration measures the user's silhouette (a recording of a Kinect or of the "
+                      "virtual Kinect has them)");
+  }
+  if (Status s = source.rewind(); !s) return s.error();
+  std::vector<double> heights, chests, waists, hips;
+  std::size_t longest_first = 0, longest_last = 0;
+  for (const auto& h : c.poses.holds) {
+    if (h.pose == CalibrationPose::TPose && h.last - h.first >= longest_last - longest_first) {
+      longest_first = h.first;
+      longest_last = h.last;
+    }
+  }
+  const std::size_t target_key = (longest_first + longest_last) / 2;
+  std::string last_problem;
+  int out_of_view = 0;
+  core::SensorFrame frame;
+  const std::size_t n = stream.frames.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    auto more = source.next(frame);
+    if (!more) return more.error();
+    if (!*more) break;
+    if (i % 20 == 0) report("silhouette", static_cast<double>(i) / static_cast<double>(n));
+    if (c.poses.pose_of_frame[i] != static_cast<int>(CalibrationPose::TPose)) continue;
+    const auto& bodies = frame.bodies.bodies;
+    for (std::size_t k = 0; k < bodies.size(); ++k) {
+      if (bodies[k].id != body_id || k >= frame.body_slot.size()) continue;
+      auto sample = measure_silhouette(frame, bodies[k], frame.body_slot[k], info.depth_camera, o.silhouette);
+      if (!sample) {
+        last_problem = sample.error().message;
+        if (last_problem.find("out of view") != std::string::npos) ++out_of_view;
+        continue;
+      }
+      heights.push_back(sample->height_m);
+      chests.push_back(sample->chest_m);
+      waists.push_back(sample->waist_m);
+      hips.push_back(sample->hips_m);
+      if (i == target_key || c.key_sample.key_points.empty()) {
+        c.key_sample = *sample;
+        c.key_body_index = frame.body_index;
+        c.key_slot = frame.body_slot[k];
+        c.key_body = bodies[k];
+        c.key_frame = i;
+      }
+      ++size.silhouette_frames;
+    }
+  }
+  c.stage_s.emplace_back("silhouette", seconds_since(t0));
+  if (size.silhouette_frames == 0) {
+    return make_error(src, ": no T-pose frame could be measured",
+                      out_of_view > 0 ? " (the user is half out of view in " + std::to_string(out_of_view) + " of them)"
+                                      : std::string(),
+                      last_problem.empty() ? std::string() : "; " + last_problem);
+  }
+  size.stature_silhouette_m = median(heights);
+  size.chest_m = median(chests);
+  size.waist_m = median(waists);
+  size.hips_m = median(hips);
+  if (!(size.stature_silhouette_m > 1.0 && size.stature_silhouette_m < 2.4)) {
+    return make_error(src, ": the silhouette's height is ", size.stature_silhouette_m,
+                      " m: not a standing person in full view");
+  }
+
+  // ── 4. The template for this stature, scaled by the widths ─────────────────────────────
+  t0 = std::chrono::steady_clock::now();
+  report("template", 0);
+  const double H = size.stature_silhouette_m;
+  size.stature_m = H;
+  struct Choice {
+    anatomy::Sex sex;
+    double g, w_s, w_h;
+    TorsoBreadths tb;
+  };
+  std::vector<Choice> choices;
+  for (anatomy::Sex sex : {anatomy::Sex::Female, anatomy::Sex::Male}) {
+    if (o.sex && *o.sex != sex) continue;
+    anatomy::BodyParameters tb;
+    tb.sex = sex;
+    tb.stature_m = H;
+    anatomy::GenerateOptions go;
+    go.detail = anatomy::Detail::Light;
+    go.systems = {true, false, false, false};  // skin only
+    go.rig = false;
+    auto tmpl = anatomy::generate_anatomy(tb, go);
+    if (!tmpl) return make_error("the template: ", tmpl.error().message);
+    Choice ch{sex, 1, 1, 1, torso_breadths(*tmpl)};
+    // The silhouette shows the clothes: their allowance (per side) comes off each breadth first.
+    const double waist = size.waist_m - 2 * o.shirt_allowance_m, hips = size.hips_m - 2 * o.trousers_allowance_m;
+    if (ch.tb.waist_m > 0 && size.waist_m > 0) ch.g = std::clamp(waist / ch.tb.waist_m, 0.8, 1.4);
+    // The hip breadth is measured but not used for the hip joints: the silhouette's hips move
+    // with the Kinect's SpineBase (the level is found from it) and with the trousers, and were
+    // measured to be worse than the template's (docs/BENCHMARKS.md, "Calibration").
+    (void)hips;
+    choices.push_back(ch);
+  }
+  const Choice* best = &choices.front();
+  for (const auto& ch : choices) {
+    const double hips = size.hips_m - 2 * o.trousers_allowance_m, waist = size.waist_m - 2 * o.shirt_allowance_m;
+    if (sex_cost(hips, waist, ch.tb) < sex_cost(hips, waist, best->tb)) best = &ch;
+  }
+  size.sex_estimated = !o.sex.has_value();
+  size.template_breadths = best->tb;
+  anatomy::BodyParameters& body = size.body;
+  body.sex = best->sex;
+  body.stature_m = H;
+  body.girth = best->g;
+  body.shoulder_width = best->w_s;
+  body.hip_width = best->w_h;
+  if (size.waist_m <= 0 || size.chest_m <= 0 || size.hips_m <= 0) {
+    size.notes.push_back("a torso breadth could not be measured: the template's is used");
+  }
+
+  // The skeleton: the template's, each limb bone's length the fit and the template's weighed by
+  // their uncertainties (the template's: the between-person spread of segment proportions,
+  // anchors.md §5, 3–7 %; the fit's: its posterior SD, large for a bone that did not turn).
+  // The hand's three bones share one factor (the template scales them together); the spine
+  // takes what the stature leaves; the girdles are the template's, scaled by the widths.
+  track::SkeletonModel s = template_skeleton(body);
+  const track::SkeletonModel t = s;
+  size.source.fill(LengthSource::Template);
+  auto is_hand = [](JointId j) {
+    return j == JointId::HandLeft || j == JointId::HandTipLeft || j == JointId::ThumbLeft || j == JointId::HandRight ||
+           j == JointId::HandTipRight || j == JointId::ThumbRight;
+  };
+  double hand_num = 0, hand_den = 0;
+  for (const core::Bone& bone : core::bones()) {
+    const int j = core::index(bone.child);
+    BoneFit& f = size.fit[j];
+    const bool girdle_or_spine = bone.parent == JointId::SpineBase || bone.parent == JointId::SpineShoulder ||
+                                 bone.parent == JointId::SpineMid || bone.child == JointId::Head;
+    if (girdle_or_spine || f.samples < o.bones.min_samples || !(f.sd_m > 0)) continue;
+    const double var_t = std::pow(o.template_cv * t.length_m[j], 2), var_f = f.sd_m * f.sd_m;
+    f.weight = var_t / (var_t + var_f);
+    if (is_hand(bone.child)) {
+      // One factor for the hand: the fits' ratios to the template, inverse-variance weighted.
+      const double w = 1.0 / (var_f / (t.length_m[j] * t.length_m[j]));
+      hand_num += w * f.length_m / t.length_m[j];
+      hand_den += w;
+      continue;
+    }
+    s.length_m[j] = f.weight * f.length_m + (1.0 - f.weight) * t.length_m[j];
+    if (f.weight >= 0.5) size.source[j] = LengthSource::SphereFit;
+  }
+  if (hand_den > 0) {
+    const double var_k = 1.0 / hand_den, var_t = o.template_cv * o.template_cv;
+    const double w = var_t / (var_t + var_k);
+    const double k = w * (hand_num / hand_den) + (1.0 - w);
+    for (JointId j : {JointId::HandLeft, JointId::HandTipLeft, JointId::ThumbLeft, JointId::HandRight,
+                      JointId::HandTipRight, JointId::ThumbRight}) {
+      s.length_m[core::index(j)] = k * t.length_m[core::index(j)];
+      size.fit[core::index(j)].weight = w;
+      if (w >= 0.5) size.source[core::index(j)] = LengthSource::SphereFit;
+    }
+  }
+  // Spine: stature_of is linear in the two trunk bones' lengths (vertical at rest).
+  const auto share = vertical_share(s);
+  const double trunk_now = share[core::index(JointId::SpineMid)] * s.length_m[core::index(JointId::SpineMid)] +
+                           share[core::index(JointId::SpineShoulder)] * s.length_m[core::index(JointId::SpineShoulder)];
+  const double excess_m = (H - stature_of(s)) * (0.936 - 0.014);
+  double trunk_factor = trunk_now > 0 ? 1.0 + excess_m / trunk_now : 1.0;
+  if (trunk_factor < 0.85 || trunk_factor > 1.15) {
+    size.notes.push_back("the trunk came out " + std::to_string(trunk_factor) +
+                         " times the template's from the stature and the legs; clamped to [0.85, 1.15]");
+    trunk_factor = std::clamp(trunk_factor, 0.85, 1.15);
+  }
+  for (JointId j : {JointId::SpineMid, JointId::SpineShoulder}) {
+    s.length_m[core::index(j)] *= trunk_factor;
+    size.source[core::index(j)] = LengthSource::Stature;
+  }
+  size.skeleton = s;
+  size.skeleton.frames_used = static_cast<int>(stream.frames.size());
+  size.stature_m = stature_of(s);
+  track::Pose rest;
+  const core::JointPositions p = track::forward_kinematics(rest, s);
+  size.shoulder_width_m = (p[core::index(JointId::ShoulderLeft)] - p[core::index(JointId::ShoulderRight)]).norm();
+  size.hip_width_m = (p[core::index(JointId::HipLeft)] - p[core::index(JointId::HipRight)]).norm();
+  c.stage_s.emplace_back("template", seconds_since(t0));
+  report("template", 1);
+  return c;
+}
+
+}  // namespace anatomirror::calibrate

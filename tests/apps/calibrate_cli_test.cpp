@@ -1,0 +1,108 @@
+// `anatomirror calibrate` end to end on virtual-Kinect recordings: the report, the model it
+// writes (used by `run --user`), and the messages for what a recording lacks.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "support/cli.hpp"
+#include "support/data.hpp"
+
+namespace anatomirror {
+namespace {
+
+namespace fs = std::filesystem;
+using test::CommandResult;
+using test::run;
+using test::scratch_dir;
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream f(p);
+  return nlohmann::json::parse(f);
+}
+
+TEST(CalibrateCli, CalibratesAVirtualSubjectBetterThanItsStatureAlone) {
+  const fs::path dir = scratch_dir("calibrate_subject");
+  const std::string rec = (dir / "rec").string();
+  const CommandResult s = run("synth --out " + rec + " --seed 204 --sex m --stature 1.66 --clothing tight "
+                              "--motion calibration --detail light --no-anatomy -q");
+  if (s.exit_code != 0 && s.output.find("EGL") != std::string::npos) GTEST_SKIP() << s.output;
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  const std::string glb = (dir / "user.glb").string(), report = (dir / "calib.json").string();
+  const CommandResult c = run("calibrate " + rec + " --out " + glb + " --report " + report + " --html " +
+                              (dir / "calib.html").string() + " --sex m --clothing tight --detail light -q");
+  ASSERT_EQ(c.exit_code, 0) << c.output;
+  EXPECT_NE(c.output.find("against the ground truth"), std::string::npos) << c.output;
+  const nlohmann::json r = read_json(report);
+  EXPECT_EQ(r["format"], "anatomirror-calibration");
+  ASSERT_EQ(r["bone_lengths"].size(), 24u);
+  for (const auto& [name, length] : r["bone_lengths"].items()) {
+    EXPECT_GT(length.get<double>(), 0.02) << name;
+    EXPECT_LT(length.get<double>(), 0.6) << name;
+  }
+  for (const char* k : {"stature_m", "shoulder_width_m", "hip_width_m", "residuals", "stage_s", "widths", "poses",
+                        "key_points", "bone_length_error_pct_mean", "bone_length_error_pct_max", "stature_error_pct",
+                        "shoulder_width_error_pct", "hip_width_error_pct"}) {
+    EXPECT_TRUE(r.contains(k)) << k;
+  }
+  EXPECT_EQ(r["key_points"].size(), 9u);  // the torso and the 8 limb links
+  EXPECT_TRUE(r["poses"]["missing"].empty());
+  // Measured for this subject (docs/BENCHMARKS.md, "Calibration"): the stature within 1 %, and
+  // the bones nearer the truth than the template scaled to that stature.
+  EXPECT_LT(r["stature_error_pct"].get<double>(), 1.0);
+  EXPECT_LT(r["bone_length_error_pct_mean"].get<double>(),
+            r["baselines"]["stature_only"]["bone_length_error_pct_mean"].get<double>());
+  EXPECT_LT(r["bone_length_error_pct_mean"].get<double>(),
+            r["baselines"]["stream_median"]["bone_length_error_pct_mean"].get<double>());
+  EXPECT_TRUE(fs::exists(dir / "calib_silhouette.png"));
+  EXPECT_FALSE(fs::exists(dir / "user.part.glb"));
+  // The model is the user's anatomy for the other commands.
+  const CommandResult info = run("model info " + glb);
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  const CommandResult mirror = run("run " + rec + " --user " + glb + " --max-frames 8 --no-video -q --report " +
+                                   (dir / "run.json").string());
+  ASSERT_EQ(mirror.exit_code, 0) << mirror.output;
+}
+
+TEST(CalibrateCli, SaysWhatTheRecordingLacks) {
+  const fs::path dir = scratch_dir("calibrate_lacks");
+  // Only a T-pose, skeleton only.
+  const std::string tpose = (dir / "tpose").string();
+  const CommandResult s = run("synth --out " + tpose + " --motion t_pose --skeleton-only --no-anatomy -q");
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  const std::string out = " --out " + (dir / "u.glb").string() + " --report " + (dir / "c.json").string() + " -q";
+  const CommandResult poses = run("calibrate " + tpose + out);
+  EXPECT_EQ(poses.exit_code, 1);
+  EXPECT_NE(poses.output.find("no elbow flexion was found"), std::string::npos) << poses.output;
+  EXPECT_NE(poses.output.find("no left knee flexion was found"), std::string::npos) << poses.output;
+  const CommandResult depth = run("calibrate " + tpose + out + " --allow-missing-poses");
+  EXPECT_EQ(depth.exit_code, 1);
+  EXPECT_NE(depth.output.find("no depth images"), std::string::npos) << depth.output;
+  EXPECT_FALSE(fs::exists(dir / "u.glb"));
+  EXPECT_FALSE(fs::exists(dir / "c.json"));
+
+  // The user 1 m from the sensor: head and feet out of the image.
+  const std::string close = (dir / "close").string();
+  const CommandResult s2 = run("synth --out " + close + " --motion t_pose --distance 1.0 --detail light --no-anatomy -q");
+  if (s2.exit_code != 0 && s2.output.find("EGL") != std::string::npos) GTEST_SKIP() << s2.output;
+  ASSERT_EQ(s2.exit_code, 0) << s2.output;
+  const CommandResult cut = run("calibrate " + close + out + " --allow-missing-poses");
+  EXPECT_EQ(cut.exit_code, 1);
+  EXPECT_NE(cut.output.find("half out of view"), std::string::npos) << cut.output;
+
+  for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
+           {tpose + " --out " + (dir / "u.obj").string(), "expected a .glb"},
+           {tpose + " --clothing wetsuit" + out, "--clothing 'wetsuit'"},
+           {tpose + " --sex x" + out, "--sex 'x'"},
+           {(dir / "missing").string() + out, "missing"},
+           {tpose + " --out /nonexistent-dir/u.glb", "does not exist"}}) {
+    const CommandResult r = run("calibrate " + args);
+    EXPECT_EQ(r.exit_code, 1) << args;
+    EXPECT_NE(r.output.find(expected), std::string::npos) << args << "\n" << r.output;
+  }
+}
+
+}  // namespace
+}  // namespace anatomirror

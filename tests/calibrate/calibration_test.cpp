@@ -1,0 +1,313 @@
+// The calibration's parts on streams and frames built here with known answers: pose detection,
+// the bones' sphere fits, the silhouette's height and breadths.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "anatomirror/anatomy/generate.hpp"
+#include "anatomirror/calibrate/body_size.hpp"
+#include "anatomirror/calibrate/calibration.hpp"
+#include "anatomirror/calibrate/poses.hpp"
+#include "anatomirror/core/camera.hpp"
+#include "anatomirror/track/pose.hpp"
+
+namespace anatomirror::calibrate {
+namespace {
+
+using core::JointId;
+using Eigen::AngleAxisd;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+enum class Arms { Down, T, Flexed };
+enum class Knee { None, Left, Right };
+
+/// Joints of a 1.75 m template in the given pose, facing the sensor 2.5 m away.
+core::JointPositions pose_joints(Arms arms, Knee knee, double abduction_deg = 90) {
+  static const track::SkeletonModel model = [] {
+    anatomy::BodyParameters b;
+    b.stature_m = 1.75;
+    return anatomy::skeleton_for(b);
+  }();
+  track::Pose pose;
+  const double a = abduction_deg * M_PI / 180;
+  if (arms != Arms::Down) {
+    pose.q_local[core::index(JointId::ShoulderRight)] = Quaterniond(AngleAxisd(a, Vector3d::UnitZ()));
+    pose.q_local[core::index(JointId::ShoulderLeft)] = Quaterniond(AngleAxisd(-a, Vector3d::UnitZ()));
+  }
+  if (arms == Arms::Flexed) {
+    pose.q_local[core::index(JointId::ElbowRight)] = Quaterniond(AngleAxisd(M_PI / 2, Vector3d::UnitZ()));
+    pose.q_local[core::index(JointId::ElbowLeft)] = Quaterniond(AngleAxisd(-M_PI / 2, Vector3d::UnitZ()));
+  }
+  if (knee != Knee::None) {
+    const JointId k = knee == Knee::Left ? JointId::KneeLeft : JointId::KneeRight;
+    pose.q_local[core::index(k)] = Quaterniond(AngleAxisd(-M_PI / 2, Vector3d::UnitX()));
+  }
+  for (JointId j : core::topological_order()) {
+    const auto par = core::parent(j);
+    pose.q_world[core::index(j)] = par ? pose.q_world[core::index(*par)] * pose.q_local[core::index(j)]
+                                       : pose.q_local[core::index(j)];
+  }
+  pose.p_root = Vector3d(0, 0.2, 2.5);
+  return track::forward_kinematics(pose, model);
+}
+
+/// A stream of `segments` (pose, frames), with a constant offset per joint and white jitter.
+core::BodyStream stream_of(const std::vector<std::tuple<Arms, Knee, int>>& segments, double offset_m = 0.02,
+                           double jitter_m = 0.004, unsigned seed = 3) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01(0, 1);
+  std::array<Vector3d, core::kJointCount> offset;
+  for (auto& o : offset) o = offset_m * Vector3d(n01(rng), n01(rng), n01(rng)).normalized();
+  core::BodyStream s;
+  s.nominal_fps = 30;
+  std::int64_t t = 0;
+  for (const auto& [arms, knee, frames] : segments) {
+    const core::JointPositions p = pose_joints(arms, knee);
+    for (int i = 0; i < frames; ++i) {
+      core::BodyFrame f;
+      f.timestamp_us = t;
+      t += 33333;
+      core::Body b;
+      b.id = 7;
+      for (int j = 0; j < core::kJointCount; ++j) {
+        b.joints[j].p_D = p[j] + offset[j] + jitter_m * Vector3d(n01(rng), n01(rng), n01(rng));
+        b.joints[j].state = core::TrackingState::Tracked;
+      }
+      f.bodies.push_back(b);
+      s.frames.push_back(f);
+    }
+  }
+  return s;
+}
+
+TEST(CalibrationPoses, TheFourPosesAreFoundInOrder) {
+  const auto s = stream_of({{Arms::Down, Knee::None, 30},
+                            {Arms::T, Knee::None, 45},
+                            {Arms::Flexed, Knee::None, 45},
+                            {Arms::Down, Knee::Left, 45},
+                            {Arms::Down, Knee::Right, 45},
+                            {Arms::Down, Knee::None, 30}});
+  const PoseDetection d = detect_poses(s, 7);
+  EXPECT_TRUE(d.problems().empty()) << d.problems().front();
+  ASSERT_EQ(d.holds.size(), 4u);
+  EXPECT_EQ(d.holds[0].pose, CalibrationPose::TPose);
+  EXPECT_EQ(d.holds[1].pose, CalibrationPose::ElbowFlexion);
+  EXPECT_EQ(d.holds[2].pose, CalibrationPose::KneeFlexionLeft);
+  EXPECT_EQ(d.holds[3].pose, CalibrationPose::KneeFlexionRight);
+  // Still is judged over a few frames either side, so a hold is a little shorter than the pose.
+  EXPECT_GT(d.holds[0].seconds, 1.1);
+  EXPECT_LE(d.holds[0].seconds, 1.5);
+  EXPECT_EQ(d.pose_of_frame[10], -1);  // standing, arms down
+  EXPECT_EQ(d.pose_of_frame[50], static_cast<int>(CalibrationPose::TPose));
+}
+
+TEST(CalibrationPoses, MissingAndBriefPosesAreNamed) {
+  const auto s = stream_of({{Arms::T, Knee::None, 45}, {Arms::Flexed, Knee::None, 24}, {Arms::Down, Knee::None, 30}});
+  const PoseDetection d = detect_poses(s, 7);
+  EXPECT_TRUE(d.found(CalibrationPose::TPose));
+  EXPECT_FALSE(d.found(CalibrationPose::ElbowFlexion));
+  const auto p = d.problems();
+  ASSERT_EQ(p.size(), 3u);
+  EXPECT_NE(p[0].find("elbow flexion was held still for 0.6 s only (from frame 48)"), std::string::npos) << p[0];
+  EXPECT_NE(p[1].find("no left knee flexion was found"), std::string::npos) << p[1];
+  // Another body's id: nothing at all.
+  EXPECT_EQ(detect_poses(s, 8).problems().size(), 4u);
+}
+
+TEST(CalibrationPoses, ArmsPassingThroughTheTPoseAreNotAHold) {
+  // Abduction sweeping 40° → 140° and back over 1 s each, several times: the arms are in the
+  // T band for about 0.5 s at a time and moving fast.
+  core::BodyStream s;
+  s.nominal_fps = 30;
+  for (int i = 0; i < 240; ++i) {
+    const double a = 90 + 50 * std::sin(i * M_PI / 30);
+    const core::JointPositions p = pose_joints(Arms::T, Knee::None, a);
+    core::BodyFrame f;
+    f.timestamp_us = i * 33333;
+    core::Body b;
+    b.id = 1;
+    for (int j = 0; j < core::kJointCount; ++j) {
+      b.joints[j].p_D = p[j];
+      b.joints[j].state = core::TrackingState::Tracked;
+    }
+    f.bodies.push_back(b);
+    s.frames.push_back(f);
+  }
+  const PoseDetection d = detect_poses(s, 1);
+  EXPECT_FALSE(d.found(CalibrationPose::TPose)) << d.longest_s[0];
+}
+
+TEST(BoneFit, TheSphereFitRemovesTheKinectsOffset) {
+  // The forearm hanging, abducted and up (the calibration's three directions), both ends 2 cm
+  // off the truth in fixed directions: the median length is biased, the fit is not.
+  const auto s = stream_of({{Arms::Down, Knee::None, 150}, {Arms::T, Knee::None, 150}, {Arms::Flexed, Knee::None, 150}},
+                           0.025, 0.006, 11);
+  const core::Bone forearm{JointId::ElbowRight, JointId::WristRight};
+  const double truth = (pose_joints(Arms::Down, Knee::None)[core::index(JointId::WristRight)] -
+                        pose_joints(Arms::Down, Knee::None)[core::index(JointId::ElbowRight)])
+                           .norm();
+  const BoneFit f = fit_bone(s, 7, forearm, {});
+  std::vector<double> lengths;
+  for (const auto& fr : s.frames) {
+    lengths.push_back((fr.bodies[0][JointId::WristRight].p_D - fr.bodies[0][JointId::ElbowRight].p_D).norm());
+  }
+  std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+  const double median = lengths[lengths.size() / 2];
+  EXPECT_NEAR(f.length_m, truth, 0.004);
+  EXPECT_GT(std::abs(median - truth), 2 * std::abs(f.length_m - truth));
+  EXPECT_TRUE(f.reliable);
+  EXPECT_GT(f.samples, 890);  // both forearms, a few trimmed
+  EXPECT_LE(f.samples, 900);
+  EXPECT_LT(f.sd_m, 0.005);
+}
+
+TEST(BoneFit, ABoneThatDoesNotTurnIsUncertain) {
+  const auto s = stream_of({{Arms::Down, Knee::None, 300}});
+  const BoneFit f = fit_bone(s, 7, {JointId::HipRight, JointId::KneeRight}, {});
+  EXPECT_FALSE(f.reliable);
+  EXPECT_GT(f.sd_m, 0.02);  // the offset along the bone is not observable
+  EXPECT_EQ(fit_bone(s, 99, {JointId::HipRight, JointId::KneeRight}, {}).samples, 0);
+}
+
+/// A frame with a person drawn as rectangles on the depth grid at depth z, and the skeleton
+/// that goes with it.
+struct BoxPerson {
+  core::SensorFrame frame;
+  core::Body body;
+  int top = 80, bottom = 380, left = 226, right = 286;  // the torso+legs column, px inclusive
+};
+
+BoxPerson box_person(const core::CameraModel& cam, double z = 2.5) {
+  BoxPerson p;
+  auto& f = p.frame;
+  f.depth.resize(cam.width, cam.height);
+  f.body_index.resize(cam.width, cam.height);
+  std::fill(f.depth.mm.begin(), f.depth.mm.end(), 4000);
+  std::fill(f.body_index.index.begin(), f.body_index.index.end(), core::BodyIndexImage::kNoBody);
+  auto fill = [&](int u0, int u1, int v0, int v1) {
+    for (int v = v0; v <= v1; ++v) {
+      for (int u = u0; u <= u1; ++u) {
+        f.depth.mm[static_cast<std::size_t>(v) * cam.width + u] = static_cast<std::uint16_t>(z * 1000);
+        f.body_index.index[static_cast<std::size_t>(v) * cam.width + u] = 2;
+      }
+    }
+  };
+  fill(p.left, p.right, 110, p.bottom);   // torso and legs
+  fill(246, 266, p.top, 109);             // head
+  fill(150, 362, 115, 125);               // arms, abducted
+  f.body_slot = {2};
+  auto at = [&](double u, double v) { return cam.unproject(Eigen::Vector2d(u, v), z); };
+  p.body.id = 1;
+  for (auto& j : p.body.joints) j.state = core::TrackingState::Tracked;
+  p.body[JointId::SpineBase].p_D = at(256, 230);
+  p.body[JointId::SpineShoulder].p_D = at(256, 120);
+  p.body[JointId::ShoulderRight].p_D = at(290, 120);
+  p.body[JointId::ElbowRight].p_D = at(320, 120);
+  p.body[JointId::WristRight].p_D = at(350, 120);
+  p.body[JointId::ShoulderLeft].p_D = at(222, 120);
+  p.body[JointId::ElbowLeft].p_D = at(192, 120);
+  p.body[JointId::WristLeft].p_D = at(162, 120);
+  p.body[JointId::HipRight].p_D = at(266, 230);
+  p.body[JointId::KneeRight].p_D = at(266, 300);
+  p.body[JointId::AnkleRight].p_D = at(266, 370);
+  p.body[JointId::HipLeft].p_D = at(246, 230);
+  p.body[JointId::KneeLeft].p_D = at(246, 300);
+  p.body[JointId::AnkleLeft].p_D = at(246, 370);
+  return p;
+}
+
+TEST(Silhouette, HeightAndBreadthsComeFromTheEdgesAndTheDepth) {
+  const core::CameraModel cam = core::kinect_v2_depth();
+  const double z = 2.5;
+  BoxPerson p = box_person(cam, z);
+  auto s = measure_silhouette(p.frame, p.body, 2, cam);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  const double px_m = z / cam.fy;
+  EXPECT_NEAR(s->height_m, (p.bottom - p.top + 1) * px_m, 1.0 * px_m);
+  const double width = (p.right - p.left + 1) * z / cam.fx;
+  EXPECT_NEAR(s->waist_m, width, 1.0 * z / cam.fx);
+  EXPECT_NEAR(s->hips_m, width, 1.0 * z / cam.fx);
+  // The upper arms: 11 px thick, scanned across.
+  int arms = 0;
+  for (const auto& k : s->key_points) {
+    if (k.link == "ShoulderRight-ElbowRight" || k.link == "ShoulderLeft-ElbowLeft") {
+      ++arms;
+      EXPECT_TRUE(k.reliable);
+      EXPECT_NEAR(k.width_m, 11 * px_m, 1.0 * px_m) << k.link;
+    }
+    // The two legs are one column here: a thigh's scan runs into the other thigh.
+    if (k.link == "HipRight-KneeRight") {
+      EXPECT_FALSE(k.reliable);
+    }
+  }
+  EXPECT_EQ(arms, 2);
+  // Holes inside the body (dropped depth, a body-index speckle) do not end the scan.
+  for (int u = 240; u < 242; ++u) p.frame.body_index.index[static_cast<std::size_t>(175) * cam.width + u] = 255;
+  auto holed = measure_silhouette(p.frame, p.body, 2, cam);
+  ASSERT_TRUE(holed.ok());
+  EXPECT_NEAR(holed->waist_m, s->waist_m, 1e-9);
+}
+
+TEST(Silhouette, AUserHalfOutOfViewOrWithoutImagesIsAnError) {
+  const core::CameraModel cam = core::kinect_v2_depth();
+  BoxPerson p = box_person(cam);
+  for (int v = 300; v < cam.height; ++v) {  // the legs run off the bottom of the image
+    for (int u = p.left; u <= p.right; ++u) p.frame.body_index.index[static_cast<std::size_t>(v) * cam.width + u] = 2;
+  }
+  auto cut = measure_silhouette(p.frame, p.body, 2, cam);
+  ASSERT_FALSE(cut.ok());
+  EXPECT_NE(cut.error().message.find("half out of view"), std::string::npos) << cut.error().message;
+  BoxPerson q = box_person(cam);
+  q.frame.depth = {};
+  auto none = measure_silhouette(q.frame, q.body, 2, cam);
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.error().message.find("no depth"), std::string::npos);
+  BoxPerson r = box_person(cam);
+  r.frame.depth.resize(256, 212);
+  auto wrong = measure_silhouette(r.frame, r.body, 2, cam);
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.error().message.find("differ in size"), std::string::npos);
+}
+
+TEST(Calibration, TheTemplatesStatureIsTheGenerators) {
+  for (double H : {1.52, 1.75, 1.94}) {
+    anatomy::BodyParameters b;
+    b.stature_m = H;
+    b.sex = anatomy::Sex::Female;
+    EXPECT_NEAR(stature_of(template_skeleton(b)), H, 1e-6);
+  }
+  EXPECT_TRUE(clothing_allowance("loose").has_value());
+  EXPECT_GT(clothing_allowance("loose")->first, clothing_allowance("tight")->first);
+  EXPECT_FALSE(clothing_allowance("wetsuit").has_value());
+}
+
+}  // namespace
+}  // namespace anatomirror::calibrate
+
+namespace anatomirror::calibrate {
+namespace {
+
+TEST(Calibration, TheTemplatesTorsoBreadthsAreMeasured) {
+  anatomy::BodyParameters b;
+  b.stature_m = 1.75;
+  anatomy::GenerateOptions go;
+  go.detail = anatomy::Detail::Light;
+  go.systems = {true, false, false, false};
+  go.rig = false;
+  auto m = anatomy::generate_anatomy(b, go);
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  const TorsoBreadths t = torso_breadths(*m);
+  // ANSUR-proportioned male of 1.75 m: waist breadth about 0.186 H, hips about 0.197 H.
+  EXPECT_NEAR(t.waist_m, 0.186 * 1.75, 0.05);
+  EXPECT_NEAR(t.hips_m, 0.197 * 1.75, 0.06);
+  EXPECT_GT(t.chest_m, 0.2);
+  b.girth = 1.2;
+  auto wide = anatomy::generate_anatomy(b, go);
+  ASSERT_TRUE(wide.ok());
+  EXPECT_GT(torso_breadths(*wide).waist_m, 1.1 * t.waist_m);
+}
+
+}  // namespace
+}  // namespace anatomirror::calibrate
