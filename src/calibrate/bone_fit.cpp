@@ -51,12 +51,14 @@ BoneFit fit_bone(const core::BodyStream& stream, std::uint64_t body_id, const co
         const core::Bone& bb = side == 0 ? bone : mirrored;
         const auto& p = b[bb.parent];
         const auto& c = b[bb.child];
-        if (p.state == core::TrackingState::NotTracked || c.state == core::TrackingState::NotTracked) continue;
+        // An Inferred joint is "calculated from surrounding joint data" (SDK): typically drawn
+        // toward its parent, which shortens the bone it ends but moves the bone it starts
+        // sideways. So an Inferred child end is not used, an Inferred parent end counts for
+        // less; it is often the one that shows the bone turned (the hip behind a raised thigh).
+        if (p.state == core::TrackingState::NotTracked || c.state != core::TrackingState::Tracked) continue;
         const Vector3d v = c.p_D - p.p_D;
         if (!v.allFinite() || v.norm() < 1e-3) continue;
-        // An Inferred end ("calculated from surrounding joint data", SDK) counts for less; it is
-        // often the one that shows the bone turned (the hip behind a raised thigh).
-        const bool inferred = p.state == core::TrackingState::Inferred || c.state == core::TrackingState::Inferred;
+        const bool inferred = p.state == core::TrackingState::Inferred;
         samples.push_back({v, side, inferred ? o.inferred_weight : 1.0});
       }
     }

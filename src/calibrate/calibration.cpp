@@ -259,20 +259,53 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
       if (w >= 0.5) size.source[core::index(j)] = LengthSource::SphereFit;
     }
   }
-  // Spine: stature_of is linear in the two trunk bones' lengths (vertical at rest).
-  const auto share = vertical_share(s);
-  const double trunk_now = share[core::index(JointId::SpineMid)] * s.length_m[core::index(JointId::SpineMid)] +
-                           share[core::index(JointId::SpineShoulder)] * s.length_m[core::index(JointId::SpineShoulder)];
-  const double excess_m = (H - stature_of(s)) * (0.936 - 0.014);
-  double trunk_factor = trunk_now > 0 ? 1.0 + excess_m / trunk_now : 1.0;
-  if (trunk_factor < 0.85 || trunk_factor > 1.15) {
-    size.notes.push_back("the trunk came out " + std::to_string(trunk_factor) +
-                         " times the template's from the stature and the legs; clamped to [0.85, 1.15]");
-    trunk_factor = std::clamp(trunk_factor, 0.85, 1.15);
-  }
-  for (JointId j : {JointId::SpineMid, JointId::SpineShoulder}) {
-    s.length_m[core::index(j)] *= trunk_factor;
-    size.source[core::index(j)] = LengthSource::Stature;
+  // The stature ties the vertical chain together: the trunk, the neck and head, the thigh, the
+  // shank and the foot's rise add up to 0.922 H at rest. Each group's length so far has a
+  // variance (the template's spread, or the blended fit's); the measured stature corrects them
+  // by the linear-Gaussian update under that constraint, each in proportion to its variance
+  // (so a fitted forearm-like bone hardly moves, the unobserved trunk takes most).
+  {
+    struct Group {
+      std::vector<JointId> bones;
+      double share = 1.0;  // vertical extent per unit length (rest directions)
+      double var = 0.0;    // of the group's summed length, m²
+    };
+    auto sum = [&](const std::vector<JointId>& js) {
+      double x = 0;
+      for (JointId j : js) x += s.length_m[core::index(j)];
+      return x;
+    };
+    auto blended_var = [&](JointId j) {
+      const int i = core::index(j);
+      const double var_t = std::pow(o.template_cv * t.length_m[i], 2);
+      const BoneFit& f = size.fit[i];
+      if (f.weight <= 0 || !(f.sd_m > 0)) return var_t;
+      return 1.0 / (1.0 / var_t + 1.0 / (f.sd_m * f.sd_m));
+    };
+    const auto share = vertical_share(s);
+    std::vector<Group> groups = {
+        {{JointId::SpineMid, JointId::SpineShoulder}, share[core::index(JointId::SpineMid)],
+         std::pow(o.trunk_cv * sum({JointId::SpineMid, JointId::SpineShoulder}), 2)},
+        {{JointId::Neck, JointId::Head}, share[core::index(JointId::Neck)],
+         std::pow(o.template_cv * sum({JointId::Neck, JointId::Head}), 2)},
+        {{JointId::KneeLeft}, 1.0, blended_var(JointId::KneeLeft)},
+        {{JointId::AnkleLeft}, 1.0, blended_var(JointId::AnkleLeft)},
+        {{JointId::FootLeft}, std::abs(s.rest_dir[core::index(JointId::FootLeft)].y()), blended_var(JointId::FootLeft)},
+    };
+    const double k = 0.936 - 0.014;  // vertical chain per unit of stature
+    const double residual = k * (H - stature_of(s));
+    double S = std::pow(k * o.stature_sd_fraction * H, 2);
+    for (const auto& g : groups) S += g.share * g.share * g.var;
+    for (const auto& g : groups) {
+      const double total = sum(g.bones);
+      const double change = g.var * g.share * residual / S;
+      for (JointId j : g.bones) {
+        const double f = 1.0 + change / total;
+        s.length_m[core::index(j)] *= f;
+        s.length_m[core::index(core::mirror(j))] = s.length_m[core::index(j)];
+      }
+    }
+    for (JointId j : {JointId::SpineMid, JointId::SpineShoulder}) size.source[core::index(j)] = LengthSource::Stature;
   }
   size.skeleton = s;
   size.skeleton.frames_used = static_cast<int>(stream.frames.size());

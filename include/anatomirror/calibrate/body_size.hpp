@@ -62,7 +62,7 @@ struct BoneFitOptions {
   /// The samples count as this many independent ones against the prior (the Kinect's errors
   /// are correlated over frames).
   double independent_samples = 60.0;
-  /// Weight of a sample with an Inferred end.
+  /// Weight of a sample whose parent joint is Inferred.
   double inferred_weight = 0.25;
   int min_samples = 30;
   /// A bone turned enough to fit when spread_rad is at least this (0.25 rad: e.g. a quarter of
@@ -70,8 +70,8 @@ struct BoneFitOptions {
   double min_spread_rad = 0.25;
 };
 
-/// Fits one bone from the frames of `stream` where body `body_id` has both ends (Tracked, or
-/// Inferred with less weight), both sides when the bone has a mirror. `use_frame` (may be
+/// Fits one bone from the frames of `stream` where body `body_id` has its child joint Tracked
+/// and its parent Tracked (or Inferred, with less weight), both sides when the bone has a mirror. `use_frame` (may be
 /// empty) marks the frames to use; empty: every frame.
 BoneFit fit_bone(const core::BodyStream& stream, std::uint64_t body_id, const core::Bone& bone,
                  const std::vector<bool>& use_frame, const BoneFitOptions& options = {});

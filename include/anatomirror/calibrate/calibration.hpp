@@ -23,6 +23,10 @@ struct CalibrationOptions {
   /// Between-person spread of a bone's length at a given stature (anchors.md §5: 3–7 %): how
   /// much the template's length is trusted against a fitted one.
   double template_cv = 0.04;
+  /// The same for the trunk (ANSUR II suprasternale–trochanterion: 0.015 / 0.306 ≈ 5 %).
+  double trunk_cv = 0.05;
+  /// SD of the silhouette's stature, as a fraction of it (±1 px at 2.5 m, the hair and soles).
+  double stature_sd_fraction = 0.004;
   /// What the clothes add to the silhouette on each side, m: the shirt at the waist, the
   /// trousers at the hips (clothing_allowance() gives the presets).
   double shirt_allowance_m = 0.010, trousers_allowance_m = 0.014;
