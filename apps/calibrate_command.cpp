@@ -17,6 +17,7 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/calibrate/bone_check.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "commands.hpp"
@@ -234,6 +235,10 @@ int calibrate_command(const CalibrateArgs& a) {
   auto model = anatomy::generate_anatomy(size.body, go, size.skeleton);
   if (!model) return fail("building the user's anatomy: " + model.error().message);
   cal.stage_s.emplace_back("anatomy", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  // Rules R04–R05 of paper §2.3 on the result: bone heads connected, no bone through another.
+  t0 = std::chrono::steady_clock::now();
+  const calibrate::BoneCheck check = calibrate::check_bones(*model);
+  cal.stage_s.emplace_back("bone_check", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   const fs::path tmp_glb = out_path.parent_path() / (out_path.stem().string() + ".part.glb");
   if (Status s = anatomy::write_gltf(*model, tmp_glb.string()); !s) return fail(s.error().message);
 
@@ -299,6 +304,16 @@ int calibrate_command(const CalibrateArgs& a) {
   }
   rep["poses"] = poses;
   rep["notes"] = size.notes;
+  json gaps = json::object();
+  for (const auto& g : check.joints) {
+    gaps[std::string(core::joint_name(g.joint))] = {{"gap_mm", g.gap_mm}, {"parent_bone", g.parent_bone},
+                                                     {"child_bone", g.child_bone}};
+  }
+  rep["bone_check"] = {{"joint_gap_mm_max", check.max_gap_mm}, {"joint_gap_mm_mean", check.mean_gap_mm},
+                       {"worst_joint", check.worst_joint}, {"joints", gaps},
+                       {"pairs_checked", check.pairs_checked}, {"pairs_interpenetrating", check.pairs_interpenetrating},
+                       {"vertices_inside", check.vertices_inside}, {"vertices", check.vertices},
+                       {"max_depth_mm", check.max_depth_mm}, {"worst_pair", check.worst_pair}};
   json stages = json::object();
   for (const auto& [k, v] : cal.stage_s) stages[k] = v;
   rep["stage_s"] = stages;
@@ -351,6 +366,12 @@ int calibrate_command(const CalibrateArgs& a) {
     std::printf("  stature-only baseline: %.2f%% mean, %.2f%% max\n",
                 rep["baselines"]["stature_only"]["bone_length_error_pct_mean"].get<double>(),
                 rep["baselines"]["stature_only"]["bone_length_error_pct_max"].get<double>());
+  }
+  if (check.vertices > 0) {
+    std::printf("  bones: joint gaps %.1f mm mean, %.1f mm at most (%s); %d of %d bone vertices inside another bone "
+                "(%d pairs, %.1f mm deep at most)\n",
+                check.mean_gap_mm, check.max_gap_mm, check.worst_joint.c_str(), check.vertices_inside, check.vertices,
+                check.pairs_interpenetrating, check.max_depth_mm);
   }
   std::printf("wrote %s and %s%s%s (%.1f s)\n", out_path.string().c_str(), report_path.string().c_str(),
               a.html.empty() ? "" : " and ", a.html.c_str(), rep["seconds"].get<double>());

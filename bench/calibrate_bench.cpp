@@ -47,7 +47,7 @@ Take* take() {
     auto out = std::make_unique<Take>();
     out->source = std::move(*src);
     auto s = out->source->body_stream();
-    if (!s || s->frames.empty() || s->frames.front().bodies.empty()) return nullptr;
+    if (!s || s->frames.size() <= 100 || s->frames[100].bodies.empty()) return nullptr;
     out->stream = std::move(*s);
     out->id = out->stream.frames[100].bodies.front().id;
     out->poses = calibrate::detect_poses(out->stream, out->id);

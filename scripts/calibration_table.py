@@ -40,7 +40,12 @@ def calibrate(binary, work, seed, sex, stature, clothing):
     run([binary, "calibrate", rec, "--out", rec + ".user.glb", "--report", report, "--clothing", clothing, "--sex", sex,
          "--detail", "light", "-q"])
     with open(report) as f:
-        return json.load(f)
+        r = json.load(f)
+    # The girth (soft tissue) against the subject's, read here, after the calibration.
+    with open(os.path.join(rec, "ground_truth.json")) as f:
+        true_girth = json.load(f)["subject"]["generator"]["girth"]
+    r["girth_error_pct"] = abs(r["body_parameters"]["girth"] - true_girth) / true_girth * 100
+    return r
 
 
 def main():
@@ -52,11 +57,12 @@ def main():
     keys = ["bone_length_error_pct_mean", "bone_length_error_pct_max", "stature_error_pct",
             "shoulder_width_error_pct", "hip_width_error_pct"]
     print("| seed | sex | stature m | clothing | bones mean % | bones max % (bone) | stature % | shoulders % | hips % "
-          "| stature-only: mean / max % | stream median: mean / max % | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| girth % | stature-only: mean / max % | stream median: mean / max % | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     sums = {k: [] for k in keys}
     base = {k: [] for k in keys}
     med = {k: [] for k in keys}
+    girth, seconds = [], []
     for seed, sex, stature, clothing in SUBJECTS:
         r = calibrate(binary, work, seed, sex, stature, clothing)
         t, b, m = r["truth"], r["baselines"]["stature_only"], r["baselines"]["stream_median"]
@@ -64,13 +70,16 @@ def main():
             sums[k].append(t[k])
             base[k].append(b[k])
             med[k].append(m[k])
+        girth.append(r["girth_error_pct"])
+        seconds.append(r["seconds"])
         print(f"| {seed} | {sex} | {stature:.2f} | {clothing} | {t[keys[0]]:.2f} | {t[keys[1]]:.2f} ({t['worst_bone']}) "
-              f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {b[keys[0]]:.2f} / {b[keys[1]]:.2f} "
+              f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {r['girth_error_pct']:.1f} | {b[keys[0]]:.2f} / {b[keys[1]]:.2f} "
               f"| {m[keys[0]]:.2f} / {m[keys[1]]:.2f} | {r['seconds']:.1f} |")
     mean = lambda v: sum(v) / len(v)
     print(f"| **mean** | | | | {mean(sums[keys[0]]):.2f} | {mean(sums[keys[1]]):.2f} (worst {max(sums[keys[1]]):.2f}) "
-          f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} "
-          f"| {mean(base[keys[0]]):.2f} / {mean(base[keys[1]]):.2f} | {mean(med[keys[0]]):.2f} / {mean(med[keys[1]]):.2f} | |")
+          f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} | {mean(girth):.1f} "
+          f"| {mean(base[keys[0]]):.2f} / {mean(base[keys[1]]):.2f} | {mean(med[keys[0]]):.2f} / {mean(med[keys[1]]):.2f} "
+          f"| {mean(seconds):.1f} |")
     print()
     print("Baselines on the same subjects: stature-only (the template at the calibrated stature):",
           ", ".join(f"{k} {mean(base[k]):.2f}" for k in keys))
@@ -79,8 +88,9 @@ def main():
     bones = [abs(a["bone_lengths"][k] - b["bone_lengths"][k]) / a["bone_lengths"][k] * 100 for k in a["bone_lengths"]]
     widths = {k: abs(a["widths"][k] - b["widths"][k]) / a["widths"][k] * 100 for k in ("chest_m", "waist_m", "hips_m")}
     print(f"\nSame subject (seed {PAIR[0][0]}) tight vs loose: bone lengths {mean(bones):.2f} % apart on average "
-          f"(max {max(bones):.2f} %); girth {a['body_parameters']['girth']:.3f} vs {b['body_parameters']['girth']:.3f}; "
-          "silhouette breadths (clothes included) " + ", ".join(f"{k} {v:.1f} %" for k, v in widths.items()))
+          f"(max {max(bones):.2f} %); girth {a['body_parameters']['girth']:.3f} vs {b['body_parameters']['girth']:.3f} "
+          f"({abs(a['body_parameters']['girth'] - b['body_parameters']['girth']) / a['body_parameters']['girth'] * 100:.1f} % apart); "
+          "silhouette breadths (clothes included, before their allowance) " + ", ".join(f"{k} {v:.1f} %" for k, v in widths.items()))
 
 
 if __name__ == "__main__":

@@ -123,11 +123,16 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
   int out_of_view = 0;
   core::SensorFrame frame;
   const std::size_t n = stream.frames.size();
-  for (std::size_t i = 0; i < n; ++i) {
+  // Frames after the last T-pose are not needed: stop there (long recordings decode less).
+  std::size_t last_tpose = 0;
+  for (const auto& h : c.poses.holds) {
+    if (h.pose == CalibrationPose::TPose) last_tpose = std::max(last_tpose, h.last);
+  }
+  for (std::size_t i = 0; i < n && i <= last_tpose; ++i) {
     auto more = source.next(frame);
     if (!more) return more.error();
     if (!*more) break;
-    if (i % 20 == 0) report("silhouette", static_cast<double>(i) / static_cast<double>(n));
+    if (i % 20 == 0) report("silhouette", static_cast<double>(i) / static_cast<double>(last_tpose + 1));
     if (c.poses.pose_of_frame[i] != static_cast<int>(CalibrationPose::TPose)) continue;
     const auto& bodies = frame.bodies.bodies;
     for (std::size_t k = 0; k < bodies.size(); ++k) {

@@ -15,6 +15,9 @@ namespace {
 // Fractions along SpineBase → SpineShoulder of the three torso levels: the hips at the hip
 // joints, the waist half-way, the chest below the armpits of a T-pose.
 constexpr double kHipsT = 0.0, kWaistT = 0.5, kChestT = 0.7;
+// The waist is the narrowest breadth over this span (so a level found from the Kinect's joints,
+// centimetres off, still finds it), in steps of kWaistStep.
+constexpr double kWaistFrom = 0.3, kWaistTo = 0.7, kWaistStep = 0.05;
 
 struct Grid {
   const core::SensorFrame& f;
@@ -179,7 +182,10 @@ Result<SilhouetteSample> measure_silhouette(const core::SensorFrame& frame, cons
   const std::string torso = "SpineBase-SpineShoulder";
   if (auto k = scan_link(torso, P(JointId::SpineBase), P(JointId::SpineShoulder), kWaistT, std::nullopt)) {
     s.key_points.push_back(*k);
-    if (k->reliable) s.waist_m = k->width_m;
+  }
+  for (double t = kWaistFrom; t <= kWaistTo + 1e-9; t += kWaistStep) {
+    auto k = scan_link(torso, P(JointId::SpineBase), P(JointId::SpineShoulder), t, std::nullopt);
+    if (k && k->reliable && k->width_m > 0 && (s.waist_m == 0 || k->width_m < s.waist_m)) s.waist_m = k->width_m;
   }
   if (auto k = scan_link(torso, P(JointId::SpineBase), P(JointId::SpineShoulder), kChestT, std::nullopt)) {
     if (k->reliable) s.chest_m = k->width_m;
@@ -241,7 +247,10 @@ TorsoBreadths torso_breadths(const anatomy::AnatomyModel& model) {
     return hi > lo ? hi - lo : 0.0;
   };
   out.chest_m = breadth(kChestT);
-  out.waist_m = breadth(kWaistT);
+  for (double t = kWaistFrom; t <= kWaistTo + 1e-9; t += kWaistStep) {
+    const double w = breadth(t);
+    if (w > 0 && (out.waist_m == 0 || w < out.waist_m)) out.waist_m = w;
+  }
   out.hips_m = breadth(kHipsT);
   return out;
 }

@@ -311,3 +311,59 @@ TEST(Calibration, TheTemplatesTorsoBreadthsAreMeasured) {
 
 }  // namespace
 }  // namespace anatomirror::calibrate
+
+#include "anatomirror/calibrate/bone_check.hpp"
+
+namespace anatomirror::calibrate {
+namespace {
+
+anatomy::Mesh cube(const Eigen::Vector3f& c, float half) {
+  anatomy::Mesh m;
+  for (int i = 0; i < 8; ++i) {
+    m.positions.push_back(c + half * Eigen::Vector3f(i & 1 ? 1.f : -1.f, i & 2 ? 1.f : -1.f, i & 4 ? 1.f : -1.f));
+  }
+  m.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                 {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  return m;
+}
+
+TEST(BoneCheck, GapsAtJointsAndBonesInsideBonesAreMeasured) {
+  anatomy::AnatomyModel m;
+  auto bone = [&](const std::string& name, JointId segment, const Eigen::Vector3f& c, float half) {
+    anatomy::Structure s;
+    s.name = name;
+    s.system = anatomy::System::Bone;
+    s.segment = segment;
+    s.mesh = cube(c, half);
+    m.structures.push_back(s);
+  };
+  // Upper arm (segment ShoulderRight) 1 cm below the scapula (segment SpineShoulder): the joint
+  // ShoulderRight has a 10 mm gap. A second bone of the scapula's segment, a small cube, sits
+  // 4 mm deep inside the upper arm's cube.
+  bone("scapula", JointId::SpineShoulder, {0, 0.10f, 0}, 0.05f);
+  bone("humerus", JointId::ShoulderRight, {0, -0.01f, 0}, 0.05f);  // top at 0.04, scapula bottom 0.05
+  bone("sesamoid", JointId::SpineShoulder, {0.0f, -0.04f, 0.0f}, 0.004f);
+  anatomy::Structure skin;
+  skin.system = anatomy::System::Skin;
+  skin.mesh = cube({0, 0, 0}, 0.5f);
+  m.structures.push_back(skin);  // not a bone: ignored
+  const BoneCheck c = check_bones(m);
+  ASSERT_EQ(c.joints.size(), 1u);
+  EXPECT_EQ(c.joints[0].joint, JointId::ShoulderRight);
+  // Gaps are between vertices (the meshes are dense; these cubes are not): still the 10 mm.
+  EXPECT_NEAR(c.joints[0].gap_mm, 10.0, 0.01);
+  EXPECT_EQ(c.vertices, 24);
+  EXPECT_EQ(c.vertices_inside, 8);  // the sesamoid's corners, inside the humerus
+  EXPECT_EQ(c.pairs_interpenetrating, 1);
+  EXPECT_EQ(c.worst_pair, "sesamoid in humerus");
+  // Without the sesamoid: a clean 10 mm gap and nothing inside.
+  m.structures.erase(m.structures.begin() + 2);
+  const BoneCheck d = check_bones(m);
+  ASSERT_EQ(d.joints.size(), 1u);
+  EXPECT_NEAR(d.joints[0].gap_mm, 10.0, 0.01);
+  EXPECT_EQ(d.vertices_inside, 0);
+  EXPECT_EQ(d.pairs_interpenetrating, 0);
+}
+
+}  // namespace
+}  // namespace anatomirror::calibrate

@@ -89,7 +89,9 @@ struct KeyPoint {
 /// One frame's silhouette measurements.
 struct SilhouetteSample {
   double height_m = 0.0;        ///< top of the head to the soles, m (0 when not measurable)
-  double chest_m = 0.0, waist_m = 0.0, hips_m = 0.0;  ///< torso breadths, m (0: not measured)
+  /// Torso breadths, m (0: not measured): the chest at 70 % of SpineBase → SpineShoulder, the
+  /// waist the narrowest over 30–70 %, the hips at the SpineBase.
+  double chest_m = 0.0, waist_m = 0.0, hips_m = 0.0;
   std::vector<KeyPoint> key_points;
 };
 
