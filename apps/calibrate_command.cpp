@@ -20,6 +20,8 @@
 #include "anatomirror/calibrate/bone_check.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
 #include "anatomirror/kinect/session.hpp"
+#include "anatomirror/track/joint_limits.hpp"
+#include "anatomirror/track/pose.hpp"
 #include "commands.hpp"
 #include "report_html.hpp"
 #include "tracked_take.hpp"
@@ -81,7 +83,8 @@ json errors_against(const track::SkeletonModel& s, const kinect::GroundTruth& tr
 }
 
 /// The key frame on the depth grid, 2x: the user's silhouette, the raw skeleton, the key points.
-cv::Mat key_frame_image(const calibrate::Calibration& c, const core::CameraModel& cam) {
+cv::Mat key_frame_image(const calibrate::Calibration& c, const core::CameraModel& cam,
+                        const anatomy::AnatomyModel& model) {
   const auto& bi = c.key_body_index;
   cv::Mat img(bi.height, bi.width, CV_8UC3, cv::Scalar(30, 30, 30));
   for (int v = 0; v < bi.height; ++v) {
@@ -91,9 +94,25 @@ cv::Mat key_frame_image(const calibrate::Calibration& c, const core::CameraModel
   }
   cv::resize(img, img, cv::Size(), 2.0, 2.0, cv::INTER_NEAREST);
   auto px = [&](const Eigen::Vector2d& uv) { return cv::Point(static_cast<int>(2 * uv.x()), static_cast<int>(2 * uv.y())); };
+  // The user's model posed by the frame's Kinect skeleton (no image-space correction): the
+  // skin's vertices blue, the bones white: the transferred skeleton inside the silhouette.
+  const track::Pose pose = track::solve_pose(core::positions_of(c.key_body), model.skeleton,
+                                             track::default_joint_limits());
+  const auto X_DA = anatomy::skinning_transforms(model, pose);
+  for (const auto& st : model.structures) {
+    if (st.system != anatomy::System::Skin && st.system != anatomy::System::Bone) continue;
+    const bool bone = st.system == anatomy::System::Bone;
+    const cv::Vec3b colour = bone ? cv::Vec3b(255, 255, 255) : cv::Vec3b(230, 140, 40);  // BGR: white, blue
+    for (const auto& p : anatomy::skin_structure(st, X_DA, anatomy::Skinning::DualQuaternion)) {
+      const auto uv = cam.project(p.cast<double>());
+      if (!uv || !cam.contains(*uv)) continue;
+      const int u = static_cast<int>(2 * uv->x()), v = static_cast<int>(2 * uv->y());
+      if (u >= 0 && v >= 0 && u < img.cols && v < img.rows) img.at<cv::Vec3b>(v, u) = colour;
+    }
+  }
   for (const core::Bone& bone : core::bones()) {
     const auto a = cam.project(c.key_body[bone.parent].p_D), b = cam.project(c.key_body[bone.child].p_D);
-    if (a && b) cv::line(img, px(*a), px(*b), cv::Scalar(0, 200, 255), 2, cv::LINE_AA);
+    if (a && b && cam.contains(*a) && cam.contains(*b)) cv::line(img, px(*a), px(*b), cv::Scalar(0, 200, 255), 2, cv::LINE_AA);
   }
   for (const auto& k : c.key_sample.key_points) {
     const cv::Scalar colour = k.reliable ? cv::Scalar(60, 220, 60) : cv::Scalar(60, 60, 230);
@@ -144,7 +163,8 @@ std::string calibration_html(const json& rep, const std::string& png_name) {
     h += "</table>";
   }
   h += "<h2>Silhouette (T-pose, frame " + std::to_string(rep["key_frame"].get<long>()) +
-       ")</h2><p>Grey: the user's body index; orange: the Kinect skeleton; green: the key points (red: not used). "
+       ")</h2><p>Grey: the user's body index; orange: the Kinect skeleton; green: the key points (red: not used); "
+       "the user's model posed by that skeleton: skin blue, bones white. "
        "Breadths (median over " +
        std::to_string(rep["widths"]["frames"].get<int>()) + " frames): chest " +
        num(rep["widths"]["chest_m"].get<double>(), 3) + " m, waist " + num(rep["widths"]["waist_m"].get<double>(), 3) +
@@ -235,6 +255,11 @@ int calibrate_command(const CalibrateArgs& a) {
   auto model = anatomy::generate_anatomy(size.body, go, size.skeleton);
   if (!model) return fail("building the user's anatomy: " + model.error().message);
   cal.stage_s.emplace_back("anatomy", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  // The limbs' thickness from the key points.
+  std::array<double, calibrate::kLimbCount> radius_before{}, radius_after{};
+  for (int l = 0; l < calibrate::kLimbCount; ++l) radius_before[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
+  const calibrate::LimbFit limbs = calibrate::fit_limbs(*model, size, opt);
+  for (int l = 0; l < calibrate::kLimbCount; ++l) radius_after[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
   // Rules R04–R05 of paper §2.3 on the result: bone heads connected, no bone through another.
   t0 = std::chrono::steady_clock::now();
   const calibrate::BoneCheck check = calibrate::check_bones(*model);
@@ -304,6 +329,13 @@ int calibrate_command(const CalibrateArgs& a) {
   }
   rep["poses"] = poses;
   rep["notes"] = size.notes;
+  json lj = json::object();
+  for (int l = 0; l < calibrate::kLimbCount; ++l) {
+    lj[calibrate::name(static_cast<calibrate::Limb>(l))] = {
+        {"silhouette_width_m", size.limb_width_m[l]}, {"samples", size.limb_width_samples[l]},
+        {"without_clothes_m", limbs.silhouette_m[l]}, {"model_width_m", limbs.model_m[l]}, {"scale", limbs.scale[l]}};
+  }
+  rep["limbs"] = lj;
   json gaps = json::object();
   for (const auto& g : check.joints) {
     gaps[std::string(core::joint_name(g.joint))] = {{"gap_mm", g.gap_mm}, {"parent_bone", g.parent_bone},
@@ -322,6 +354,25 @@ int calibrate_command(const CalibrateArgs& a) {
   if (const fs::path gt = source.ground_truth_file(); !gt.empty()) {
     auto truth = kinect::read_ground_truth(gt);
     if (!truth) return fail(truth.error().message);
+    // The limbs' radii against the subject's true anatomy (its skin, without the clothes).
+    const fs::path true_anatomy = gt.parent_path() / "truth" / "subject.glb";
+    if (fs::exists(true_anatomy)) {
+      auto true_model = anatomy::read_gltf(true_anatomy.string());
+      if (!true_model) return fail(true_model.error().message);
+      double before_sum = 0, after_sum = 0;
+      for (int l = 0; l < calibrate::kLimbCount; ++l) {
+        const double t = calibrate::limb_radius(*true_model, static_cast<calibrate::Limb>(l));
+        if (!(t > 0)) continue;
+        auto& j = rep["limbs"][calibrate::name(static_cast<calibrate::Limb>(l))];
+        j["true_radius_m"] = t;
+        j["radius_error_pct_before"] = 100.0 * std::abs(radius_before[l] - t) / t;
+        j["radius_error_pct_after"] = 100.0 * std::abs(radius_after[l] - t) / t;
+        before_sum += j["radius_error_pct_before"].get<double>();
+        after_sum += j["radius_error_pct_after"].get<double>();
+      }
+      rep["limb_radius_error_pct_before"] = before_sum / calibrate::kLimbCount;
+      rep["limb_radius_error_pct_after"] = after_sum / calibrate::kLimbCount;
+    }
     json e = errors_against(size.skeleton, *truth, size.stature_m);
     for (auto it = e.begin(); it != e.end(); ++it) rep[it.key()] = it.value();
     rep.erase("bones");
@@ -342,7 +393,7 @@ int calibrate_command(const CalibrateArgs& a) {
   if (!a.html.empty()) {
     const fs::path html_path(a.html);
     const fs::path png = html_path.parent_path() / (html_path.stem().string() + "_silhouette.png");
-    if (!cv::imwrite(png.string(), key_frame_image(cal, source.info().depth_camera))) {
+    if (!cv::imwrite(png.string(), key_frame_image(cal, source.info().depth_camera, *model))) {
       return fail(png.string() + ": cannot write");
     }
     if (Status s = write_text(html_path, calibration_html(rep, png.filename().string())); !s) return fail(s.error().message);

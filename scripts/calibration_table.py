@@ -35,7 +35,7 @@ def calibrate(binary, work, seed, sex, stature, clothing):
     rec = os.path.join(work, f"s{seed}_{clothing}")
     if not os.path.exists(os.path.join(rec, "manifest.json")):
         run([binary, "synth", "--out", rec, "--seed", str(seed), "--sex", sex, "--stature", str(stature),
-             "--clothing", clothing, "--motion", "calibration", "--detail", "light", "--no-anatomy", "-q"])
+             "--clothing", clothing, "--motion", "calibration", "--detail", "light", "-q"])
     report = rec + ".calib.json"
     run([binary, "calibrate", rec, "--out", rec + ".user.glb", "--report", report, "--clothing", clothing, "--sex", sex,
          "--detail", "light", "-q"])
@@ -57,12 +57,12 @@ def main():
     keys = ["bone_length_error_pct_mean", "bone_length_error_pct_max", "stature_error_pct",
             "shoulder_width_error_pct", "hip_width_error_pct"]
     print("| seed | sex | stature m | clothing | bones mean % | bones max % (bone) | stature % | shoulders % | hips % "
-          "| girth % | stature-only: mean / max % | stream median: mean / max % | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| girth % | limb radii % before → after | stature-only: mean / max % | stream median: mean / max % | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     sums = {k: [] for k in keys}
     base = {k: [] for k in keys}
     med = {k: [] for k in keys}
-    girth, seconds = [], []
+    girth, seconds, limb_before, limb_after = [], [], [], []
     for seed, sex, stature, clothing in SUBJECTS:
         r = calibrate(binary, work, seed, sex, stature, clothing)
         t, b, m = r["truth"], r["baselines"]["stature_only"], r["baselines"]["stream_median"]
@@ -72,12 +72,15 @@ def main():
             med[k].append(m[k])
         girth.append(r["girth_error_pct"])
         seconds.append(r["seconds"])
+        limb_before.append(r["limb_radius_error_pct_before"])
+        limb_after.append(r["limb_radius_error_pct_after"])
         print(f"| {seed} | {sex} | {stature:.2f} | {clothing} | {t[keys[0]]:.2f} | {t[keys[1]]:.2f} ({t['worst_bone']}) "
-              f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {r['girth_error_pct']:.1f} | {b[keys[0]]:.2f} / {b[keys[1]]:.2f} "
+              f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {r['girth_error_pct']:.1f} "
+              f"| {r['limb_radius_error_pct_before']:.1f} → {r['limb_radius_error_pct_after']:.1f} | {b[keys[0]]:.2f} / {b[keys[1]]:.2f} "
               f"| {m[keys[0]]:.2f} / {m[keys[1]]:.2f} | {r['seconds']:.1f} |")
     mean = lambda v: sum(v) / len(v)
     print(f"| **mean** | | | | {mean(sums[keys[0]]):.2f} | {mean(sums[keys[1]]):.2f} (worst {max(sums[keys[1]]):.2f}) "
-          f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} | {mean(girth):.1f} "
+          f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} | {mean(girth):.1f} | {mean(limb_before):.1f} → {mean(limb_after):.1f} "
           f"| {mean(base[keys[0]]):.2f} / {mean(base[keys[1]]):.2f} | {mean(med[keys[0]]):.2f} / {mean(med[keys[1]]):.2f} "
           f"| {mean(seconds):.1f} |")
     print()

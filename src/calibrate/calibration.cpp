@@ -61,6 +61,21 @@ std::optional<std::pair<double, double>> clothing_allowance(const std::string& c
   return std::nullopt;
 }
 
+LimbFit fit_limbs(anatomy::AnatomyModel& model, const BodySize& size, const CalibrationOptions& o) {
+  LimbFit fit;
+  const std::array<double, kLimbCount> allowance{o.shirt_allowance_m, 0.0, o.trousers_allowance_m,
+                                                 o.trousers_allowance_m};
+  for (int l = 0; l < kLimbCount; ++l) {
+    fit.scale[l] = 1.0;
+    fit.model_m[l] = limb_width(model, static_cast<Limb>(l));
+    if (!o.fit_limb[l] || !(size.limb_width_m[l] > 0) || !(fit.model_m[l] > 0)) continue;
+    fit.silhouette_m[l] = size.limb_width_m[l] - 2 * allowance[l];
+    fit.scale[l] = std::clamp(fit.silhouette_m[l] / fit.model_m[l], 0.75, 1.35);
+  }
+  scale_limbs(model, fit.scale);
+  return fit;
+}
+
 track::SkeletonModel template_skeleton(const anatomy::BodyParameters& body) { return anatomy::skeleton_for(body); }
 
 Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStream& stream, std::uint64_t body_id,
@@ -121,6 +136,7 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
   const std::size_t target_key = (longest_first + longest_last) / 2;
   std::string last_problem;
   int out_of_view = 0;
+  std::array<std::vector<double>, kLimbCount> limb_widths;
   core::SensorFrame frame;
   const std::size_t n = stream.frames.size();
   // Frames after the last T-pose are not needed: stop there (long recordings decode less).
@@ -142,6 +158,16 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
         last_problem = sample.error().message;
         if (last_problem.find("out of view") != std::string::npos) ++out_of_view;
         continue;
+      }
+      for (const auto& kp : sample->key_points) {
+        if (!kp.reliable || !(kp.width_m > 0)) continue;
+        for (int l = 0; l < kLimbCount; ++l) {
+          const auto [a, b] = limb_link(static_cast<Limb>(l));
+          const std::string right = std::string(core::joint_name(a)) + "-" + std::string(core::joint_name(b));
+          const std::string left =
+              std::string(core::joint_name(core::mirror(a))) + "-" + std::string(core::joint_name(core::mirror(b)));
+          if (kp.link == right || kp.link == left) limb_widths[l].push_back(kp.width_m);
+        }
       }
       heights.push_back(sample->height_m);
       chests.push_back(sample->chest_m);
@@ -165,6 +191,12 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
                       last_problem.empty() ? std::string() : "; " + last_problem);
   }
   size.stature_silhouette_m = median(heights);
+  for (int l = 0; l < kLimbCount; ++l) {
+    size.limb_width_samples[l] = static_cast<int>(limb_widths[l].size());
+    // Fewer than a second's worth of frames is not a measurement (a thigh scan mostly runs
+    // into the other thigh).
+    size.limb_width_m[l] = limb_widths[l].size() >= 30 ? median(limb_widths[l]) : 0.0;
+  }
   size.chest_m = median(chests);
   size.waist_m = median(waists);
   size.hips_m = median(hips);

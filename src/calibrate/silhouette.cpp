@@ -149,7 +149,9 @@ Result<SilhouetteSample> measure_silhouette(const core::SensorFrame& frame, cons
                        const std::optional<std::pair<Vector2d, Vector2d>>& other) -> std::optional<KeyPoint> {
     const Vector3d m_D = a_D + t * (b_D - a_D);
     const auto ua = pixel(cam, a_D), ub = pixel(cam, b_D), um = pixel(cam, m_D);
-    if (!ua || !ub || !um) return std::nullopt;
+    // A joint far off (an outlier, a joint near the sensor) can project anywhere: the scan
+    // starts only from inside the image.
+    if (!ua || !ub || !um || !cam.contains(*um) || !ua->allFinite() || !ub->allFinite()) return std::nullopt;
     Vector2d d = *ub - *ua;
     if (d.norm() < 2.0) return std::nullopt;
     d.normalize();

@@ -367,3 +367,51 @@ TEST(BoneCheck, GapsAtJointsAndBonesInsideBonesAreMeasured) {
 
 }  // namespace
 }  // namespace anatomirror::calibrate
+
+namespace anatomirror::calibrate {
+namespace {
+
+TEST(LimbGirth, ScalingALimbThickensItsSoftTissueAndLeavesTheBones) {
+  anatomy::BodyParameters b;
+  b.stature_m = 1.70;
+  anatomy::GenerateOptions go;
+  go.detail = anatomy::Detail::Light;
+  auto m = anatomy::generate_anatomy(b, go);
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  const double r0 = limb_radius(*m, Limb::Forearm), w0 = limb_width(*m, Limb::Forearm);
+  const double thigh0 = limb_radius(*m, Limb::Thigh);
+  ASSERT_GT(r0, 0.02);
+  EXPECT_NEAR(w0, 2 * r0, 0.3 * w0);  // roughly round
+  std::vector<anatomy::Structure> before = m->structures;
+  scale_limbs(*m, {1.0, 1.2, 1.0, 1.0});
+  EXPECT_NEAR(limb_radius(*m, Limb::Forearm), 1.2 * r0, 0.02 * r0);
+  EXPECT_NEAR(limb_width(*m, Limb::Forearm), 1.2 * w0, 0.05 * w0);
+  EXPECT_NEAR(limb_radius(*m, Limb::Thigh), thigh0, 1e-9);
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    if (before[i].system != anatomy::System::Bone) continue;
+    EXPECT_EQ(before[i].mesh.positions, m->structures[i].mesh.positions) << before[i].name;
+  }
+  // The forearm's muscles stay inside its skin: none reaches further from the bone's axis.
+  const Vector3d e = m->joints_A[core::index(JointId::ElbowRight)];
+  const Vector3d u = (m->joints_A[core::index(JointId::WristRight)] - e).normalized();
+  auto radius = [&](const Eigen::Vector3f& p) {
+    const Vector3d d = p.cast<double>() - e;
+    return (d - d.dot(u) * u).norm();
+  };
+  double skin_max = 0, muscle_max = 0;
+  for (const auto& s : m->structures) {
+    for (std::size_t v = 0; v < s.mesh.positions.size(); ++v) {
+      const double along = (s.mesh.positions[v].cast<double>() - e).dot(u);
+      if (along < 0.1 || along > 0.15 || s.weights[v].joint[0] != core::index(JointId::ElbowRight)) continue;
+      const double r = radius(s.mesh.positions[v]);
+      if (s.system == anatomy::System::Skin) skin_max = std::max(skin_max, r);
+      if (s.system == anatomy::System::Muscle) muscle_max = std::max(muscle_max, r);
+    }
+  }
+  ASSERT_GT(skin_max, 0);
+  ASSERT_GT(muscle_max, 0);
+  EXPECT_LT(muscle_max, skin_max);
+}
+
+}  // namespace
+}  // namespace anatomirror::calibrate

@@ -130,6 +130,11 @@ struct BodySize {
   double hip_width_m = 0.0;           ///< HipLeft–HipRight
   double chest_m = 0.0, waist_m = 0.0, hips_m = 0.0;  ///< silhouette breadths (median), m
   TorsoBreadths template_breadths;    ///< the template's at girth 1, widths 1
+  /// Per limb (limb_girth.hpp: upper arm, forearm, thigh, shank), the width across it at the
+  /// link's middle in the T-pose (key points, median over frames and both sides), m; 0 when no
+  /// frame measured it.
+  std::array<double, 4> limb_width_m{};
+  std::array<int, 4> limb_width_samples{};
   int silhouette_frames = 0;
   bool sex_estimated = false;
   std::vector<std::string> notes;     ///< what was inferred and why

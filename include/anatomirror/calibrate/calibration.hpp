@@ -10,6 +10,7 @@
 #include <string>
 
 #include "anatomirror/calibrate/body_size.hpp"
+#include "anatomirror/calibrate/limb_girth.hpp"
 #include "anatomirror/calibrate/poses.hpp"
 #include "anatomirror/io/frame_source.hpp"
 
@@ -30,6 +31,11 @@ struct CalibrationOptions {
   /// What the clothes add to the silhouette on each side, m: the shirt at the waist, the
   /// trousers at the hips (clothing_allowance() gives the presets).
   double shirt_allowance_m = 0.010, trousers_allowance_m = 0.014;
+  /// Limbs whose thickness fit_limbs takes from the silhouette (upper arm, forearm, thigh,
+  /// shank). Only the forearm by default: bare and seen clean across in the T-pose. Measured on
+  /// virtual subjects (docs/BENCHMARKS.md), the upper arm's T-pose width includes the deltoid
+  /// and the fold of the raised shoulder and made it worse; the legs are under the trousers.
+  std::array<bool, kLimbCount> fit_limb{false, true, false, false};
   /// Fail when a calibration pose is missing (otherwise only noted).
   bool require_poses = true;
 };
@@ -61,6 +67,19 @@ struct Calibration {
 /// require_poses), depth or body index images, a T-pose frame with the whole user in view.
 Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStream& stream, std::uint64_t body_id,
                                    const CalibrationOptions& options = {}, const StageProgress& progress = {});
+
+/// What fitting the limbs' thickness to the silhouette did (fit_limbs).
+struct LimbFit {
+  std::array<double, kLimbCount> silhouette_m{};  ///< the T-pose's width, clothes' allowance taken off
+  std::array<double, kLimbCount> model_m{};       ///< the model's width before
+  std::array<double, kLimbCount> scale{};         ///< applied to the limb's soft tissue (1: none)
+};
+
+/// Scales each limb of `model` chosen by options.fit_limb (the anatomy built around
+/// size.skeleton) so its skin's width matches the silhouette's (less the clothes: the shirt on
+/// the upper arm, the trousers on the legs, the forearm bare), within 0.75–1.35; limbs not
+/// chosen or not measured keep their width.
+LimbFit fit_limbs(anatomy::AnatomyModel& model, const BodySize& size, const CalibrationOptions& options);
 
 /// The template's skeleton for `body` (the ANSUR proportions at its stature and widths): the
 /// stature-only baseline, and what calibrate_body starts from.
