@@ -25,6 +25,7 @@ namespace fs = std::filesystem;
 struct SynthArgs {
   std::string out;
   std::uint64_t seed = 1;
+  std::optional<std::uint64_t> noise_seed;
   std::string sex;
   double stature = 0.0;
   std::string clothing;
@@ -63,6 +64,7 @@ int run_synth(const SynthArgs& a) {
   install_interrupt_handler();
   kinect::SessionOptions o;
   o.seed = a.seed;
+  if (a.noise_seed) o.noise_seed = *a.noise_seed;
   if (!a.sex.empty()) {
     auto sex = anatomy::parse_sex(a.sex);
     if (!sex) return fail("--sex '" + a.sex + "': expected f or m");
@@ -145,6 +147,8 @@ void register_synth(CLI::App& app, int* exit_code) {
       "synth", "Virtual Kinect v2: a synthetic subject and session written as a recording with ground truth");
   cmd->add_option("--out", args->out, "output recording folder")->required();
   cmd->add_option("--seed", args->seed, "random seed: the same seed gives the same recording")->capture_default_str();
+  cmd->add_option("--noise-seed", args->noise_seed,
+                  "seed of the sensor's and skeleton's noise (default: from --seed): the same subject with other noise");
   cmd->add_option("--sex", args->sex, "f or m (default: drawn)");
   cmd->add_option("--stature", args->stature, "stature in m, 1.50 to 1.95 (default: drawn from ANSUR II)");
   cmd->add_option("--clothing", args->clothing, "tight, normal or loose (default: drawn)");

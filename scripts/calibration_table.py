@@ -20,8 +20,9 @@ SUBJECTS = [  # seed, sex, stature m, clothing
     (207, "f", 1.75, "tight"), (208, "m", 1.79, "normal"), (209, "f", 1.82, "loose"),
     (210, "m", 1.86, "tight"), (211, "f", 1.90, "normal"), (212, "m", 1.94, "loose"),
 ]
-# The same subject in tight and in loose clothes (repeatability, paper: 1.2 % and 2.5 %).
-PAIR = [(220, "m", 1.76, "tight"), (220, "m", 1.76, "loose")]
+# The same subject in tight and in loose clothes, seen with other sensor noise (repeatability,
+# paper: 1.2 % and 2.5 %): seed, sex, stature, clothing, noise seed.
+PAIR = [(220, "m", 1.76, "tight", 1220), (220, "m", 1.76, "loose", 2220)]
 
 
 def run(cmd):
@@ -31,11 +32,12 @@ def run(cmd):
     return r
 
 
-def calibrate(binary, work, seed, sex, stature, clothing):
-    rec = os.path.join(work, f"s{seed}_{clothing}")
+def calibrate(binary, work, seed, sex, stature, clothing, noise_seed=None):
+    rec = os.path.join(work, f"s{seed}_{clothing}" + (f"_n{noise_seed}" if noise_seed else ""))
     if not os.path.exists(os.path.join(rec, "manifest.json")):
         run([binary, "synth", "--out", rec, "--seed", str(seed), "--sex", sex, "--stature", str(stature),
-             "--clothing", clothing, "--motion", "calibration", "--detail", "light", "-q"])
+             "--clothing", clothing, "--motion", "calibration", "--detail", "light", "-q"]
+            + (["--noise-seed", str(noise_seed)] if noise_seed else []))
     report = rec + ".calib.json"
     run([binary, "calibrate", rec, "--out", rec + ".user.glb", "--report", report, "--clothing", clothing, "--sex", sex,
          "--detail", "light", "-q"])
@@ -90,7 +92,8 @@ def main():
     a, b = (calibrate(binary, work, *p) for p in PAIR)
     bones = [abs(a["bone_lengths"][k] - b["bone_lengths"][k]) / a["bone_lengths"][k] * 100 for k in a["bone_lengths"]]
     widths = {k: abs(a["widths"][k] - b["widths"][k]) / a["widths"][k] * 100 for k in ("chest_m", "waist_m", "hips_m")}
-    print(f"\nSame subject (seed {PAIR[0][0]}) tight vs loose: bone lengths {mean(bones):.2f} % apart on average "
+    print(f"\nSame subject (seed {PAIR[0][0]}, noise seeds {PAIR[0][4]} and {PAIR[1][4]}) tight vs loose: "
+          f"bone lengths {mean(bones):.2f} % apart on average "
           f"(max {max(bones):.2f} %); girth {a['body_parameters']['girth']:.3f} vs {b['body_parameters']['girth']:.3f} "
           f"({abs(a['body_parameters']['girth'] - b['body_parameters']['girth']) / a['body_parameters']['girth'] * 100:.1f} % apart); "
           "silhouette breadths (clothes included, before their allowance) " + ", ".join(f"{k} {v:.1f} %" for k, v in widths.items()))

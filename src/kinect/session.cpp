@@ -76,9 +76,10 @@ Result<Session> plan_session(const SessionOptions& options_in) {
     o.motions = m.value();
   }
   o.subject.seed = o.seed;
-  o.skeleton_noise.seed = derived_seed(o.seed, 0x5e1e);
+  const std::uint64_t noise = o.noise_seed.value_or(o.seed);
+  o.skeleton_noise.seed = derived_seed(noise, 0x5e1e);
   o.skeleton_noise.inferred_in_truth_are_hidden = true;
-  o.sensor.seed = derived_seed(o.seed, 0xdee7);
+  o.sensor.seed = derived_seed(noise, 0xdee7);
 
   auto subject = make_subject(o.subject);
   if (!subject) return subject.error();
@@ -159,6 +160,7 @@ std::string ground_truth_json(const Session& session) {
   j["format"] = "anatomirror-ground-truth";
   j["version"] = 1;
   j["seed"] = session.options.seed;
+  if (session.options.noise_seed) j["noise_seed"] = *session.options.noise_seed;
   j["body_id"] = std::to_string(kBodyIdBase + session.options.seed % 100000);
   j["stature_m"] = A.stature_m;
   json lengths = json::object();

@@ -347,6 +347,21 @@ TEST(Session, PlansTruthAndANoisySkeletonThatLags) {
   }
 }
 
+TEST(Session, ANoiseSeedGivesTheSameSubjectOtherNoise) {
+  REQUIRE_GL();
+  SessionOptions a = short_session(4), b = short_session(4);
+  b.noise_seed = 77;
+  auto sa = plan_session(a), sb = plan_session(b);
+  ASSERT_TRUE(sa && sb);
+  EXPECT_EQ(sa->subject.anatomy.skeleton.length_m, sb->subject.anatomy.skeleton.length_m);
+  ASSERT_EQ(sa->truth.frames.size(), sb->truth.frames.size());
+  const std::size_t k = sa->truth.frames.size() / 2;
+  ASSERT_FALSE(sa->measured.frames[k].bodies.empty());
+  ASSERT_FALSE(sb->measured.frames[k].bodies.empty());
+  EXPECT_EQ(sa->truth.frames[k].bodies[0].joints[3].p_D, sb->truth.frames[k].bodies[0].joints[3].p_D);
+  EXPECT_NE(sa->measured.frames[k].bodies[0].joints[3].p_D, sb->measured.frames[k].bodies[0].joints[3].p_D);
+}
+
 TEST(Session, WritesARecordingThatPlaysBackWithItsGroundTruth) {
   REQUIRE_GL();
   auto s = plan_session(short_session(2));

@@ -12,6 +12,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <optional>
 #include <vector>
 
 #include "anatomirror/core/body.hpp"
@@ -43,6 +44,9 @@ inline synth::NoiseOptions virtual_kinect_noise() {
 
 struct SessionOptions {
   std::uint64_t seed = 1;
+  /// Seed of the sensor's and the skeleton's noise; absent: derived from `seed`. The same
+  /// subject seen again with other noise (e.g. in other clothes: a repeatability test).
+  std::optional<std::uint64_t> noise_seed;
   SubjectOptions subject;                 ///< its seed is replaced by `seed`
   std::vector<synth::MotionSpec> motions; ///< empty: kDefaultMotions
   double distance_m = 2.5;                ///< subject in front of the sensor
