@@ -123,7 +123,55 @@ cv::Mat key_frame_image(const calibrate::Calibration& c, const core::CameraModel
   return img;
 }
 
-std::string calibration_html(const json& rep, const std::string& png_name) {
+/// The model's skin, posed by the key frame's Kinect skeleton, rasterised on the depth grid.
+cv::Mat skin_mask(const calibrate::Calibration& c, const core::CameraModel& cam, const anatomy::AnatomyModel& model) {
+  cv::Mat mask = cv::Mat::zeros(c.key_body_index.height, c.key_body_index.width, CV_8U);
+  const track::Pose pose = track::solve_pose(core::positions_of(c.key_body), model.skeleton,
+                                             track::default_joint_limits());
+  const auto X_DA = anatomy::skinning_transforms(model, pose);
+  for (const auto& st : model.structures) {
+    if (st.system != anatomy::System::Skin) continue;
+    const auto p = anatomy::skin_structure(st, X_DA, anatomy::Skinning::DualQuaternion);
+    std::vector<cv::Point> uv(p.size());
+    std::vector<bool> ok(p.size(), false);
+    for (std::size_t v = 0; v < p.size(); ++v) {
+      const auto q = cam.project(p[v].cast<double>());
+      if (!q || !cam.contains(*q)) continue;
+      uv[v] = cv::Point(static_cast<int>(std::lround(q->x() * 16)), static_cast<int>(std::lround(q->y() * 16)));
+      ok[v] = true;
+    }
+    for (const auto& t : st.mesh.triangles) {
+      if (!ok[t[0]] || !ok[t[1]] || !ok[t[2]]) continue;
+      const cv::Point tri[3] = {uv[t[0]], uv[t[1]], uv[t[2]]};
+      cv::fillConvexPoly(mask, tri, 3, cv::Scalar(255), cv::LINE_8, 4);  // 4 fractional bits
+    }
+  }
+  return mask;
+}
+
+/// One stage of the fit over the silhouette (green both, red the user's only, blue the model's
+/// only), cropped to the user; `iou` the overlap of the two over their union.
+cv::Mat fit_panel(const calibrate::Calibration& c, const cv::Mat& mask, const cv::Rect& crop, double* iou) {
+  const auto& bi = c.key_body_index;
+  cv::Mat img(bi.height, bi.width, CV_8UC3, cv::Scalar(30, 30, 30));
+  long both = 0, either = 0;
+  for (int v = 0; v < bi.height; ++v) {
+    for (int u = 0; u < bi.width; ++u) {
+      const bool user = bi.at(u, v) == c.key_slot, model = mask.at<std::uint8_t>(v, u) != 0;
+      if (user && model) img.at<cv::Vec3b>(v, u) = cv::Vec3b(90, 170, 90);
+      else if (user) img.at<cv::Vec3b>(v, u) = cv::Vec3b(60, 60, 220);
+      else if (model) img.at<cv::Vec3b>(v, u) = cv::Vec3b(220, 120, 40);
+      both += user && model;
+      either += user || model;
+    }
+  }
+  *iou = either > 0 ? static_cast<double>(both) / static_cast<double>(either) : 0.0;
+  cv::Mat out;
+  cv::resize(img(crop), out, cv::Size(), 2.0, 2.0, cv::INTER_NEAREST);
+  return out;
+}
+
+std::string calibration_html(const json& rep, const std::string& png_name, const std::string& stages_name) {
   using html_detail::esc;
   using html_detail::num;
   std::string h = "<!doctype html><meta charset=utf-8><title>anatomirror calibration</title><style>body{font:14px "
@@ -169,6 +217,13 @@ std::string calibration_html(const json& rep, const std::string& png_name) {
        std::to_string(rep["widths"]["frames"].get<int>()) + " frames): chest " +
        num(rep["widths"]["chest_m"].get<double>(), 3) + " m, waist " + num(rep["widths"]["waist_m"].get<double>(), 3) +
        " m, hips " + num(rep["widths"]["hips_m"].get<double>(), 3) + " m.</p><img src=\"" + esc(png_name) + "\">";
+  h += "<h2>The fit after each stage (as paper Fig. 5)</h2><p>The user's skin posed by the same frame's Kinect "
+       "skeleton over the silhouette: green both, red the user's only, blue the model's only. Overlap of the two "
+       "over their union:";
+  for (const auto& st : rep["silhouette_fit"]) {
+    h += " " + esc(st["stage"].get<std::string>()) + " " + num(st["silhouette_iou"].get<double>(), 3) + ";";
+  }
+  h += " (the Kinect skeleton's own offsets stay in all three).</p><img src=\"" + esc(stages_name) + "\">";
   h += "<h2>Poses</h2><table><tr><th>pose</th><th>held (s)</th></tr>";
   for (const auto& [k, v] : rep["poses"]["longest_s"].items()) {
     h += "<tr><td>" + esc(k) + "</td><td>" + num(v.get<double>(), 1) + "</td></tr>";
@@ -260,6 +315,48 @@ int calibrate_command(const CalibrateArgs& a) {
   for (int l = 0; l < calibrate::kLimbCount; ++l) radius_before[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
   const calibrate::LimbFit limbs = calibrate::fit_limbs(*model, size, opt);
   for (int l = 0; l < calibrate::kLimbCount; ++l) radius_after[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
+  // The fit of the silhouette after each stage (paper Fig. 5), on light skins of the same
+  // frame: the template at the stature alone, the calibrated skeleton, and with the girth
+  // and the forearms.
+  t0 = std::chrono::steady_clock::now();
+  struct Stage {
+    std::string name;
+    cv::Mat mask;
+    double iou = 0;
+  };
+  std::vector<Stage> stage_fits;
+  {
+    anatomy::GenerateOptions skin_only;
+    skin_only.detail = anatomy::Detail::Light;
+    skin_only.systems = {true, false, false, false};
+    anatomy::BodyParameters plain = size.body;
+    plain.girth = plain.shoulder_width = plain.hip_width = 1.0;
+    auto template_model = anatomy::generate_anatomy(plain, skin_only);
+    auto skeleton_model = anatomy::generate_anatomy(plain, skin_only, size.skeleton);
+    auto final_model = anatomy::generate_anatomy(size.body, skin_only, size.skeleton);
+    if (!template_model || !skeleton_model || !final_model) return fail("the fit's stage images: cannot build a skin");
+    calibrate::fit_limbs(*final_model, size, opt);
+    stage_fits.push_back({"template scaled to the stature", skin_mask(cal, source.info().depth_camera, *template_model)});
+    stage_fits.push_back({"calibrated skeleton", skin_mask(cal, source.info().depth_camera, *skeleton_model)});
+    stage_fits.push_back({"with girth and forearms", skin_mask(cal, source.info().depth_camera, *final_model)});
+  }
+  cv::Rect crop(0, 0, cal.key_body_index.width, cal.key_body_index.height);
+  {
+    int u0 = crop.width, v0 = crop.height, u1 = 0, v1 = 0;
+    for (int v = 0; v < cal.key_body_index.height; ++v) {
+      for (int u = 0; u < cal.key_body_index.width; ++u) {
+        if (cal.key_body_index.at(u, v) != cal.key_slot) continue;
+        u0 = std::min(u0, u), v0 = std::min(v0, v), u1 = std::max(u1, u), v1 = std::max(v1, v);
+      }
+    }
+    if (u1 > u0 && v1 > v0) crop = cv::Rect(u0, v0, u1 - u0 + 1, v1 - v0 + 1) & cv::Rect(0, 0, crop.width, crop.height);
+    const int m = 12;
+    crop = cv::Rect(crop.x - m, crop.y - m, crop.width + 2 * m, crop.height + 2 * m) &
+           cv::Rect(0, 0, cal.key_body_index.width, cal.key_body_index.height);
+  }
+  std::vector<cv::Mat> panels;
+  for (auto& st : stage_fits) panels.push_back(fit_panel(cal, st.mask, crop, &st.iou));
+  cal.stage_s.emplace_back("fit_images", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   // Rules R04–R05 of paper §2.3 on the result: bone heads connected, no bone through another.
   t0 = std::chrono::steady_clock::now();
   const calibrate::BoneCheck check = calibrate::check_bones(*model);
@@ -336,6 +433,9 @@ int calibrate_command(const CalibrateArgs& a) {
         {"without_clothes_m", limbs.silhouette_m[l]}, {"model_width_m", limbs.model_m[l]}, {"scale", limbs.scale[l]}};
   }
   rep["limbs"] = lj;
+  json fit_stages = json::array();
+  for (const auto& st : stage_fits) fit_stages.push_back({{"stage", st.name}, {"silhouette_iou", st.iou}});
+  rep["silhouette_fit"] = fit_stages;
   json gaps = json::object();
   for (const auto& g : check.joints) {
     gaps[std::string(core::joint_name(g.joint))] = {{"gap_mm", g.gap_mm}, {"parent_bone", g.parent_bone},
@@ -396,7 +496,11 @@ int calibrate_command(const CalibrateArgs& a) {
     if (!cv::imwrite(png.string(), key_frame_image(cal, source.info().depth_camera, *model))) {
       return fail(png.string() + ": cannot write");
     }
-    if (Status s = write_text(html_path, calibration_html(rep, png.filename().string())); !s) return fail(s.error().message);
+    cv::Mat strip;
+    cv::hconcat(panels, strip);
+    const fs::path stages_png = html_path.parent_path() / (html_path.stem().string() + "_stages.png");
+    if (!cv::imwrite(stages_png.string(), strip)) return fail(stages_png.string() + ": cannot write");
+    if (Status s = write_text(html_path, calibration_html(rep, png.filename().string(), stages_png.filename().string())); !s) return fail(s.error().message);
   }
   if (Status s = write_text(report_path, rep.dump(2) + "\n"); !s) return fail(s.error().message);
   std::error_code ec;

@@ -59,12 +59,12 @@ def main():
     keys = ["bone_length_error_pct_mean", "bone_length_error_pct_max", "stature_error_pct",
             "shoulder_width_error_pct", "hip_width_error_pct"]
     print("| seed | sex | stature m | clothing | bones mean % | bones max % (bone) | stature % | shoulders % | hips % "
-          "| girth % | limb radii % before → after | stature-only: mean / max % | stream median: mean / max % | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| girth % | limb radii % before → after | silhouette IoU, template → final | stature-only: mean / max % | stream median: mean / max % | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     sums = {k: [] for k in keys}
     base = {k: [] for k in keys}
     med = {k: [] for k in keys}
-    girth, seconds, limb_before, limb_after = [], [], [], []
+    girth, seconds, limb_before, limb_after, iou_t, iou_f = [], [], [], [], [], []
     for seed, sex, stature, clothing in SUBJECTS:
         r = calibrate(binary, work, seed, sex, stature, clothing)
         t, b, m = r["truth"], r["baselines"]["stature_only"], r["baselines"]["stream_median"]
@@ -76,13 +76,16 @@ def main():
         seconds.append(r["seconds"])
         limb_before.append(r["limb_radius_error_pct_before"])
         limb_after.append(r["limb_radius_error_pct_after"])
+        iou_t.append(r["silhouette_fit"][0]["silhouette_iou"])
+        iou_f.append(r["silhouette_fit"][-1]["silhouette_iou"])
         print(f"| {seed} | {sex} | {stature:.2f} | {clothing} | {t[keys[0]]:.2f} | {t[keys[1]]:.2f} ({t['worst_bone']}) "
               f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {r['girth_error_pct']:.1f} "
-              f"| {r['limb_radius_error_pct_before']:.1f} → {r['limb_radius_error_pct_after']:.1f} | {b[keys[0]]:.2f} / {b[keys[1]]:.2f} "
+              f"| {r['limb_radius_error_pct_before']:.1f} → {r['limb_radius_error_pct_after']:.1f} "
+              f"| {iou_t[-1]:.3f} → {iou_f[-1]:.3f} | {b[keys[0]]:.2f} / {b[keys[1]]:.2f} "
               f"| {m[keys[0]]:.2f} / {m[keys[1]]:.2f} | {r['seconds']:.1f} |")
     mean = lambda v: sum(v) / len(v)
     print(f"| **mean** | | | | {mean(sums[keys[0]]):.2f} | {mean(sums[keys[1]]):.2f} (worst {max(sums[keys[1]]):.2f}) "
-          f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} | {mean(girth):.1f} | {mean(limb_before):.1f} → {mean(limb_after):.1f} "
+          f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} | {mean(girth):.1f} | {mean(limb_before):.1f} → {mean(limb_after):.1f} | {mean(iou_t):.3f} → {mean(iou_f):.3f} "
           f"| {mean(base[keys[0]]):.2f} / {mean(base[keys[1]]):.2f} | {mean(med[keys[0]]):.2f} / {mean(med[keys[1]]):.2f} "
           f"| {mean(seconds):.1f} |")
     print()

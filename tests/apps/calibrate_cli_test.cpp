@@ -57,6 +57,12 @@ TEST(CalibrateCli, CalibratesAVirtualSubjectBetterThanItsStatureAlone) {
   EXPECT_LT(r["bone_length_error_pct_mean"].get<double>(),
             r["baselines"]["stream_median"]["bone_length_error_pct_mean"].get<double>());
   EXPECT_TRUE(fs::exists(dir / "calib_silhouette.png"));
+  EXPECT_TRUE(fs::exists(dir / "calib_stages.png"));
+  // The fit of the silhouette improves from the template to the result (0.761 → 0.837 measured).
+  ASSERT_EQ(r["silhouette_fit"].size(), 3u);
+  EXPECT_GT(r["silhouette_fit"][2]["silhouette_iou"].get<double>(), r["silhouette_fit"][0]["silhouette_iou"].get<double>());
+  EXPECT_GT(r["silhouette_fit"][0]["silhouette_iou"].get<double>(), 0.5);
+  EXPECT_LT(r["bone_check"]["joint_gap_mm_mean"].get<double>(), 10.0);
   EXPECT_FALSE(fs::exists(dir / "user.part.glb"));
   // The model is the user's anatomy for the other commands.
   const CommandResult info = run("model info " + glb);
