@@ -23,6 +23,7 @@
 #include "anatomirror/track/joint_limits.hpp"
 #include "anatomirror/track/pose.hpp"
 #include "commands.hpp"
+#include "write_file.hpp"
 #include "report_html.hpp"
 #include "tracked_take.hpp"
 
@@ -39,19 +40,6 @@ struct CalibrateArgs {
   bool quiet = false;
 };
 
-Status write_text(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".part";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.close();
-    if (!f) return make_error(path.string(), ": cannot write");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) return make_error(path.string(), ": ", ec.message());
-  return {};
-}
 
 /// Errors of a skeleton (and its widths) against the truth, in percent.
 json errors_against(const track::SkeletonModel& s, const kinect::GroundTruth& truth, double stature_m) {
@@ -480,11 +468,11 @@ int calibrate_command(const CalibrateArgs& a) {
     anatomy::BodyParameters baseline = size.body;
     baseline.shoulder_width = baseline.hip_width = baseline.girth = 1.0;
     const track::SkeletonModel stature_only = calibrate::template_skeleton(baseline);
-    rep["baselines"]["stature_only"] = errors_against(stature_only, *truth, calibrate::stature_of(stature_only));
+    rep["baselines"]["stature_only"] = errors_against(stature_only, *truth, anatomy::stature_of(stature_only));
     rep["baselines"]["stature_only"]["what"] = "the template scaled to the calibrated stature alone";
     auto median = track::estimate_skeleton_model(stream, user);
     if (median) {
-      rep["baselines"]["stream_median"] = errors_against(*median, *truth, calibrate::stature_of(*median));
+      rep["baselines"]["stream_median"] = errors_against(*median, *truth, anatomy::stature_of(*median));
       rep["baselines"]["stream_median"]["what"] = "per bone the median length over the stream (what track and run use)";
     }
   }
@@ -500,9 +488,9 @@ int calibrate_command(const CalibrateArgs& a) {
     cv::hconcat(panels, strip);
     const fs::path stages_png = html_path.parent_path() / (html_path.stem().string() + "_stages.png");
     if (!cv::imwrite(stages_png.string(), strip)) return fail(stages_png.string() + ": cannot write");
-    if (Status s = write_text(html_path, calibration_html(rep, png.filename().string(), stages_png.filename().string())); !s) return fail(s.error().message);
+    if (Status s = write_atomically(html_path, calibration_html(rep, png.filename().string(), stages_png.filename().string())); !s) return fail(s.error().message);
   }
-  if (Status s = write_text(report_path, rep.dump(2) + "\n"); !s) return fail(s.error().message);
+  if (Status s = write_atomically(report_path, rep.dump(2) + "\n"); !s) return fail(s.error().message);
   std::error_code ec;
   fs::rename(tmp_glb, out_path, ec);
   if (ec) return fail(out_path.string() + ": " + ec.message());

@@ -30,6 +30,7 @@
 #include "anatomirror/track/tracker.hpp"
 #include "batch_inputs.hpp"
 #include "commands.hpp"
+#include "write_file.hpp"
 #include "frame_parts.hpp"
 #include "interrupt.hpp"
 #include "progress.hpp"
@@ -180,20 +181,6 @@ struct MeanSd {
 };
 json finite_or_null(double x) { return std::isfinite(x) ? json(x) : json(); }
 
-/// Writes `text` to `path` through a temporary name.
-Status write_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".part";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.close();
-    if (!f) return make_error(path.string(), ": cannot write");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) return make_error(path.string(), ": ", ec.message());
-  return {};
-}
 
 std::string last_error;  // the last run_pipeline failure, for the batch summary
 

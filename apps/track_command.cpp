@@ -24,6 +24,7 @@
 #include "anatomirror/track/tracker.hpp"
 #include "batch_inputs.hpp"
 #include "commands.hpp"
+#include "write_file.hpp"
 #include "interrupt.hpp"
 #include "progress.hpp"
 #include "report_html.hpp"
@@ -62,21 +63,6 @@ struct TrackArgs {
   bool quiet = false;
 };
 
-// Writes `text` to `path` through a temporary file, so a failure leaves any old file intact.
-Status write_file_atomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return make_error(path.string(), ": cannot open for writing");
-    out << text;
-    out.flush();
-    if (!out) return make_error(path.string(), ": write failed (disk full?)");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) return make_error(path.string(), ": cannot replace: ", ec.message());
-  return {};
-}
 
 json quality_json(const metrics::StreamQuality& q) {
   json by_joint = json::object();
@@ -365,8 +351,8 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
     tracked["frames"].push_back(jf);
   }
   if (cut) tracked["interrupted"] = true;
-  if (auto s = write_file_atomic(out_path, tracked.dump()); !s) return fail(s.error().message);
-  if (auto s = write_file_atomic(report_path, report.dump(2) + "\n"); !s) return fail(s.error().message);
+  if (auto s = write_atomically(out_path, tracked.dump()); !s) return fail(s.error().message);
+  if (auto s = write_atomically(report_path, report.dump(2) + "\n"); !s) return fail(s.error().message);
   if (!html.empty()) {
     std::optional<json> eta;
     if (!a.eta.empty()) {
@@ -380,7 +366,7 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
     }
     const std::string page =
         report_html(report, input, output, has_truth ? truth : core::BodyStream{}, *main_id, eta ? &*eta : nullptr);
-    if (auto s = write_file_atomic(html, page); !s) return fail(s.error().message);
+    if (auto s = write_atomically(html, page); !s) return fail(s.error().message);
   }
 
   TrackOutcome outcome;
@@ -508,7 +494,7 @@ int run_batch(const TrackArgs& a, const track::TrackerOptions& options) {
                {"failed", bad},
                {"interrupted", cut + skipped > 0}};
   const fs::path summary_path = dir / "summary.json";
-  const Status written = write_file_atomic(summary_path, summary.dump(2) + "\n");
+  const Status written = write_atomically(summary_path, summary.dump(2) + "\n");
   std::string tally = std::to_string(ok) + " of " + std::to_string(rows.size()) + " tracked, " + std::to_string(bad) +
                       " failed";
   if (cut + skipped > 0) tally += ", " + std::to_string(cut + skipped) + " interrupted or skipped";

@@ -115,6 +115,14 @@ Status BodyParameters::validate() const {
   return {};
 }
 
+double stature_of(const track::SkeletonModel& skeleton) {
+  track::Pose rest;
+  rest.p_root = Vec3::Zero();
+  const core::JointPositions p = track::forward_kinematics(rest, skeleton);
+  const double foot_y = std::min(p[core::index(JointId::FootLeft)].y(), p[core::index(JointId::FootRight)].y());
+  return (p[core::index(JointId::Head)].y() - foot_y) / (0.936 - 0.014);
+}
+
 track::SkeletonModel skeleton_for(const BodyParameters& body) {
   core::BodyStream stream;
   core::BodyFrame frame;

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 
 #include "anatomirror/calibrate/body_size.hpp"
+#include "stats.hpp"
 
 namespace anatomirror::calibrate {
 
@@ -27,13 +28,6 @@ struct Sample {
   int side;      // 0 the bone, 1 its mirror
   double w = 1;  // weight: 1 with both ends Tracked
 };
-
-double median(std::vector<double> x) {
-  if (x.empty()) return 0.0;
-  const auto mid = x.begin() + static_cast<std::ptrdiff_t>(x.size() / 2);
-  std::nth_element(x.begin(), mid, x.end());
-  return *mid;
-}
 
 }  // namespace
 
@@ -68,7 +62,7 @@ BoneFit fit_bone(const core::BodyStream& stream, std::uint64_t body_id, const co
   std::vector<double> lengths;
   lengths.reserve(samples.size());
   for (const auto& s : samples) lengths.push_back(s.v.norm());
-  double L = median(lengths);
+  double L = detail::median(lengths);
   std::array<Vector3d, 2> delta{Vector3d::Zero(), Vector3d::Zero()};
   std::vector<bool> inlier(samples.size(), true);
   double sigma = 0.01;  // residual SD, m; re-estimated each iteration
@@ -82,7 +76,7 @@ BoneFit fit_bone(const core::BodyStream& stream, std::uint64_t body_id, const co
     for (std::size_t k = 0; k < samples.size(); ++k) {
       if (samples[k].w >= 1.0) tracked_r.push_back(abs_r[k]);
     }
-    sigma = std::max(0.003, 1.4826 * median(tracked_r.empty() ? abs_r : tracked_r));
+    sigma = std::max(0.003, 1.4826 * detail::median(tracked_r.empty() ? abs_r : tracked_r));
     for (std::size_t k = 0; k < samples.size(); ++k) inlier[k] = abs_r[k] <= o.outlier_sigmas * sigma;
     // Gauss-Newton step on (L, δ0[, δ1]) with the prior δ ~ N(0, σ_δ² I): the prior's weight
     // relative to a sample is σ² / σ_δ².

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "anatomirror/track/pose.hpp"
+#include "stats.hpp"
 
 namespace anatomirror::calibrate {
 
@@ -14,12 +15,10 @@ using Eigen::Vector3d;
 
 namespace {
 
-double median(std::vector<double> x) {
+/// The median of the positive values (a breadth or height of 0 was not measured).
+double median_positive(std::vector<double> x) {
   x.erase(std::remove_if(x.begin(), x.end(), [](double v) { return !(v > 0); }), x.end());
-  if (x.empty()) return 0.0;
-  const auto mid = x.begin() + static_cast<std::ptrdiff_t>(x.size() / 2);
-  std::nth_element(x.begin(), mid, x.end());
-  return *mid;
+  return detail::median(std::move(x));
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -45,14 +44,6 @@ std::array<double, core::kJointCount> vertical_share(const track::SkeletonModel&
 }
 
 }  // namespace
-
-double stature_of(const track::SkeletonModel& skeleton) {
-  track::Pose rest;
-  rest.p_root = Vector3d::Zero();
-  const core::JointPositions p = track::forward_kinematics(rest, skeleton);
-  const double foot_y = std::min(p[core::index(JointId::FootLeft)].y(), p[core::index(JointId::FootRight)].y());
-  return (p[core::index(JointId::Head)].y() - foot_y) / (0.936 - 0.014);
-}
 
 std::optional<std::pair<double, double>> clothing_allowance(const std::string& clothing) {
   if (clothing == "tight") return std::pair{0.003, 0.004};
@@ -190,16 +181,16 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
                                       : std::string(),
                       last_problem.empty() ? std::string() : "; " + last_problem);
   }
-  size.stature_silhouette_m = median(heights);
+  size.stature_silhouette_m = median_positive(heights);
   for (int l = 0; l < kLimbCount; ++l) {
     size.limb_width_samples[l] = static_cast<int>(limb_widths[l].size());
     // Fewer than a second's worth of frames is not a measurement (a thigh scan mostly runs
     // into the other thigh).
-    size.limb_width_m[l] = limb_widths[l].size() >= 30 ? median(limb_widths[l]) : 0.0;
+    size.limb_width_m[l] = limb_widths[l].size() >= 30 ? median_positive(limb_widths[l]) : 0.0;
   }
-  size.chest_m = median(chests);
-  size.waist_m = median(waists);
-  size.hips_m = median(hips);
+  size.chest_m = median_positive(chests);
+  size.waist_m = median_positive(waists);
+  size.hips_m = median_positive(hips);
   if (!(size.stature_silhouette_m > 1.0 && size.stature_silhouette_m < 2.4)) {
     return make_error(src, ": the silhouette's height is ", size.stature_silhouette_m,
                       " m: not a standing person in full view");
@@ -334,7 +325,7 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
         {{JointId::FootLeft}, std::abs(s.rest_dir[core::index(JointId::FootLeft)].y()), blended_var(JointId::FootLeft)},
     };
     const double k = 0.936 - 0.014;  // vertical chain per unit of stature
-    const double residual = k * (H - stature_of(s));
+    const double residual = k * (H - anatomy::stature_of(s));
     double S = std::pow(k * o.stature_sd_fraction * H, 2);
     for (const auto& g : groups) S += g.share * g.share * g.var;
     for (const auto& g : groups) {
@@ -350,7 +341,7 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
   }
   size.skeleton = s;
   size.skeleton.frames_used = static_cast<int>(stream.frames.size());
-  size.stature_m = stature_of(s);
+  size.stature_m = anatomy::stature_of(s);
   track::Pose rest;
   const core::JointPositions p = track::forward_kinematics(rest, s);
   size.shoulder_width_m = (p[core::index(JointId::ShoulderLeft)] - p[core::index(JointId::ShoulderRight)]).norm();

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <vector>
+#include "stats.hpp"
 
 namespace anatomirror::calibrate {
 
@@ -49,13 +50,6 @@ int main_joint(const anatomy::Structure& s, std::size_t v) {
   return w.joint[best];
 }
 
-double median(std::vector<double> x) {
-  if (x.empty()) return 0.0;
-  const auto mid = x.begin() + static_cast<std::ptrdiff_t>(x.size() / 2);
-  std::nth_element(x.begin(), mid, x.end());
-  return *mid;
-}
-
 /// Axis of the segment starting at `a` (to its child `b`) in A.
 struct Axis {
   Vector3d c, u;
@@ -65,18 +59,28 @@ Axis axis(const anatomy::AnatomyModel& m, JointId a, JointId b) {
   return {c, d.normalized()};
 }
 
+/// One side's link of a limb in the model: its joints, axis and length.
+struct SideLink {
+  JointId a, b;
+  Axis ax;
+  double length;
+};
+SideLink side_link(const anatomy::AnatomyModel& m, Limb limb, int side) {
+  const auto [right_a, right_b] = limb_link(limb);
+  const JointId a = side == 0 ? right_a : core::mirror(right_a), b = side == 0 ? right_b : core::mirror(right_b);
+  const Axis ax = axis(m, a, b);
+  return {a, b, ax, (m.joints_A[core::index(b)] - ax.c).norm()};
+}
+
 }  // namespace
 
 double limb_width(const anatomy::AnatomyModel& m, Limb limb) {
   const anatomy::Structure* skin = skin_of(m);
   if (!skin || skin->weights.size() != skin->mesh.positions.size()) return 0.0;
-  const auto [right_a, right_b] = limb_link(limb);
   double sum = 0;
   int sides = 0;
   for (int side = 0; side < 2; ++side) {
-    const JointId a = side == 0 ? right_a : core::mirror(right_a), b = side == 0 ? right_b : core::mirror(right_b);
-    const Axis ax = axis(m, a, b);
-    const double length = (m.joints_A[core::index(b)] - ax.c).norm();
+    const auto [a, b, ax, length] = side_link(m, limb, side);
     const Vector3d mid = ax.c + 0.5 * length * ax.u;
     // In the frontal plane (x, y), perpendicular to the bone.
     Vector3d n(-ax.u.y(), ax.u.x(), 0.0);
@@ -115,13 +119,10 @@ double limb_width(const anatomy::AnatomyModel& m, Limb limb) {
 double limb_radius(const anatomy::AnatomyModel& m, Limb limb) {
   const anatomy::Structure* skin = skin_of(m);
   if (!skin || skin->weights.size() != skin->mesh.positions.size()) return 0.0;
-  const auto [right_a, right_b] = limb_link(limb);
   double sum = 0;
   int sides = 0;
   for (int side = 0; side < 2; ++side) {
-    const JointId a = side == 0 ? right_a : core::mirror(right_a), b = side == 0 ? right_b : core::mirror(right_b);
-    const Axis ax = axis(m, a, b);
-    const double length = (m.joints_A[core::index(b)] - ax.c).norm();
+    const auto [a, b, ax, length] = side_link(m, limb, side);
     std::vector<double> r;
     for (std::size_t v = 0; v < skin->mesh.positions.size(); ++v) {
       if (main_joint(*skin, v) != core::index(a)) continue;
@@ -133,7 +134,7 @@ double limb_radius(const anatomy::AnatomyModel& m, Limb limb) {
       r.push_back((p - along * ax.u).norm());
     }
     if (!r.empty()) {
-      sum += median(r);
+      sum += detail::median(r);
       ++sides;
     }
   }
@@ -147,13 +148,12 @@ void scale_limbs(anatomy::AnatomyModel& m, const std::array<double, kLimbCount>&
   std::array<Axis, core::kJointCount> axes{};
   std::array<double, core::kJointCount> skin_radius{};
   for (int l = 0; l < kLimbCount; ++l) {
-    const auto [right_a, right_b] = limb_link(static_cast<Limb>(l));
     const double r = limb_radius(m, static_cast<Limb>(l));
     for (int side = 0; side < 2; ++side) {
-      const JointId a = side == 0 ? right_a : core::mirror(right_a), b = side == 0 ? right_b : core::mirror(right_b);
-      k[core::index(a)] = scale[l];
-      axes[core::index(a)] = axis(m, a, b);
-      skin_radius[core::index(a)] = r;
+      const SideLink link = side_link(m, static_cast<Limb>(l), side);
+      k[core::index(link.a)] = scale[l];
+      axes[core::index(link.a)] = link.ax;
+      skin_radius[core::index(link.a)] = r;
     }
   }
   for (auto& s : m.structures) {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "anatomirror/calibrate/body_size.hpp"
+#include "stats.hpp"
 
 namespace anatomirror::calibrate {
 
@@ -27,13 +28,6 @@ struct Grid {
   }
   double depth_m(int u, int v) const { return f.depth.at(u, v) * 1e-3; }
 };
-
-double median(std::vector<double> x) {
-  if (x.empty()) return 0.0;
-  const auto mid = x.begin() + static_cast<std::ptrdiff_t>(x.size() / 2);
-  std::nth_element(x.begin(), mid, x.end());
-  return *mid;
-}
 
 struct Edge {
   Vector2d uv;
@@ -66,7 +60,7 @@ Edge scan(const Grid& g, const Vector2d& start, const Vector2d& dir, double z_li
       }
     } else if (++outside >= 2 * run) {
       e.uv = last_in + 0.25 * dir;  // the edge lies between the last user sample and the next
-      e.z = zs.empty() ? z_link : median(zs);
+      e.z = zs.empty() ? z_link : detail::median(zs);
       e.ok = true;
       return e;
     }
@@ -133,7 +127,7 @@ Result<SilhouetteSample> measure_silhouette(const core::SensorFrame& frame, cons
       }
     }
     u_mean = n > 0 ? us / n : 0.0;
-    return median(zs);
+    return detail::median(zs);
   };
   double u_top = 0, u_bottom = 0;
   const double z_top = band_depth(v_top, v_top + 15, u_top);

@@ -91,15 +91,6 @@ bool left_side(JointId j) {
   return n.size() > 4 && n.substr(n.size() - 4) == "Left";
 }
 
-/// Stature of a skeleton in the generator's convention (anatomy/generate.cpp bind_pose_for):
-/// head joint to the lower ball of the foot, over 0.922.
-double stature_of(const track::SkeletonModel& skeleton) {
-  track::Pose rest;
-  rest.p_root = Vector3d::Zero();
-  const core::JointPositions p = track::forward_kinematics(rest, skeleton);
-  const double foot_y = std::min(p[core::index(JointId::FootLeft)].y(), p[core::index(JointId::FootRight)].y());
-  return (p[core::index(JointId::Head)].y() - foot_y) / (0.936 - 0.014);
-}
 
 /// Low-frequency wrinkle field in [−1, 1] (a sum of three plane waves, random per subject).
 struct Wrinkles {
@@ -218,7 +209,7 @@ Result<Subject> make_subject(const SubjectOptions& options) {
     subject.bone_scale[core::index(right)] -= 0.5 * d_m / L;
   }
   for (int j = 1; j < core::kJointCount; ++j) skeleton.length_m[j] *= subject.bone_scale[j];
-  const double rescale = stature / stature_of(skeleton);
+  const double rescale = stature / anatomy::stature_of(skeleton);
   for (int j = 1; j < core::kJointCount; ++j) {
     skeleton.length_m[j] *= rescale;
     subject.bone_scale[j] *= rescale;

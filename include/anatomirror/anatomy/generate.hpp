@@ -36,6 +36,11 @@ struct GenerateOptions {
 /// segment ratios of its sex scaled to its stature.
 track::SkeletonModel skeleton_for(const BodyParameters& body);
 
+/// Stature of a skeleton in the generator's convention (bind_pose_for): the head joint to the
+/// foot joint at rest, over 0.936 − 0.014 (the head joint sits 0.064 H below the vertex, the
+/// foot's 0.014 H above the floor), m.
+double stature_of(const track::SkeletonModel& skeleton);
+
 /// The anatomy around `skeleton` (e.g. one estimated by the tracker, to fit the generic model to
 /// a user's bone lengths), or around skeleton_for(body) when none is given.
 Result<AnatomyModel> generate_anatomy(const BodyParameters& body, const GenerateOptions& options = {},

@@ -85,8 +85,5 @@ LimbFit fit_limbs(anatomy::AnatomyModel& model, const BodySize& size, const Cali
 /// stature-only baseline, and what calibrate_body starts from.
 track::SkeletonModel template_skeleton(const anatomy::BodyParameters& body);
 
-/// Stature of a skeleton as the generator measures it (anatomy/generate.cpp): head joint to the
-/// foot joint at rest over (0.936 − 0.014), m.
-double stature_of(const track::SkeletonModel& skeleton);
 
 }  // namespace anatomirror::calibrate
