@@ -35,7 +35,7 @@ using json = nlohmann::json;
 using core::JointId;
 
 struct CalibrateArgs {
-  std::string input, out = "user.glb", report = "calib.json", html, sex, detail = "standard", systems = "all", clothing = "normal";
+  std::string input, out = "user.glb", report = "calib.json", html, sex, detail = "standard", systems = "all", clothing = "normal", fit_limbs = "auto";
   bool allow_missing_poses = false;
   bool quiet = false;
 };
@@ -244,6 +244,26 @@ int calibrate_command(const CalibrateArgs& a) {
   if (!allowance) return fail("--clothing '" + a.clothing + "' (expected tight, normal or loose)");
   opt.shirt_allowance_m = allowance->first;
   opt.trousers_allowance_m = allowance->second;
+  if (a.fit_limbs == "auto") {
+    // The forearm (bare) always; the legs unless the trousers are loose (their folds hang
+    // off the legs by more than the allowance: measured, a loose-trousered shank went 5.7 to
+    // 21.7 % off, tight and normal ones 4.0 to 3.0 % on average; docs/BENCHMARKS.md).
+    opt.fit_limb = {false, true, a.clothing != "loose", a.clothing != "loose"};
+  } else if (a.fit_limbs != "none") {
+    opt.fit_limb.fill(false);
+    std::stringstream ls(a.fit_limbs);
+    std::string item;
+    while (std::getline(ls, item, ',')) {
+      int found = -1;
+      for (int l = 0; l < calibrate::kLimbCount; ++l) {
+        if (calibrate::name(static_cast<calibrate::Limb>(l)) == item) found = l;
+      }
+      if (found < 0) return fail("--fit-limbs: unknown limb '" + item + "' (upper_arm, forearm, thigh, shank or none)");
+      opt.fit_limb[found] = true;
+    }
+  } else {
+    opt.fit_limb.fill(false);
+  }
   if (a.detail != "standard" && a.detail != "light") return fail("--detail '" + a.detail + "' (expected standard or light)");
   std::array<bool, anatomy::kSystemCount> systems{true, true, true, true};
   if (a.systems != "all") {
@@ -534,6 +554,10 @@ void register_calibrate(CLI::App& app, int* exit_code) {
   cmd->add_option("--html", args->html, "also a page with the measurements and the silhouette (and NAME_silhouette.png)");
   cmd->add_option("--sex", args->sex, "sex of the template: f or m (default: estimated from the silhouette)");
   cmd->add_option("--clothing", args->clothing, "what the user wears: tight, normal or loose (taken off the silhouette's widths)")
+      ->capture_default_str();
+  cmd->add_option("--fit-limbs", args->fit_limbs,
+                  "limbs whose thickness is taken from the T-pose silhouette: comma-separated upper_arm, forearm, thigh, "
+                  "shank; none; or auto (the forearms, and the legs unless --clothing loose)")
       ->capture_default_str();
   cmd->add_option("--detail", args->detail, "anatomy detail: standard or light")->capture_default_str();
   cmd->add_option("--systems", args->systems, "systems in the model: skin,bone,muscle,organ or all")->capture_default_str();

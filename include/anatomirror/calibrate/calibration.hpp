@@ -34,7 +34,8 @@ struct CalibrationOptions {
   /// Limbs whose thickness fit_limbs takes from the silhouette (upper arm, forearm, thigh,
   /// shank). Only the forearm by default: bare and seen clean across in the T-pose. Measured on
   /// virtual subjects (docs/BENCHMARKS.md), the upper arm's T-pose width includes the deltoid
-  /// and the fold of the raised shoulder and made it worse; the legs are under the trousers.
+  /// and the fold of the raised shoulder and made it worse; the legs are under the trousers
+  /// (better when they are tight or normal, worse when loose: `calibrate --fit-limbs auto`).
   std::array<bool, kLimbCount> fit_limb{false, true, false, false};
   /// Fail when a calibration pose is missing (otherwise only noted).
   bool require_poses = true;
