@@ -102,6 +102,7 @@ TEST(CalibrateCli, SaysWhatTheRecordingLacks) {
            {tpose + " --out " + (dir / "u.obj").string(), "expected a .glb"},
            {tpose + " --clothing wetsuit" + out, "--clothing 'wetsuit'"},
            {tpose + " --sex x" + out, "--sex 'x'"},
+           {tpose + " --fit-limbs elbow" + out, "unknown limb 'elbow'"},
            {(dir / "missing").string() + out, "missing"},
            {tpose + " --out /nonexistent-dir/u.glb", "does not exist"}}) {
     const CommandResult r = run("calibrate " + args);
