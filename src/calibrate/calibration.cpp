@@ -26,7 +26,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 // The template's sex, when none is given: the one whose hips-to-waist breadth ratio is nearer
-// the silhouette's (the female template's hips are wider for its waist; a weak cue, so the
+// the silhouette's (the female template's hips are wider for its waist; right on the 12 subjects of the
+// calibration table, told their clothing; a cue, not a measurement, so the
 // report says it was estimated).
 double sex_cost(double user_hips_m, double user_waist_m, const TorsoBreadths& t) {
   if (!(user_hips_m > 0 && user_waist_m > 0 && t.hips_m > 0 && t.waist_m > 0)) return 0.0;
