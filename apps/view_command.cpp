@@ -53,6 +53,7 @@ struct ViewArgs {
   int frames = 30;
   bool no_correct = false;  ///< start with the image-space correction off
   bool model_view = false;  ///< show the renderer's own view even when the input has images
+  std::string user;         ///< the user's model (.glb from `calibrate`) for a recording; empty: fitted generic
 };
 
 /// The mirror of an input with images: each loop step reads the next sensor frame (the source
@@ -242,7 +243,7 @@ int run_view(const ViewArgs& a) {
     if (!tracked) return fail(tracked.error().message);
     take = std::move(*tracked);
     fps = take.input.nominal_fps > 0 ? take.input.nominal_fps : 30.0;
-    auto m = anatomy::generate_anatomy(body, go, take.skeleton);
+    auto m = a.user.empty() ? anatomy::generate_anatomy(body, go, take.skeleton) : anatomy::read_gltf(a.user);
     if (!m) return fail(m.error().message);
     model = std::move(*m);
   }
@@ -507,6 +508,9 @@ void register_view(CLI::App& app, int* exit_code) {
                 "start with the image-space correction off (a switch in the window turns it on)");
   cmd->add_flag("--model-view", args->model_view,
                 "an input with images: show the renderer's own view (orbit camera) instead of the mirror");
+  cmd->add_option("--user", args->user,
+                  "a recording: show the user's anatomy (.glb from 'anatomirror calibrate') instead of the generic "
+                  "model fitted to the tracked skeleton");
   cmd->callback([args, exit_code] { *exit_code = run_view(*args); });
 }
 

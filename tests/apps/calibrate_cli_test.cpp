@@ -2,6 +2,7 @@
 // writes (used by `run --user`), and the messages for what a recording lacks.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -70,6 +71,13 @@ TEST(CalibrateCli, CalibratesAVirtualSubjectBetterThanItsStatureAlone) {
   const CommandResult mirror = run("run " + rec + " --user " + glb + " --max-frames 8 --no-video -q --report " +
                                    (dir / "run.json").string());
   ASSERT_EQ(mirror.exit_code, 0) << mirror.output;
+  if (std::system("command -v xvfb-run > /dev/null 2>&1") == 0) {
+    const CommandResult v = test::run_shell("xvfb-run -a -s '-screen 0 1280x800x24' " + std::string(ANATOMIRROR_BINARY) +
+                                            " view " + rec + " --user " + glb + " --width 480 --height 270 --frames 2 "
+                                            "--screenshot " + (dir / "view.png").string());
+    ASSERT_EQ(v.exit_code, 0) << v.output;
+    EXPECT_TRUE(fs::exists(dir / "view.png"));
+  }
 }
 
 TEST(CalibrateCli, SaysWhatTheRecordingLacks) {
