@@ -4,10 +4,14 @@ hand-crossing sessions for several subjects (both sexes, tight to loose clothing
 `anatomirror run` on each (no video) and prints eta before / after, coverage and the area ratio as
 Markdown (docs/BENCHMARKS.md, "Image-space correction").
 
-usage: scripts/correction_table.py BINARY [SEEDS] [RUN ARGS...]
+usage: scripts/correction_table.py BINARY [SEEDS] [--calibrate] [RUN ARGS...]
 
 SEEDS: how many subjects (default 4; seeds 11, 12, ...). RUN ARGS go to every `anatomirror run`
 (e.g. --skip-eta 2 --detail light). Subject i wears tight, normal or loose clothes in turn.
+--calibrate: each subject also records the calibration poses (the same seed: the same person),
+`anatomirror calibrate` measures them (told their sex and clothes), and every run uses that
+user's anatomy (`run --user`), as the paper's pipeline does; without it, the generic model
+fitted to the tracked skeleton.
 """
 import json, os, statistics, subprocess, sys, tempfile
 
@@ -22,10 +26,26 @@ def main():
     binary = sys.argv[1]
     seeds = int(sys.argv[2]) if len(sys.argv) > 2 else 4
     run_args = sys.argv[3:]
+    calibrated = "--calibrate" in run_args
+    run_args = [a for a in run_args if a != "--calibrate"]
     rows = {m: [] for m in MOTIONS}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(seeds):
             seed = 11 + k
+            user = []
+            if calibrated:
+                cal = os.path.join(tmp, f"s{seed}_calibration")
+                clothing = CLOTHING[k % len(CLOTHING)]
+                synth = subprocess.run([binary, "synth", "--out", cal, "--seed", str(seed), "--motion", "calibration",
+                                        "--clothing", clothing, "--no-anatomy", "-q"], check=True, capture_output=True,
+                                       text=True)
+                sex = [l for l in synth.stdout.splitlines() if l.startswith("subject:")][0].split()[1].rstrip(",")
+                glb = os.path.join(tmp, f"s{seed}_user.glb")
+                detail = run_args[run_args.index("--detail") + 1] if "--detail" in run_args else "standard"
+                subprocess.run([binary, "calibrate", cal, "--out", glb, "--report", os.path.join(tmp, "calib.json"),
+                                "--sex", sex, "--clothing", clothing, "--detail", detail, "-q"], check=True,
+                               stdout=subprocess.DEVNULL)
+                user = ["--user", glb]
             for motion in MOTIONS:
                 rec = os.path.join(tmp, f"s{seed}_{motion}")
                 clothing = CLOTHING[k % len(CLOTHING)]
@@ -33,7 +53,7 @@ def main():
                                         "--clothing", clothing], check=True, capture_output=True, text=True)
                 subject = [l for l in synth.stdout.splitlines() if l.startswith("subject:")][0]
                 rep = os.path.join(tmp, "run.json")
-                subprocess.run([binary, "run", rec, "--report", rep, "--no-video", "-q"] + run_args, check=True,
+                subprocess.run([binary, "run", rec, "--report", rep, "--no-video", "-q"] + user + run_args, check=True,
                                stdout=subprocess.DEVNULL)
                 r = json.load(open(rep))
                 rows[motion].append((seed, subject.split(";")[0].replace("subject: ", ""), r))
