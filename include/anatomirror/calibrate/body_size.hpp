@@ -6,7 +6,7 @@
 /// Bone lengths. A Kinect joint sits a few centimetres off the true joint centre, by an offset
 /// that changes slowly (anchors.md §2: 20–60 mm, constant per subject and pose class), so the
 /// median length of a bone is off by the offsets' difference along the bone. When the bone turns
-/// (hanging arm, T-pose, forearm up; straight and flexed knee), the observed vector
+/// (hanging arm, T-pose, forearm up; thigh hanging and raised), the observed vector
 /// v = child − parent traces a sphere of the bone's length L around that difference δ:
 /// v_t = L u_t + δ. Fitting the sphere (L and δ, with a weak prior on δ) removes the offset to
 /// first order; the median would keep it. Left and right are fitted with one L and their own δ
@@ -14,8 +14,10 @@
 ///
 /// Bones that do not turn during the calibration (the spine, the hip and shoulder girdles, the
 /// neck) are not observable this way; they come from the template (anatomy/generate.hpp, the
-/// ANSUR proportions) for the user's stature, with the spine taking what the stature leaves
-/// once the legs are measured, and the girdles scaled by the widths the silhouette shows.
+/// ANSUR proportions) for the user's stature, and the measured stature corrects the vertical
+/// chain (trunk, neck and head, legs) by each part's uncertainty (calibration.cpp). The
+/// girdles keep the template's widths: the silhouette's hip breadth was measured to be no
+/// better for the hip joints (docs/BENCHMARKS.md, "Calibration").
 ///
 /// Frames: camera space D (m, +y up); pixels on the depth grid.
 
