@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -245,9 +246,24 @@ int run_pipeline(const RunArgs& a) {
   if (!kind) return fail(kind.error().message);
   topt.filter.kind = *kind;
   track::Tracker tracker(topt);
-  if (Status s = tracker.prepare(stream); !s) return fail(s.error().message);
   // The main user: the body seen in most frames (docs/RELIABILITY.md, "Two bodies").
   std::map<std::uint64_t, int> seen;
+  // A user's model (--user, from `calibrate`) brings the user's skeleton: the fixed bone
+  // lengths the tracker keeps (paper §3.1, measured in the calibration), not the stream's
+  // median estimate.
+  if (!model.structures.empty()) {
+    std::map<std::uint64_t, int> count;
+    for (const auto& f : stream.frames) {
+      for (const auto& b : f.bodies) ++count[b.id];
+    }
+    std::uint64_t user = 0;
+    int most = -1;
+    for (const auto& [id, c] : count) {
+      if (c > most) user = id, most = c;
+    }
+    if (most > 0) tracker.set_model(user, model.skeleton);
+  }
+  if (Status s = tracker.prepare(stream); !s) return fail(s.error().message);
   for (const auto& f : stream.frames) {
     for (const auto& b : f.bodies) ++seen[b.id];
   }
@@ -669,8 +685,9 @@ void register_run(CLI::App& app, int* exit_code) {
   cmd->add_option("--out", args->out, "output video (.mp4)")->capture_default_str()->excludes(out_dir);
   cmd->add_option("--report", args->report, "run report (JSON)")->capture_default_str()->excludes(out_dir);
   cmd->add_option("--html", args->html, "also a page with eta over time per region, before and after");
-  cmd->add_option("--user", args->user, "user-specific model (.glb from 'anatomirror calibrate' or 'model'); default: "
-                                        "the generic model fitted to the tracked skeleton");
+  cmd->add_option("--user", args->user, "user-specific model (.glb from 'anatomirror calibrate' or 'model'): its anatomy, "
+                                        "and its skeleton as the tracker's fixed bone lengths; default: the generic model "
+                                        "fitted to the skeleton estimated from the stream");
   cmd->add_flag("--no-correct", args->no_correct, "no image-space correction (eta is still measured)");
   cmd->add_option("--occlusion", args->occlusion, "layering of the corrected regions: depth (each region's rendered "
                                                   "depth, warped with it) or cylinders (the paper's synthetic depth)")
