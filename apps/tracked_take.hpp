@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "anatomirror/core/result.hpp"
+#include <map>
 #include <memory>
 
 #include "anatomirror/io/frame_source.hpp"
@@ -53,8 +54,11 @@ struct TrackedTake {
 
 /// `input`: see open_input. At most `max_frames` frames (0: all).
 /// A progress bar unless `quiet` (and only on a terminal or for long takes).
+/// `user_skeleton` (may be null): the user's calibrated skeleton, tracked with for the body seen
+/// in most frames instead of the stream's estimate (paper §3.1's fixed bone lengths).
 inline Result<TrackedTake> track_take(const std::string& input, const track::TrackerOptions& options,
-                                      int max_frames = 0, bool quiet = true) {
+                                      int max_frames = 0, bool quiet = true,
+                                      const track::SkeletonModel* user_skeleton = nullptr) {
   auto source = open_input(input);
   if (!source) return source.error();
   Result<core::BodyStream> loaded = bodies_of(**source);
@@ -67,6 +71,18 @@ inline Result<TrackedTake> track_take(const std::string& input, const track::Tra
   }
   if (t.input.frames.empty()) return make_error(t.input.source, ": no frames");
   track::Tracker tracker(options);
+  if (user_skeleton) {
+    std::map<std::uint64_t, int> count;
+    for (const auto& f : t.input.frames) {
+      for (const auto& b : f.bodies) ++count[b.id];
+    }
+    std::uint64_t user = 0;
+    int most = 0;
+    for (const auto& [id, c] : count) {
+      if (c > most) user = id, most = c;
+    }
+    if (most > 0) tracker.set_model(user, *user_skeleton);
+  }
   if (auto s = tracker.prepare(t.input); !s) return s.error();
   const std::size_t n = t.input.frames.size();
   const bool show = !quiet && (isatty(STDERR_FILENO) || n > 300);

@@ -239,13 +239,24 @@ int run_view(const ViewArgs& a) {
     if (!m) return fail(m.error().message);
     model = std::move(*m);
   } else {
-    auto tracked = track_take(a.input, track::TrackerOptions{});
+    // A user's model (--user) brings the calibrated skeleton the tracker keeps.
+    std::optional<anatomy::AnatomyModel> user;
+    if (!a.user.empty()) {
+      auto m = anatomy::read_gltf(a.user);
+      if (!m) return fail(m.error().message);
+      user = std::move(*m);
+    }
+    auto tracked = track_take(a.input, track::TrackerOptions{}, 0, true, user ? &user->skeleton : nullptr);
     if (!tracked) return fail(tracked.error().message);
     take = std::move(*tracked);
     fps = take.input.nominal_fps > 0 ? take.input.nominal_fps : 30.0;
-    auto m = a.user.empty() ? anatomy::generate_anatomy(body, go, take.skeleton) : anatomy::read_gltf(a.user);
-    if (!m) return fail(m.error().message);
-    model = std::move(*m);
+    if (user) {
+      model = std::move(*user);
+    } else {
+      auto m = anatomy::generate_anatomy(body, go, take.skeleton);
+      if (!m) return fail(m.error().message);
+      model = std::move(*m);
+    }
   }
 
   auto context = render::GlContext::create_window(a.width, a.height, "anatomirror view: " + a.input);
