@@ -285,15 +285,9 @@ int calibrate_command(const CalibrateArgs& a) {
   const core::BodyStream& stream = *stream_r;
   if (stream.frames.empty()) return fail(source.info().source + ": no frames");
   // The user: the body seen in most frames (docs/RELIABILITY.md, "Two bodies").
-  std::map<std::uint64_t, long> seen;
-  for (const auto& f : stream.frames) {
-    for (const auto& b : f.bodies) ++seen[b.id];
-  }
-  if (seen.empty()) return fail(source.info().source + ": no body in any frame");
-  std::uint64_t user = seen.begin()->first;
-  for (const auto& [id, count] : seen) {
-    if (count > seen[user]) user = id;
-  }
+  const auto user_id = most_seen_body(stream);
+  if (!user_id) return fail(source.info().source + ": no body in any frame");
+  const std::uint64_t user = *user_id;
   const bool show = !a.quiet && isatty(STDERR_FILENO);
   std::string shown;
   auto progress_fn = [&](const std::string& stage, double f) {
@@ -393,7 +387,8 @@ int calibrate_command(const CalibrateArgs& a) {
     sources[n] = calibrate::name(size.source[j]);
     const auto& f = size.fit[j];
     fits[n] = {{"length_m", f.length_m}, {"samples", f.samples}, {"residual_mm", f.residual_mm},
-               {"turned_deg", f.spread_rad * 180.0 / M_PI}, {"offset_mm", f.offset_mm}, {"sd_mm", 1000.0 * f.sd_m},
+               {"turned_deg", f.spread_rad * 180.0 / M_PI}, {"turned_enough", f.reliable}, {"offset_mm", f.offset_mm},
+               {"sd_mm", 1000.0 * f.sd_m},
                {"weight", f.weight}};
   }
   rep["bone_lengths"] = lengths;
@@ -487,7 +482,7 @@ int calibrate_command(const CalibrateArgs& a) {
     rep["truth"] = e;
     anatomy::BodyParameters baseline = size.body;
     baseline.shoulder_width = baseline.hip_width = baseline.girth = 1.0;
-    const track::SkeletonModel stature_only = calibrate::template_skeleton(baseline);
+    const track::SkeletonModel stature_only = anatomy::skeleton_for(baseline);
     rep["baselines"]["stature_only"] = errors_against(stature_only, *truth, anatomy::stature_of(stature_only));
     rep["baselines"]["stature_only"]["what"] = "the template scaled to the calibrated stature alone";
     auto median = track::estimate_skeleton_model(stream, user);

@@ -247,26 +247,14 @@ int run_pipeline(const RunArgs& a) {
   topt.filter.kind = *kind;
   track::Tracker tracker(topt);
   // The main user: the body seen in most frames (docs/RELIABILITY.md, "Two bodies").
-  std::map<std::uint64_t, int> seen;
+  std::map<std::uint64_t, int> seen = frames_per_body(stream);
   // A user's model (--user, from `calibrate`) brings the user's skeleton: the fixed bone
   // lengths the tracker keeps (paper §3.1, measured in the calibration), not the stream's
   // median estimate.
-  if (!model.structures.empty()) {
-    std::map<std::uint64_t, int> count;
-    for (const auto& f : stream.frames) {
-      for (const auto& b : f.bodies) ++count[b.id];
-    }
-    std::uint64_t user = 0;
-    int most = -1;
-    for (const auto& [id, c] : count) {
-      if (c > most) user = id, most = c;
-    }
-    if (most > 0) tracker.set_model(user, model.skeleton);
+  if (const auto user = most_seen_body(stream); user && !model.structures.empty()) {
+    tracker.set_model(*user, model.skeleton);
   }
   if (Status s = tracker.prepare(stream); !s) return fail(s.error().message);
-  for (const auto& f : stream.frames) {
-    for (const auto& b : f.bodies) ++seen[b.id];
-  }
   std::optional<std::uint64_t> main_id;
   for (const auto& [id, count] : seen) {
     if (tracker.model(id) && (!main_id || count > seen[*main_id])) main_id = id;

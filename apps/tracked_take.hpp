@@ -9,6 +9,7 @@
 
 #include "anatomirror/core/result.hpp"
 #include <map>
+#include <optional>
 #include <memory>
 
 #include "anatomirror/io/frame_source.hpp"
@@ -35,6 +36,26 @@ inline Result<std::unique_ptr<io::FrameSource>> open_input(const std::string& in
 inline Result<core::BodyStream> bodies_of(io::FrameSource& source) {
   if (auto b = source.body_stream()) return std::move(*b);
   return io::read_bodies(source);
+}
+
+/// Frames each body id appears in.
+inline std::map<std::uint64_t, int> frames_per_body(const core::BodyStream& stream) {
+  std::map<std::uint64_t, int> seen;
+  for (const auto& f : stream.frames) {
+    for (const auto& b : f.bodies) ++seen[b.id];
+  }
+  return seen;
+}
+
+/// The body seen in most frames (ties: the lower id), the user (docs/RELIABILITY.md, "Two
+/// bodies"); nullopt for a stream with nobody in it.
+inline std::optional<std::uint64_t> most_seen_body(const core::BodyStream& stream) {
+  std::optional<std::uint64_t> user;
+  int most = 0;
+  for (const auto& [id, count] : frames_per_body(stream)) {
+    if (count > most) user = id, most = count;
+  }
+  return user;
 }
 
 struct TrackedTake {
@@ -71,18 +92,7 @@ inline Result<TrackedTake> track_take(const std::string& input, const track::Tra
   }
   if (t.input.frames.empty()) return make_error(t.input.source, ": no frames");
   track::Tracker tracker(options);
-  if (user_skeleton) {
-    std::map<std::uint64_t, int> count;
-    for (const auto& f : t.input.frames) {
-      for (const auto& b : f.bodies) ++count[b.id];
-    }
-    std::uint64_t user = 0;
-    int most = 0;
-    for (const auto& [id, c] : count) {
-      if (c > most) user = id, most = c;
-    }
-    if (most > 0) tracker.set_model(user, *user_skeleton);
-  }
+  if (const auto user = most_seen_body(t.input); user && user_skeleton) tracker.set_model(*user, *user_skeleton);
   if (auto s = tracker.prepare(t.input); !s) return s.error();
   const std::size_t n = t.input.frames.size();
   const bool show = !quiet && (isatty(STDERR_FILENO) || n > 300);

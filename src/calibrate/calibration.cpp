@@ -68,8 +68,6 @@ LimbFit fit_limbs(anatomy::AnatomyModel& model, const BodySize& size, const Cali
   return fit;
 }
 
-track::SkeletonModel template_skeleton(const anatomy::BodyParameters& body) { return anatomy::skeleton_for(body); }
-
 Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStream& stream, std::uint64_t body_id,
                                    const CalibrationOptions& o, const StageProgress& progress) {
   auto report = [&](const std::string& stage, double f) {
@@ -204,9 +202,11 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
   size.stature_m = H;
   struct Choice {
     anatomy::Sex sex;
-    double g, w_s, w_h;
+    double g;
     TorsoBreadths tb;
   };
+  // The silhouette shows the clothes: their allowance (per side) comes off each breadth first.
+  const double waist_bare = size.waist_m - 2 * o.shirt_allowance_m, hips_bare = size.hips_m - 2 * o.trousers_allowance_m;
   std::vector<Choice> choices;
   for (anatomy::Sex sex : {anatomy::Sex::Female, anatomy::Sex::Male}) {
     if (o.sex && *o.sex != sex) continue;
@@ -219,24 +219,21 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
     go.rig = false;
     auto tmpl = anatomy::generate_anatomy(tb, go);
     if (!tmpl) return make_error("the template: ", tmpl.error().message);
-    Choice ch{sex, 1, 1, 1, torso_breadths(*tmpl)};
-    // The silhouette shows the clothes: their allowance (per side) comes off each breadth first.
-    const double waist = size.waist_m - 2 * o.shirt_allowance_m, hips = size.hips_m - 2 * o.trousers_allowance_m;
+    Choice ch{sex, 1, torso_breadths(*tmpl)};
     // The girth: the smaller of the waist's and the hips' ratios to the template's. A bulge (a
     // loose shirt's folds, a fat deposit) only widens a breadth, so the smaller is the cleaner
     // (measured on 12 subjects: waist alone 6.8 % off, hips alone 5.1 %, the smaller 3.3 %).
     // The hip breadth is not used for the hip joints: it was worse than the template's there
     // (docs/BENCHMARKS.md, "Calibration").
     double g = 0;
-    if (ch.tb.waist_m > 0 && size.waist_m > 0) g = waist / ch.tb.waist_m;
-    if (ch.tb.hips_m > 0 && size.hips_m > 0) g = g > 0 ? std::min(g, hips / ch.tb.hips_m) : hips / ch.tb.hips_m;
+    if (ch.tb.waist_m > 0 && size.waist_m > 0) g = waist_bare / ch.tb.waist_m;
+    if (ch.tb.hips_m > 0 && size.hips_m > 0) g = g > 0 ? std::min(g, hips_bare / ch.tb.hips_m) : hips_bare / ch.tb.hips_m;
     if (g > 0) ch.g = std::clamp(g, 0.8, 1.4);
     choices.push_back(ch);
   }
   const Choice* best = &choices.front();
   for (const auto& ch : choices) {
-    const double hips = size.hips_m - 2 * o.trousers_allowance_m, waist = size.waist_m - 2 * o.shirt_allowance_m;
-    if (sex_cost(hips, waist, ch.tb) < sex_cost(hips, waist, best->tb)) best = &ch;
+    if (sex_cost(hips_bare, waist_bare, ch.tb) < sex_cost(hips_bare, waist_bare, best->tb)) best = &ch;
   }
   size.sex_estimated = !o.sex.has_value();
   size.template_breadths = best->tb;
@@ -244,8 +241,8 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
   body.sex = best->sex;
   body.stature_m = H;
   body.girth = best->g;
-  body.shoulder_width = best->w_s;
-  body.hip_width = best->w_h;
+  // The shoulder and hip widths stay the template's (1): see the girth's note above.
+  body.shoulder_width = body.hip_width = 1.0;
   if (size.waist_m <= 0 || size.chest_m <= 0 || size.hips_m <= 0) {
     size.notes.push_back("a torso breadth could not be measured: the template's is used");
   }
@@ -255,7 +252,7 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
   // anchors.md §5, 3–7 %; the fit's: its posterior SD, large for a bone that did not turn).
   // The hand's three bones share one factor (the template scales them together); the spine
   // takes what the stature leaves; the girdles are the template's, scaled by the widths.
-  track::SkeletonModel s = template_skeleton(body);
+  track::SkeletonModel s = anatomy::skeleton_for(body);
   const track::SkeletonModel t = s;
   size.source.fill(LengthSource::Template);
   auto is_hand = [](JointId j) {

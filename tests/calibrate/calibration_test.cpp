@@ -276,7 +276,7 @@ TEST(Calibration, TheTemplatesStatureIsTheGenerators) {
     anatomy::BodyParameters b;
     b.stature_m = H;
     b.sex = anatomy::Sex::Female;
-    EXPECT_NEAR(anatomy::stature_of(template_skeleton(b)), H, 1e-6);
+    EXPECT_NEAR(anatomy::stature_of(anatomy::skeleton_for(b)), H, 1e-6);
   }
   EXPECT_TRUE(clothing_allowance("loose").has_value());
   EXPECT_GT(clothing_allowance("loose")->first, clothing_allowance("tight")->first);

@@ -82,9 +82,5 @@ struct LimbFit {
 /// chosen or not measured keep their width.
 LimbFit fit_limbs(anatomy::AnatomyModel& model, const BodySize& size, const CalibrationOptions& options);
 
-/// The template's skeleton for `body` (the ANSUR proportions at its stature and widths): the
-/// stature-only baseline, and what calibrate_body starts from.
-track::SkeletonModel template_skeleton(const anatomy::BodyParameters& body);
-
 
 }  // namespace anatomirror::calibrate
