@@ -36,6 +36,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nanoflann REQUIRED)  # the k-d tree of the skin registration's ICP (calibrate)
 
 # Shared data (../shared/data) for tests on real files; tests skip when it is absent.
 set(ANATOMIRROR_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real test data")
@@ -67,8 +68,10 @@ target_sources(anatomirror_render PRIVATE "${CMAKE_BINARY_DIR}/generated/render/
 # Image-space correction (paper §5): contours, features, thin-plate splines, cage warps, layering, η.
 anatomirror_module(correct PUBLIC anatomirror_render anatomirror_anatomy anatomirror_core
                    PRIVATE opencv::core opencv::imgproc Threads::Threads)
-# Calibration (paper §2.1): poses, bone fits, silhouette, the user's body size.
-anatomirror_module(calibrate PUBLIC anatomirror_anatomy anatomirror_track anatomirror_io anatomirror_core)
+# Calibration (paper §2): poses, bone fits, silhouette, the user's body size, skin registration,
+# anatomy transfer.
+anatomirror_module(calibrate PUBLIC anatomirror_anatomy anatomirror_track anatomirror_io anatomirror_core
+                   PRIVATE nanoflann::nanoflann)
 # The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
 anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
                    anatomirror_track anatomirror_metrics

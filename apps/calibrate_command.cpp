@@ -19,6 +19,7 @@
 #include "anatomirror/anatomy/gltf.hpp"
 #include "anatomirror/calibrate/bone_check.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
+#include "anatomirror/calibrate/skin_registration.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/track/joint_limits.hpp"
 #include "anatomirror/track/pose.hpp"
@@ -36,6 +37,7 @@ using core::JointId;
 
 struct CalibrateArgs {
   std::string input, out = "user.glb", report = "calib.json", html, sex, detail = "standard", systems = "all", clothing = "normal", fit_limbs = "auto";
+  std::string skin_registration = "on";
   bool allow_missing_poses = false;
   bool quiet = false;
 };
@@ -317,6 +319,35 @@ int calibrate_command(const CalibrateArgs& a) {
   for (int l = 0; l < calibrate::kLimbCount; ++l) radius_before[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
   const calibrate::LimbFit limbs = calibrate::fit_limbs(*model, size, opt);
   for (int l = 0; l < calibrate::kLimbCount; ++l) radius_after[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
+  // The skin registered to the key frame's point cloud and key points (paper §2.2).
+  const calibrate::TorsoBreadths breadths_before = calibrate::torso_breadths(*model);
+  std::optional<calibrate::SkinRegistration> registration;
+  std::array<double, calibrate::kLimbCount> radius_registered = radius_after;
+  if (a.skin_registration == "on") {
+    t0 = std::chrono::steady_clock::now();
+    if (!a.quiet) std::fprintf(stderr, "calibrate: skin registration\n");
+    auto target = calibrate::skin_target(cal.key_depth, cal.key_body_index, cal.key_slot, source.info().depth_camera,
+                                         cal.key_body, cal.key_sample.key_points);
+    if (!target) return fail(source.info().source + ", frame " + std::to_string(cal.key_frame) + ": " + target.error().message);
+    calibrate::SkinRegistrationOptions ro;
+    ro.shirt_allowance_m = opt.shirt_allowance_m;
+    ro.trousers_allowance_m = opt.trousers_allowance_m;
+    if (const char* e = std::getenv("SR_NEAR")) ro.band_near = std::atof(e);  // TEMP experiment
+    if (const char* e = std::getenv("SR_FAR")) ro.band_far = std::atof(e);
+    if (const char* e = std::getenv("SR_SCALE")) ro.log_scale_sd = std::atof(e);
+    if (const char* e = std::getenv("SR_CLOUDIT")) ro.cloud_iterations = std::atoi(e);
+    if (const char* e = std::getenv("SR_KPIT")) ro.keypoint_iterations = std::atoi(e);
+    if (const char* e = std::getenv("SR_POSEIT")) ro.pose_iterations = std::atoi(e);
+    if (const char* e = std::getenv("SR_SKEL")) ro.skeleton_sd_m = std::atof(e);
+    if (const char* e = std::getenv("SR_CLOUDSD")) ro.cloud_sd_m = std::atof(e);
+    auto reg = calibrate::register_skin(*model, *target, ro);
+    if (!reg) return fail(source.info().source + ", frame " + std::to_string(cal.key_frame) + ": " + reg.error().message);
+    if (Status st = calibrate::apply_skin(*model, reg->skin_A); !st) return fail(st.error().message);
+    registration = std::move(*reg);
+    cal.stage_s.emplace_back("skin_registration", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    for (int l = 0; l < calibrate::kLimbCount; ++l) radius_registered[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
+  }
+  const calibrate::TorsoBreadths breadths_after = calibrate::torso_breadths(*model);
   // The fit of the silhouette after each stage (paper Fig. 5), on light skins of the same
   // frame: the template at the stature alone, the calibrated skeleton, and with the girth
   // and the forearms.
@@ -341,6 +372,7 @@ int calibrate_command(const CalibrateArgs& a) {
     stage_fits.push_back({"template scaled to the stature", skin_mask(cal, source.info().depth_camera, *template_model)});
     stage_fits.push_back({"calibrated skeleton", skin_mask(cal, source.info().depth_camera, *skeleton_model)});
     stage_fits.push_back({"with girth and forearms", skin_mask(cal, source.info().depth_camera, *final_model)});
+    if (registration) stage_fits.push_back({"skin registered", skin_mask(cal, source.info().depth_camera, *model)});
   }
   cv::Rect crop(0, 0, cal.key_body_index.width, cal.key_body_index.height);
   {
@@ -420,6 +452,31 @@ int calibrate_command(const CalibrateArgs& a) {
     }
   }
   rep["residuals"] = {{"bone_fit_rms_mm", res_n ? std::sqrt(res_ss / res_n) : 0.0}};
+  auto breadths_json = [](const calibrate::TorsoBreadths& b) {
+    return json{{"chest_m", b.chest_m}, {"waist_m", b.waist_m}, {"hips_m", b.hips_m}};
+  };
+  if (registration) {
+    json st = json::array();
+    for (const auto& e : registration->stages) {
+      st.push_back({{"stage", e.stage}, {"skeleton_rms_mm", e.skeleton_mm}, {"keypoint_rms_mm", e.keypoint_mm},
+                    {"cloudpoint_rms_mm", e.cloud_mm}, {"keypoints", e.keypoints}, {"cloud_pairs", e.cloud_pairs}});
+    }
+    json frames = json::object();
+    for (const auto& f : registration->frames) {
+      frames[std::string(core::joint_name(f.joint))] = {{"scale", {f.scale.x(), f.scale.y(), f.scale.z()}},
+                                                        {"translation_mm", f.translation_mm}, {"rotation_deg", f.rotation_deg}};
+    }
+    rep["skin_registration"] = {{"stages", st}, {"frames", frames}, {"iterations", registration->iterations},
+                                {"mean_displacement_mm", registration->mean_displacement_mm},
+                                {"max_displacement_mm", registration->max_displacement_mm},
+                                {"seconds", registration->seconds},
+                                {"torso_breadths_before", breadths_json(breadths_before)},
+                                {"torso_breadths_after", breadths_json(breadths_after)}};
+    const auto& last = registration->stages.back();
+    rep["residuals"]["skeleton_rms_mm"] = last.skeleton_mm;
+    rep["residuals"]["keypoint_rms_mm"] = last.keypoint_mm;
+    rep["residuals"]["cloudpoint_rms_mm"] = last.cloud_mm;
+  }
   json poses = {{"longest_s", json::object()}, {"holds", json::array()}, {"missing", cal.poses.problems()}};
   for (int p = 0; p < calibrate::kCalibrationPoseCount; ++p) {
     poses["longest_s"][calibrate::pose_key(static_cast<calibrate::CalibrationPose>(p))] = cal.poses.longest_s[p];
@@ -462,7 +519,7 @@ int calibrate_command(const CalibrateArgs& a) {
     if (fs::exists(true_anatomy)) {
       auto true_model = anatomy::read_gltf(true_anatomy.string());
       if (!true_model) return fail(true_model.error().message);
-      double before_sum = 0, after_sum = 0;
+      double before_sum = 0, after_sum = 0, registered_sum = 0;
       for (int l = 0; l < calibrate::kLimbCount; ++l) {
         const double t = calibrate::limb_radius(*true_model, static_cast<calibrate::Limb>(l));
         if (!(t > 0)) continue;
@@ -470,11 +527,48 @@ int calibrate_command(const CalibrateArgs& a) {
         j["true_radius_m"] = t;
         j["radius_error_pct_before"] = 100.0 * std::abs(radius_before[l] - t) / t;
         j["radius_error_pct_after"] = 100.0 * std::abs(radius_after[l] - t) / t;
+        j["radius_error_pct_registered"] = 100.0 * std::abs(radius_registered[l] - t) / t;
         before_sum += j["radius_error_pct_before"].get<double>();
         after_sum += j["radius_error_pct_after"].get<double>();
+        registered_sum += j["radius_error_pct_registered"].get<double>();
       }
       rep["limb_radius_error_pct_before"] = before_sum / calibrate::kLimbCount;
       rep["limb_radius_error_pct_after"] = after_sum / calibrate::kLimbCount;
+      rep["limb_radius_error_pct_registered"] = registered_sum / calibrate::kLimbCount;
+      // The torso's breadths of the user's skin against the subject's (paper: 2.5 % between clothes).
+      const calibrate::TorsoBreadths tb = calibrate::torso_breadths(*true_model);
+      auto err = [](double e, double t) { return t > 0 ? 100.0 * std::abs(e - t) / t : 0.0; };
+      auto mean_err = [&](const calibrate::TorsoBreadths& b) {
+        return (err(b.chest_m, tb.chest_m) + err(b.waist_m, tb.waist_m) + err(b.hips_m, tb.hips_m)) / 3.0;
+      };
+      rep["torso_breadths"] = {{"true", breadths_json(tb)}, {"before_registration", breadths_json(breadths_before)},
+                               {"after_registration", breadths_json(breadths_after)}};
+      rep["torso_breadth_error_pct_before"] = mean_err(breadths_before);
+      rep["torso_breadth_error_pct_after"] = mean_err(breadths_after);
+      if (std::getenv("SR_DEBUG_TRUTH")) {  // TEMP: the cloud against the true skin
+        const auto& tb = truth->joints.frames.at(cal.key_frame).bodies.at(0);
+        const track::Pose tp = track::solve_pose(core::positions_of(tb), true_model->skeleton, track::default_joint_limits());
+        const auto X = anatomy::skinning_transforms(*true_model, tp);
+        std::vector<Eigen::Vector3d> tv; std::vector<int> treg;
+        for (const auto& st : true_model->structures) {
+          if (st.system != anatomy::System::Skin) continue;
+          const auto q = anatomy::skin_structure(st, X, anatomy::Skinning::Linear);
+          for (std::size_t i = 0; i < q.size(); ++i) { tv.push_back(q[i].cast<double>()); treg.push_back(st.vertex_region.empty() ? 0 : st.vertex_region[i]); }
+        }
+        auto target = calibrate::skin_target(cal.key_depth, cal.key_body_index, cal.key_slot, source.info().depth_camera, cal.key_body, cal.key_sample.key_points);
+        std::array<std::vector<double>, 5> sd;
+        for (std::size_t i = 0; i < target->cloud_D.size(); i += 3) {
+          if (target->edge[i]) continue;
+          const auto& q = target->cloud_D[i];
+          std::size_t best = 0; double bd = 1e9;
+          for (std::size_t k = 0; k < tv.size(); ++k) { const double d = (tv[k] - q).squaredNorm(); if (d < bd) bd = d, best = k; }
+          sd[treg[best]].push_back(1e3 * target->normal_D[i].dot(q - tv[best]));
+        }
+        for (int r = 0; r < 5; ++r) {
+          auto& v = sd[r]; if (v.empty()) continue; std::sort(v.begin(), v.end());
+          std::fprintf(stderr, "region %d: %zu points, cloud in front of the true skin by median %.1f mm (p10 %.1f p90 %.1f)\n", r, v.size(), v[v.size()/2], v[v.size()/10], v[9*v.size()/10]);
+        }
+      }
     }
     json e = errors_against(size.skeleton, *truth, size.stature_m);
     for (auto it = e.begin(); it != e.end(); ++it) rep[it.key()] = it.value();
@@ -556,6 +650,10 @@ void register_calibrate(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--detail", args->detail, "anatomy detail: standard or light")->capture_default_str();
   cmd->add_option("--systems", args->systems, "systems in the model: skin,bone,muscle,organ or all")->capture_default_str();
+  cmd->add_option("--skin-registration", args->skin_registration,
+                  "fit the skin to the T-pose's point cloud and key points (paper 2.2): on or off")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
   cmd->add_flag("--allow-missing-poses", args->allow_missing_poses,
                 "go on when the elbow or a knee flexion is missing (bones that did not turn keep the template's length)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");

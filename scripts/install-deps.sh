@@ -6,7 +6,7 @@ set -euo pipefail
 # usage: install-deps.sh [fuzz]   (fuzz adds clang and its libFuzzer runtime)
 packages=(
   build-essential cmake pkg-config
-  libeigen3-dev libcli11-dev nlohmann-json3-dev
+  libeigen3-dev libcli11-dev nlohmann-json3-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libtinygltf-dev libstb-dev libtinyobjloader-dev
   libegl-dev libopengl-dev libgl1-mesa-dri libegl-mesa0 libglfw3-dev libimgui-dev xvfb xauth

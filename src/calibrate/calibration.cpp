@@ -166,6 +166,7 @@ Result<Calibration> calibrate_body(io::FrameSource& source, const core::BodyStre
       if (i == target_key || c.key_sample.key_points.empty()) {
         c.key_sample = *sample;
         c.key_body_index = frame.body_index;
+        c.key_depth = frame.depth;
         c.key_slot = frame.body_slot[k];
         c.key_body = bodies[k];
         c.key_frame = i;

@@ -183,11 +183,14 @@ Result<SilhouetteSample> measure_silhouette(const core::SensorFrame& frame, cons
     auto k = scan_link(torso, P(JointId::SpineBase), P(JointId::SpineShoulder), t, std::nullopt);
     if (k && k->reliable && k->width_m > 0 && (s.waist_m == 0 || k->width_m < s.waist_m)) s.waist_m = k->width_m;
   }
+  // The hips are a key point too (beyond the paper's 18), so the skin registration shapes the
+  // trunk at two heights. The chest is not: in the T-pose its scan takes in the armpits' folds.
   if (auto k = scan_link(torso, P(JointId::SpineBase), P(JointId::SpineShoulder), kChestT, std::nullopt)) {
     if (k->reliable) s.chest_m = k->width_m;
   }
   if (auto k = scan_link(torso, P(JointId::SpineBase), P(JointId::SpineShoulder), kHipsT, std::nullopt)) {
     if (k->reliable) s.hips_m = k->width_m;
+    s.key_points.push_back(*k);
   }
   const std::array<std::pair<JointId, JointId>, 4> limbs{{{JointId::ShoulderRight, JointId::ElbowRight},
                                                           {JointId::ElbowRight, JointId::WristRight},

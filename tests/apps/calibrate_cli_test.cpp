@@ -48,7 +48,7 @@ TEST(CalibrateCli, CalibratesAVirtualSubjectBetterThanItsStatureAlone) {
                         "shoulder_width_error_pct", "hip_width_error_pct"}) {
     EXPECT_TRUE(r.contains(k)) << k;
   }
-  EXPECT_EQ(r["key_points"].size(), 9u);  // the torso and the 8 limb links
+  EXPECT_EQ(r["key_points"].size(), 10u);  // the waist, the hips and the 8 limb links
   EXPECT_TRUE(r["poses"]["missing"].empty());
   // Measured for this subject (docs/BENCHMARKS.md, "Calibration"): the stature within 1 %, and
   // the bones nearer the truth than the template scaled to that stature.

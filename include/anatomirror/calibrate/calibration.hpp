@@ -57,6 +57,7 @@ struct Calibration {
   std::size_t key_frame = 0;
   SilhouetteSample key_sample;
   core::BodyIndexImage key_body_index;  ///< that frame's body index (depth grid)
+  core::DepthImage16 key_depth;         ///< that frame's depth (the skin registration's point cloud)
   std::uint8_t key_slot = 0;            ///< the user's value in it
   core::Body key_body;                  ///< the user's raw skeleton in that frame
   /// Seconds per stage: "poses", "bones", "silhouette", "template".
