@@ -332,14 +332,6 @@ int calibrate_command(const CalibrateArgs& a) {
     calibrate::SkinRegistrationOptions ro;
     ro.shirt_allowance_m = opt.shirt_allowance_m;
     ro.trousers_allowance_m = opt.trousers_allowance_m;
-    if (const char* e = std::getenv("SR_NEAR")) ro.band_near = std::atof(e);  // TEMP experiment
-    if (const char* e = std::getenv("SR_FAR")) ro.band_far = std::atof(e);
-    if (const char* e = std::getenv("SR_SCALE")) ro.log_scale_sd = std::atof(e);
-    if (const char* e = std::getenv("SR_CLOUDIT")) ro.cloud_iterations = std::atoi(e);
-    if (const char* e = std::getenv("SR_KPIT")) ro.keypoint_iterations = std::atoi(e);
-    if (const char* e = std::getenv("SR_POSEIT")) ro.pose_iterations = std::atoi(e);
-    if (const char* e = std::getenv("SR_SKEL")) ro.skeleton_sd_m = std::atof(e);
-    if (const char* e = std::getenv("SR_CLOUDSD")) ro.cloud_sd_m = std::atof(e);
     auto reg = calibrate::register_skin(*model, *target, ro);
     if (!reg) return fail(source.info().source + ", frame " + std::to_string(cal.key_frame) + ": " + reg.error().message);
     if (Status st = calibrate::apply_skin(*model, reg->skin_A); !st) return fail(st.error().message);
@@ -545,30 +537,6 @@ int calibrate_command(const CalibrateArgs& a) {
                                {"after_registration", breadths_json(breadths_after)}};
       rep["torso_breadth_error_pct_before"] = mean_err(breadths_before);
       rep["torso_breadth_error_pct_after"] = mean_err(breadths_after);
-      if (std::getenv("SR_DEBUG_TRUTH")) {  // TEMP: the cloud against the true skin
-        const auto& tb = truth->joints.frames.at(cal.key_frame).bodies.at(0);
-        const track::Pose tp = track::solve_pose(core::positions_of(tb), true_model->skeleton, track::default_joint_limits());
-        const auto X = anatomy::skinning_transforms(*true_model, tp);
-        std::vector<Eigen::Vector3d> tv; std::vector<int> treg;
-        for (const auto& st : true_model->structures) {
-          if (st.system != anatomy::System::Skin) continue;
-          const auto q = anatomy::skin_structure(st, X, anatomy::Skinning::Linear);
-          for (std::size_t i = 0; i < q.size(); ++i) { tv.push_back(q[i].cast<double>()); treg.push_back(st.vertex_region.empty() ? 0 : st.vertex_region[i]); }
-        }
-        auto target = calibrate::skin_target(cal.key_depth, cal.key_body_index, cal.key_slot, source.info().depth_camera, cal.key_body, cal.key_sample.key_points);
-        std::array<std::vector<double>, 5> sd;
-        for (std::size_t i = 0; i < target->cloud_D.size(); i += 3) {
-          if (target->edge[i]) continue;
-          const auto& q = target->cloud_D[i];
-          std::size_t best = 0; double bd = 1e9;
-          for (std::size_t k = 0; k < tv.size(); ++k) { const double d = (tv[k] - q).squaredNorm(); if (d < bd) bd = d, best = k; }
-          sd[treg[best]].push_back(1e3 * target->normal_D[i].dot(q - tv[best]));
-        }
-        for (int r = 0; r < 5; ++r) {
-          auto& v = sd[r]; if (v.empty()) continue; std::sort(v.begin(), v.end());
-          std::fprintf(stderr, "region %d: %zu points, cloud in front of the true skin by median %.1f mm (p10 %.1f p90 %.1f)\n", r, v.size(), v[v.size()/2], v[v.size()/10], v[9*v.size()/10]);
-        }
-      }
     }
     json e = errors_against(size.skeleton, *truth, size.stature_m);
     for (auto it = e.begin(); it != e.end(); ++it) rep[it.key()] = it.value();

@@ -65,6 +65,7 @@ def main():
     base = {k: [] for k in keys}
     med = {k: [] for k in keys}
     girth, seconds, limb_before, limb_after, iou_t, iou_f = [], [], [], [], [], []
+    reg_rows = []
     for seed, sex, stature, clothing in SUBJECTS:
         r = calibrate(binary, work, seed, sex, stature, clothing)
         t, b, m = r["truth"], r["baselines"]["stature_only"], r["baselines"]["stream_median"]
@@ -78,6 +79,13 @@ def main():
         limb_after.append(r["limb_radius_error_pct_after"])
         iou_t.append(r["silhouette_fit"][0]["silhouette_iou"])
         iou_f.append(r["silhouette_fit"][-1]["silhouette_iou"])
+        if "skin_registration" in r:
+            sr = r["skin_registration"]
+            reg_rows.append((seed, sex, stature, clothing, r["torso_breadth_error_pct_before"], r["torso_breadth_error_pct_after"],
+                             r["limb_radius_error_pct_after"], r["limb_radius_error_pct_registered"],
+                             r["silhouette_fit"][-2]["silhouette_iou"], r["silhouette_fit"][-1]["silhouette_iou"],
+                             sr["stages"][0]["cloudpoint_rms_mm"], sr["stages"][-1]["cloudpoint_rms_mm"],
+                             sr["stages"][0]["keypoint_rms_mm"], sr["stages"][-1]["keypoint_rms_mm"], sr["seconds"]))
         print(f"| {seed} | {sex} | {stature:.2f} | {clothing} | {t[keys[0]]:.2f} | {t[keys[1]]:.2f} ({t['worst_bone']}) "
               f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {r['girth_error_pct']:.1f} "
               f"| {r['limb_radius_error_pct_before']:.1f} → {r['limb_radius_error_pct_after']:.1f} "
@@ -88,6 +96,16 @@ def main():
           f"| {mean(sums[keys[2]]):.2f} | {mean(sums[keys[3]]):.2f} | {mean(sums[keys[4]]):.2f} | {mean(girth):.1f} | {mean(limb_before):.1f} → {mean(limb_after):.1f} | {mean(iou_t):.3f} → {mean(iou_f):.3f} "
           f"| {mean(base[keys[0]]):.2f} / {mean(base[keys[1]]):.2f} | {mean(med[keys[0]]):.2f} / {mean(med[keys[1]]):.2f} "
           f"| {mean(seconds):.1f} |")
+    if reg_rows:
+        print("\nThe skin registration (paper 2.2) on the same subjects: the user's model before and after it.\n")
+        print("| seed | sex | stature m | clothing | torso breadths % off, before → after | limb radii % off, before → after "
+              "| silhouette IoU, before → after | cloud RMS mm, Kinect pose → end | key points RMS mm | s |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for row in reg_rows:
+            print("| %d | %s | %.2f | %s | %.2f → %.2f | %.1f → %.1f | %.3f → %.3f | %.1f → %.1f | %.1f → %.1f | %.2f |" % row)
+        cols = list(zip(*reg_rows))
+        print("| **mean** | | | | %.2f → %.2f | %.1f → %.1f | %.3f → %.3f | %.1f → %.1f | %.1f → %.1f | %.2f |"
+              % tuple(mean(c) for c in cols[4:]))
     print()
     print("Baselines on the same subjects: stature-only (the template at the calibrated stature):",
           ", ".join(f"{k} {mean(base[k]):.2f}" for k in keys))
@@ -100,6 +118,12 @@ def main():
           f"(max {max(bones):.2f} %); girth {a['body_parameters']['girth']:.3f} vs {b['body_parameters']['girth']:.3f} "
           f"({abs(a['body_parameters']['girth'] - b['body_parameters']['girth']) / a['body_parameters']['girth'] * 100:.1f} % apart); "
           "silhouette breadths (clothes included, before their allowance) " + ", ".join(f"{k} {v:.1f} %" for k, v in widths.items()))
+    if "skin_registration" in a and "skin_registration" in b:
+        for when in ("before", "after"):
+            ta, tb = a["skin_registration"][f"torso_breadths_{when}"], b["skin_registration"][f"torso_breadths_{when}"]
+            d = {k: abs(ta[k] - tb[k]) / ta[k] * 100 for k in ("chest_m", "waist_m", "hips_m")}
+            print(f"The model's torso breadths, tight vs loose, {when} the skin registration: "
+                  + ", ".join(f"{k} {v:.1f} %" for k, v in d.items()) + f" (mean {mean(list(d.values())):.1f} %)")
 
 
 if __name__ == "__main__":

@@ -78,13 +78,13 @@ using CloudTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adapt
 
 /// One skin vertex in the fit: its posed position, its blend of control frames, its way back.
 struct Vertex {
-  Vector3d xa;                        // at the bind pose, A
+  Vector3d xa = Vector3d::Zero();     // at the bind pose, A
   anatomy::VertexWeights skin;        // the model's skinning weights
-  Vector3d x;                         // posed by the Kinect skeleton, D
+  Vector3d x = Vector3d::Zero();      // posed (by the Kinect skeleton, then the refined pose), D
   std::array<int, kBlend> frame{};
   std::array<double, kBlend> w{};
-  Matrix3d M_inv;                     // inverse of its skinning blend (D → A), linear part
-  Vector3d m;                         // its translation
+  Matrix3d M_inv = Matrix3d::Identity();  // inverse of its skinning blend (D → A), linear part
+  Vector3d m = Vector3d::Zero();          // its translation
   JointId segment = JointId::SpineBase;
   anatomy::Region region = anatomy::Region::HeadTorso;
   double allowance = 0.0;
@@ -374,21 +374,20 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
     const core::JointPositions joints_D = track::forward_kinematics(pose, model.skeleton);
     for (int j = 0; j < kFrames; ++j) {
       P.c[j] = joints_D[j];
-      // Scale axes: the first along the bone to the segment's main child (its length is the
-      // calibrated skeleton's), the other two across it.
+      // Scale axes: along the bone to the segment's main child (its length is the calibrated
+      // skeleton's; a leaf's own y axis), across it in the image plane, and across it in depth
+      // (which one view cannot see: the front alone does not tell a deeper body standing
+      // farther back from a shallower one nearer).
       const Matrix3d R = pose.q_world[j].toRotationMatrix();
-      P.B[j] = R;
-      if (const auto child = main_child(static_cast<JointId>(j))) {
-        const Vector3d u = (joints_D[core::index(*child)] - joints_D[j]).normalized();
-        int k = 0;
-        for (int c = 1; c < 3; ++c) {
-          if (std::abs(R.col(c).dot(u)) < std::abs(R.col(k).dot(u))) k = c;
-        }
-        const Vector3d v = (R.col(k) - R.col(k).dot(u) * u).normalized();
-        P.B[j].col(0) = u;
-        P.B[j].col(1) = v;
-        P.B[j].col(2) = u.cross(v);
-      }
+      const auto child = main_child(static_cast<JointId>(j));
+      const Vector3d u = child ? Vector3d((joints_D[core::index(*child)] - joints_D[j]).normalized()) : Vector3d(R.col(1));
+      const Vector3d view = joints_D[j].normalized();
+      Vector3d w = view - view.dot(u) * u;
+      if (w.norm() < 0.2) w = R.col(std::abs(R.col(0).dot(u)) < 0.5 ? 0 : 2) - u * u.dot(R.col(std::abs(R.col(0).dot(u)) < 0.5 ? 0 : 2));
+      w.normalize();
+      P.B[j].col(0) = u;
+      P.B[j].col(1) = w.cross(u);
+      P.B[j].col(2) = w;
     }
     P.c_g = joints_D[core::index(JointId::SpineMid)];
     for (Vertex& v : P.v) {
@@ -444,14 +443,9 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
     return pairs;
   };
   const double wk = 1.0 / (o.keypoint_sd_m * o.keypoint_sd_m);
-  // How far the skin lies outside the band its clothed target allows (0 inside it): between the
-  // garment's surface and band_factor × the allowance beneath it. `outward` is n·(p − q), m,
-  // positive when the skin point lies outside the garment.
-  auto clothed = [&](double outward, double allowance) {
-    const double shallow = outward + o.band_near * allowance, deep = outward + o.band_far * allowance;
-    return shallow > 0 ? shallow : deep < 0 ? deep : 0.0;
-  };
-  auto side_weight = [&](double r) { return r > 0 ? 1.0 : o.inside_weight; };
+  // A spring to a clothed target: the skin belongs the garment's allowance beneath its surface.
+  // `outward` is n·(p − q), m, positive when the skin point lies outside the garment.
+  auto clothed = [](double outward, double allowance) { return outward + allowance; };
 
   auto energies = [&](const std::string& stage, const std::vector<KeyPair>& kp, const std::vector<CloudPair>& cp) {
     EnergyResiduals e;
@@ -515,12 +509,12 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
       const Vector3d x = (1 - k.at.t) * posed(P.v[k.at.a]) + k.at.t * posed(P.v[k.at.b]);
       const double q = clothed(k.n.dot(x - k.target), P.v[k.at.a].allowance);
       const bool far = std::abs(q) > o.max_correspondence_m;
-      r[n++] = far ? 0.0 : q * std::sqrt(wk * side_weight(q));
+      r[n++] = far ? 0.0 : q * std::sqrt(wk);
     }
     for (const auto& c : cp) {
       const Vector3d& nq = target.normal_D[c.point];
       const double q = clothed(nq.dot(posed(P.v[c.vertex]) - target.cloud_D[c.point]), P.v[c.vertex].allowance);
-      r[n++] = std::abs(q) > o.max_correspondence_m ? 0.0 : q * std::sqrt(wc * side_weight(q));
+      r[n++] = std::abs(q) > o.max_correspondence_m ? 0.0 : q * std::sqrt(wc);
     }
     r.tail(kPoseParams) = th.cwiseQuotient(pose_sd);
     return r;
@@ -567,8 +561,19 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
   const int total = o.keypoint_iterations + o.cloud_iterations;
   double lambda = 1e-3;
   const double ws = 1.0 / (o.skeleton_sd_m * o.skeleton_sd_m), wr = 1.0 / (o.rotation_sd_rad * o.rotation_sd_rad),
-               wsg = 1.0 / (o.log_scale_sd * o.log_scale_sd),
-               wsg_along = 1.0 / (o.log_scale_along_sd * o.log_scale_along_sd);
+               wsg_trunk = 1.0 / (o.log_scale_sd * o.log_scale_sd),
+               wsg_limb = 1.0 / (o.limb_log_scale_sd * o.limb_log_scale_sd),
+               wsg_along = 1.0 / (o.log_scale_along_sd * o.log_scale_along_sd),
+               wsg_limb_depth = 1.0 / (o.limb_log_scale_depth_sd * o.limb_log_scale_depth_sd);
+  // Per frame: the scale prior's weight, and a stiffness on all its priors (the limbs' frames
+  // held where they are unless options.fit_limbs).
+  std::array<double, kFrames> wsg{}, wsg_depth{}, stiff{};
+  for (int j = 0; j < kFrames; ++j) {
+    const bool trunk = anatomy::region_of(static_cast<JointId>(j)) == anatomy::Region::HeadTorso;
+    wsg[j] = trunk ? wsg_trunk : wsg_limb;
+    wsg_depth[j] = trunk ? wsg_trunk : wsg_limb_depth;
+    stiff[j] = trunk || o.fit_limbs ? 1.0 : 1e4;
+  }
   // The placement: the pose stage has placed the body, so only a small rigid adjustment.
   const double wgt = 1.0 / (0.02 * 0.02), wgr = 1.0 / (0.01 * 0.01);
   // The weighted residuals with fixed correspondences, for the step and for its acceptance.
@@ -580,19 +585,20 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
                          k.at.t * place(P, st, deform(P, st, P.v[k.at.b]));
       const double r = clothed(k.n.dot(p - k.target), P.v[k.at.a].allowance);
       if (std::abs(r) > o.max_correspondence_m) continue;  // matched to the wrong outline
-      if (r != 0) visit(k.at, k.n, r, wk * side_weight(r));  // 0: in the band
+      visit(k.at, k.n, r, wk);
     }
     for (const auto& c : cp) {
       const Vector3d& n = target.normal_D[c.point];
       const Vector3d p = place(P, st, deform(P, st, P.v[c.vertex]));
       const double r = clothed(n.dot(p - target.cloud_D[c.point]), P.v[c.vertex].allowance);
-      if (r == 0 || std::abs(r) > o.max_correspondence_m) continue;
-      visit(SkinPoint{c.vertex, c.vertex, 0.0}, n, r, wc * side_weight(r));
+      if (std::abs(r) > o.max_correspondence_m) continue;
+      visit(SkinPoint{c.vertex, c.vertex, 0.0}, n, r, wc);
     }
     double prior = wgt * st.t_g.squaredNorm() + wgr * st.r_g.squaredNorm();
     for (int j = 0; j < kFrames; ++j) {
-      prior += ws * st.t[j].squaredNorm() + wr * st.r[j].squaredNorm() + wsg_along * st.sigma[j][0] * st.sigma[j][0] +
-               wsg * st.sigma[j].tail<2>().squaredNorm();
+      prior += stiff[j] * (ws * st.t[j].squaredNorm() + wr * st.r[j].squaredNorm() +
+                           wsg_along * st.sigma[j][0] * st.sigma[j][0] + wsg[j] * st.sigma[j][1] * st.sigma[j][1] +
+                           wsg_depth[j] * st.sigma[j][2] * st.sigma[j][2]);
     }
     return prior;
   };
@@ -619,9 +625,9 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
     for (int j = 0; j < kFrames; ++j) {
       const int base = kGlobal + j * kFrameDofs;
       for (int a = 0; a < 3; ++a) {
-        H(base + a, base + a) += ws, g[base + a] += ws * s.t[j][a];
-        H(base + 3 + a, base + 3 + a) += wr, g[base + 3 + a] += wr * s.r[j][a];
-        const double w_sigma = a == 0 ? wsg_along : wsg;
+        H(base + a, base + a) += stiff[j] * ws, g[base + a] += stiff[j] * ws * s.t[j][a];
+        H(base + 3 + a, base + 3 + a) += stiff[j] * wr, g[base + 3 + a] += stiff[j] * wr * s.r[j][a];
+        const double w_sigma = stiff[j] * (a == 0 ? wsg_along : a == 1 ? wsg[j] : wsg_depth[j]);
         H(base + 6 + a, base + 6 + a) += w_sigma, g[base + 6 + a] += w_sigma * s.sigma[j][a];
       }
     }

@@ -8,6 +8,7 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/calibrate/body_size.hpp"
+#include "anatomirror/calibrate/limb_girth.hpp"
 #include "anatomirror/calibrate/skin_registration.hpp"
 #include "anatomirror/track/joint_limits.hpp"
 #include "anatomirror/track/pose.hpp"
@@ -65,8 +66,26 @@ core::Body tpose_body(const track::SkeletonModel& skeleton) {
   return body;
 }
 
+/// Whether a vertex riding on `segment` is under the shirt or the trousers (as the registration
+/// assumes: trunk, upper arms, pelvis and legs; the head, forearms, hands and feet bare).
+bool clothed(int segment) {
+  switch (static_cast<JointId>(segment)) {
+    case JointId::SpineBase: case JointId::SpineMid: case JointId::SpineShoulder: case JointId::ShoulderLeft:
+    case JointId::ShoulderRight: case JointId::HipLeft: case JointId::HipRight: case JointId::KneeLeft:
+    case JointId::KneeRight:
+      return true;
+    default:
+      return false;
+  }
+}
+
+int main_segment(const anatomy::VertexWeights& w) {
+  return w.joint[std::max_element(w.weight.begin(), w.weight.end()) - w.weight.begin()];
+}
+
 /// What a depth camera at the origin sees of `m`'s skin posed by `body`: the centres of the
-/// triangles facing it, moved out along their normals by `clothes_m` (a garment that far off).
+/// triangles facing it, those under clothes moved out along their normals by `clothes_m` (a
+/// garment that far off).
 SkinTarget cloud_of(const anatomy::AnatomyModel& m, const core::Body& body, double clothes_m) {
   const track::Pose pose = track::solve_pose(core::positions_of(body), m.skeleton, track::default_joint_limits());
   const auto X = anatomy::skinning_transforms(m, pose);
@@ -82,7 +101,8 @@ SkinTarget cloud_of(const anatomy::AnatomyModel& m, const core::Body& body, doub
       if (n.norm() < 1e-12) continue;
       n.normalize();
       if (n.dot(centre.normalized()) > -0.2) continue;
-      t.cloud_D.push_back(centre + clothes_m * n);
+      const double off = clothed(main_segment(st.weights[tri[0]])) ? clothes_m : 0.0;
+      t.cloud_D.push_back(centre + off * n);
       t.normal_D.push_back(n);
     }
   }
@@ -128,8 +148,9 @@ SkinTarget cloud_of(const anatomy::AnatomyModel& m, const core::Body& body, doub
     }
     KeyPoint k;
     k.link = std::string(core::joint_name(ja)) + "-" + std::string(core::joint_name(jb));
-    k.p_a_D = p_hi + clothes_m * across;
-    k.p_b_D = p_lo - clothes_m * across;
+    const double off = clothed(core::index(ja)) ? clothes_m : 0.0;
+    k.p_a_D = p_hi + off * across;
+    k.p_b_D = p_lo - off * across;
     k.width_m = (k.p_a_D - k.p_b_D).norm();
     t.key_points.push_back(k);
   }
@@ -181,6 +202,7 @@ TEST(SkinRegistration, AThinSkinGrowsOntoAFatterBodysCloud) {
   ASSERT_GT(rel(target, before), 0.05) << "the two bodies must differ to test anything";
   SkinRegistrationOptions o;
   o.shirt_allowance_m = o.trousers_allowance_m = 0;
+  o.fit_limbs = true;  // the fatter body's limbs are fatter too
   auto r = register_skin(thin, cloud_of(fat, tpose_body(thin.skeleton), 0.0), o);
   ASSERT_TRUE(r) << r.error().message;
   anatomy::AnatomyModel registered = thin;
@@ -193,6 +215,25 @@ TEST(SkinRegistration, AThinSkinGrowsOntoAFatterBodysCloud) {
   const double hips_before = breadth_at(thin, 0.0), hips_target = breadth_at(fat, 0.0);
   EXPECT_LT(std::abs(breadth_at(registered, 0.0) - hips_target), 0.75 * std::abs(hips_before - hips_target));
   EXPECT_LT(r->stages.back().cloud_mm, 0.5 * r->stages.front().cloud_mm);
+}
+
+TEST(SkinRegistration, TheLimbsAreHeldUnlessAsked) {
+  const auto& thin = model_of(1.0);
+  const SkinTarget fat = cloud_of(model_of(1.12), tpose_body(thin.skeleton), 0.0);
+  SkinRegistrationOptions o;
+  o.shirt_allowance_m = o.trousers_allowance_m = 0;
+  auto held = register_skin(thin, fat, o);
+  o.fit_limbs = true;
+  auto fitted = register_skin(thin, fat, o);
+  ASSERT_TRUE(held && fitted);
+  anatomy::AnatomyModel a = thin, b = thin;
+  ASSERT_TRUE(apply_skin(a, held->skin_A));
+  ASSERT_TRUE(apply_skin(b, fitted->skin_A));
+  const double r0 = limb_radius(thin, Limb::Thigh);
+  EXPECT_LT(rel(limb_radius(a, Limb::Thigh), r0), 0.01);
+  // The fatter thigh is wider in the image; its depth keeps the model's proportions (one view
+  // does not see it), so the radius, taken all round, grows by about half: measured 1.7 %.
+  EXPECT_GT(limb_radius(b, Limb::Thigh), r0 * 1.01);
 }
 
 TEST(SkinRegistration, LooseClothesDoNotMakeTheUserFat) {

@@ -4,7 +4,8 @@
 /// (body_size.hpp, anatomy/generate.hpp), fitted to one T-pose frame of the Kinect.
 ///
 /// The skin is rigged with one control frame at each of the 25 joints, each a 9-DOF scalable
-/// rigid (translation, rotation, three scales along the joint's segment axes), blended per
+/// rigid (translation, rotation, three scales: along the bone, across it in the image, across it
+/// in depth), blended per
 /// vertex by linear blend skinning with Voronoi-like weights: the model's own skinning weight on
 /// a segment, shared between the frames at the segment's two ends by the vertex's position
 /// along it. The frames minimise, by Gauss–Newton with Levenberg–Marquardt damping,
@@ -22,13 +23,12 @@
 /// plus weak priors on the frames' rotations and scales, and a free rigid placement of the
 /// whole body (the Kinect skeleton that poses the model sits a few cm off the body).
 ///
-/// Clothes: the cloud and the key points are the clothes' surface. A garment touches the body in
-/// places and hangs off it in others, so a skin point is not pulled to one depth beneath it but
-/// into a band: from `band_near` to `band_far` × its allowance beneath its surface (the shirt
-/// on the trunk and upper arms, the trousers on the pelvis and legs; the head, forearms, hands
-/// and feet are bare, a band of zero width). Outside the garment the spring pulls in with full
-/// weight, deeper than the band it pulls out with `inside_weight`; inside the band it does not
-/// pull. A loose garment cannot make the user fat; a tight one still shapes the skin both ways.
+/// Clothes: the cloud and the key points are the clothes' surface; the skin is drawn to the
+/// garment's allowance beneath it (the shirt on the trunk and upper arms, the trousers on the
+/// pelvis and legs; the head, forearms, hands and feet bare). Tried and measured on the 12
+/// virtual subjects (docs/BENCHMARKS.md): a band beneath the garment in which the skin is free
+/// (0 to 2 allowances) left the torso's breadths further off, and the same user in tight and in
+/// loose clothes 5 % apart, against 1.3 % with the allowance itself.
 ///
 /// Frames: the fit runs in camera space D (m) on the skin posed by the frame's Kinect skeleton
 /// (linear blend skinning); the result is mapped back through each vertex's blend to the model's
@@ -70,15 +70,21 @@ struct SkinRegistrationOptions {
   double keypoint_sd_m = 0.008;   ///< E_keypoint: ~1 depth pixel at 2.5 m
   double cloud_sd_m = 0.01;       ///< E_cloudpoint, per vertex (the sensor's noise and the clothes' folds)
   double rotation_sd_rad = 0.05;  ///< prior on each frame's rotation (the pose is refined apart)
-  double log_scale_sd = 0.12;     ///< prior on each frame's log scales across its bone
+  double log_scale_sd = 0.12;     ///< prior on each trunk, neck and head frame's log scales across its bone
+  double limb_log_scale_sd = 0.12;   ///< the same for the limbs' frames, in the image plane
+  /// Whether the limbs' frames are fitted too. Off by default: measured on the 12 virtual
+  /// subjects (docs/BENCHMARKS.md) the fit took the limbs' skin further from the truth than the
+  /// key points' radial fit (calibrate/limb_girth.hpp) had left it; the trunk, neck and head
+  /// are fitted, and the pose of every segment.
+  bool fit_limbs = false;
   double log_scale_along_sd = 0.02;  ///< along it (the skeleton's lengths are calibrated)
+  /// A limb's frame across it in depth: one view does not tell a thicker limb farther back
+  /// from a thinner one nearer, so the limbs' depth keeps the generated model's proportions
+  /// (the trunk's is fitted: measured, its breadths came out closer to the truth, 3.7 % off
+  /// against 4.2 % when held).
+  double limb_log_scale_depth_sd = 0.02;
   /// Per side, m: the shirt (trunk, upper arms) and the trousers (pelvis, legs); clothing_allowance().
   double shirt_allowance_m = 0.010, trousers_allowance_m = 0.014;
-  /// The band beneath a garment's surface where the skin may lie, in allowances (0 to 2: a
-  /// garment that touches the body somewhere hangs twice its mean gap off it elsewhere).
-  double band_near = 0.0, band_far = 2.0;
-  /// Weight of a skin point deeper than its band against one outside the garment.
-  double inside_weight = 1.0;
   double max_correspondence_m = 0.05;  ///< farther cloud points are not paired
   /// The pose refined first: prior SDs of each joint's correction and of the root's shift.
   double pose_rotation_sd_rad = 0.1, pose_shift_sd_m = 0.05;
