@@ -60,8 +60,16 @@ TEST(CalibrateCli, CalibratesAVirtualSubjectBetterThanItsStatureAlone) {
   EXPECT_TRUE(fs::exists(dir / "calib_silhouette.png"));
   EXPECT_TRUE(fs::exists(dir / "calib_stages.png"));
   // The fit of the silhouette improves from the template to the result (0.761 → 0.837 measured).
-  ASSERT_EQ(r["silhouette_fit"].size(), 3u);
+  ASSERT_EQ(r["silhouette_fit"].size(), 4u);  // template, skeleton, girth and forearms, skin registered
   EXPECT_GT(r["silhouette_fit"][2]["silhouette_iou"].get<double>(), r["silhouette_fit"][0]["silhouette_iou"].get<double>());
+  EXPECT_GT(r["silhouette_fit"][3]["silhouette_iou"].get<double>(), r["silhouette_fit"][2]["silhouette_iou"].get<double>() - 0.01);
+  // The skin registration (paper 2.2): the pose, then the key points and the cloud, each energy's residual falling.
+  const auto& sr = r["skin_registration"];
+  ASSERT_EQ(sr["stages"].size(), 4u);
+  EXPECT_LT(sr["stages"][3]["cloudpoint_rms_mm"].get<double>(), 0.5 * sr["stages"][0]["cloudpoint_rms_mm"].get<double>());
+  EXPECT_LT(sr["stages"][3]["keypoint_rms_mm"].get<double>(), sr["stages"][0]["keypoint_rms_mm"].get<double>());
+  EXPECT_GT(sr["stages"][3]["cloud_pairs"].get<int>(), 200);
+  EXPECT_TRUE(r["residuals"].contains("cloudpoint_rms_mm"));
   EXPECT_GT(r["silhouette_fit"][0]["silhouette_iou"].get<double>(), 0.5);
   EXPECT_LT(r["bone_check"]["joint_gap_mm_mean"].get<double>(), 10.0);
   EXPECT_FALSE(fs::exists(dir / "user.part.glb"));
