@@ -213,7 +213,19 @@ std::string calibration_html(const json& rep, const std::string& png_name, const
   for (const auto& st : rep["silhouette_fit"]) {
     h += " " + esc(st["stage"].get<std::string>()) + " " + num(st["silhouette_iou"].get<double>(), 3) + ";";
   }
-  h += " (the Kinect skeleton's own offsets stay in all three).</p><img src=\"" + esc(stages_name) + "\">";
+  h += " (the Kinect skeleton's own offsets stay in all of them).</p><img src=\"" + esc(stages_name) + "\">";
+  if (rep.contains("skin_registration")) {
+    h += "<h2>Skin registration (paper 2.2)</h2><p>The RMS of each energy's springs after each step, mm (the "
+         "clothes' allowance taken off):</p><table><tr><th>step</th><th>E_skeleton</th><th>E_keypoint</th>"
+         "<th>E_cloudpoint</th><th>cloud pairs</th></tr>";
+    for (const auto& st : rep["skin_registration"]["stages"]) {
+      h += "<tr><td>" + esc(st["stage"].get<std::string>()) + "</td><td>" + num(st["skeleton_rms_mm"].get<double>(), 1) +
+           "</td><td>" + num(st["keypoint_rms_mm"].get<double>(), 1) + "</td><td>" +
+           num(st["cloudpoint_rms_mm"].get<double>(), 1) + "</td><td>" + std::to_string(st["cloud_pairs"].get<int>()) +
+           "</td></tr>";
+    }
+    h += "</table>";
+  }
   h += "<h2>Poses</h2><table><tr><th>pose</th><th>held (s)</th></tr>";
   for (const auto& [k, v] : rep["poses"]["longest_s"].items()) {
     h += "<tr><td>" + esc(k) + "</td><td>" + num(v.get<double>(), 1) + "</td></tr>";
@@ -586,6 +598,11 @@ int calibrate_command(const CalibrateArgs& a) {
     std::printf("  stature-only baseline: %.2f%% mean, %.2f%% max\n",
                 rep["baselines"]["stature_only"]["bone_length_error_pct_mean"].get<double>(),
                 rep["baselines"]["stature_only"]["bone_length_error_pct_max"].get<double>());
+  }
+  if (registration) {
+    const auto &first = registration->stages.front(), &last = registration->stages.back();
+    std::printf("  skin registration: point cloud %.1f -> %.1f mm RMS, key points %.1f -> %.1f mm (%.2f s)\n",
+                first.cloud_mm, last.cloud_mm, first.keypoint_mm, last.keypoint_mm, registration->seconds);
   }
   if (check.vertices > 0) {
     std::printf("  bones: joint gaps %.1f mm mean, %.1f mm at most (%s); %d of %d bone vertices inside another bone "

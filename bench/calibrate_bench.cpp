@@ -10,6 +10,7 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
+#include "anatomirror/calibrate/skin_registration.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/render/gl_context.hpp"
 
@@ -130,5 +131,36 @@ void BM_CalibrateUserAnatomy(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CalibrateUserAnatomy)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+/// The skin registration (paper §2.2) of the T-pose frame: the target (point cloud, normals)
+/// and the fit (pose, key points, cloud). Argument: 0 light, 1 standard skin.
+void BM_CalibrateSkinRegistration(benchmark::State& state) {
+  Take* t = take();
+  if (!t) return state.SkipWithError("no virtual-Kinect take (GL context?)");
+  const core::SensorFrame& f = t->tpose_frame;
+  if (f.bodies.bodies.empty() || f.body_slot.empty()) return state.SkipWithError("no body in the T-pose frame");
+  const core::CameraModel cam = t->source->info().depth_camera;
+  auto sample = calibrate::measure_silhouette(f, f.bodies.bodies[0], f.body_slot[0], cam);
+  if (!sample) return state.SkipWithError(sample.error().message.c_str());
+  anatomy::BodyParameters b;
+  b.sex = anatomy::Sex::Male;
+  b.stature_m = 1.66;
+  anatomy::GenerateOptions go;
+  go.detail = state.range(0) == 0 ? anatomy::Detail::Light : anatomy::Detail::Standard;
+  go.systems = {true, false, false, false};
+  auto m = anatomy::generate_anatomy(b, go);
+  if (!m) return state.SkipWithError(m.error().message.c_str());
+  int pairs = 0;
+  for (auto _ : state) {
+    auto target = calibrate::skin_target(f.depth, f.body_index, f.body_slot[0], cam, f.bodies.bodies[0], sample->key_points);
+    if (!target) return state.SkipWithError(target.error().message.c_str());
+    auto r = calibrate::register_skin(*m, *target);
+    if (!r) return state.SkipWithError(r.error().message.c_str());
+    pairs = r->stages.back().cloud_pairs;
+  }
+  state.counters["skin_vertices"] = static_cast<double>(m->structures.front().mesh.positions.size());
+  state.counters["cloud_pairs"] = pairs;
+}
+BENCHMARK(BM_CalibrateSkinRegistration)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
