@@ -2,6 +2,7 @@
 // the user's body size from the calibration poses and the silhouette (paper §2.1), the
 // user-specific anatomy built around it, and, for a virtual-Kinect recording, the errors
 // against its ground truth (which the calibration itself never reads).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -17,6 +18,7 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/calibrate/anatomy_transfer.hpp"
 #include "anatomirror/calibrate/bone_check.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
 #include "anatomirror/calibrate/skin_registration.hpp"
@@ -334,6 +336,7 @@ int calibrate_command(const CalibrateArgs& a) {
   // The skin registered to the key frame's point cloud and key points (paper §2.2).
   const calibrate::TorsoBreadths breadths_before = calibrate::torso_breadths(*model);
   std::optional<calibrate::SkinRegistration> registration;
+  std::optional<calibrate::TransferReport> transfer;
   std::array<double, calibrate::kLimbCount> radius_registered = radius_after;
   if (a.skin_registration == "on") {
     t0 = std::chrono::steady_clock::now();
@@ -346,9 +349,21 @@ int calibrate_command(const CalibrateArgs& a) {
     ro.trousers_allowance_m = opt.trousers_allowance_m;
     auto reg = calibrate::register_skin(*model, *target, ro);
     if (!reg) return fail(source.info().source + ", frame " + std::to_string(cal.key_frame) + ": " + reg.error().message);
-    if (Status st = calibrate::apply_skin(*model, reg->skin_A); !st) return fail(st.error().message);
     registration = std::move(*reg);
     cal.stage_s.emplace_back("skin_registration", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    // The inner anatomy follows the skin (paper §2.3); a model of skin alone just takes it.
+    t0 = std::chrono::steady_clock::now();
+    const bool inner = std::any_of(model->structures.begin(), model->structures.end(),
+                                   [](const anatomy::Structure& st) { return st.system != anatomy::System::Skin; });
+    if (inner) {
+      if (!a.quiet) std::fprintf(stderr, "calibrate: anatomy transfer\n");
+      auto tr = calibrate::transfer_anatomy(*model, registration->skin_A);
+      if (!tr) return fail("the anatomy transfer: " + tr.error().message);
+      transfer = *tr;
+    } else if (Status st = calibrate::apply_skin(*model, registration->skin_A); !st) {
+      return fail(st.error().message);
+    }
+    cal.stage_s.emplace_back("anatomy_transfer", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     for (int l = 0; l < calibrate::kLimbCount; ++l) radius_registered[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
   }
   const calibrate::TorsoBreadths breadths_after = calibrate::torso_breadths(*model);
@@ -476,6 +491,18 @@ int calibrate_command(const CalibrateArgs& a) {
                                 {"seconds", registration->seconds},
                                 {"torso_breadths_before", breadths_json(breadths_before)},
                                 {"torso_breadths_after", breadths_json(breadths_after)}};
+    if (transfer) {
+      rep["anatomy_transfer"] = {
+          {"grid", {transfer->grid_size[0], transfer->grid_size[1], transfer->grid_size[2]}},
+          {"grid_unknowns", transfer->grid_unknowns},
+          {"solver_iterations_skin", transfer->solver_iterations_skin},
+          {"solver_iterations_tissue", transfer->solver_iterations_tissue},
+          {"bone_frames", transfer->bone_frames}, {"joint_pins", transfer->joint_pins},
+          {"bone_contacts", transfer->bone_contacts}, {"max_bone_bend_mm", transfer->max_bone_bend_mm},
+          {"max_symmetry_diff_pct", transfer->max_symmetry_diff_pct}, {"max_pin_drift_mm", transfer->max_pin_drift_mm},
+          {"inner_vertices_outside_skin_before", transfer->inner_vertices_outside_skin_before},
+          {"inner_vertices_outside_skin", transfer->inner_vertices_outside_skin}, {"seconds", transfer->seconds}};
+    }
     const auto& last = registration->stages.back();
     rep["residuals"]["skeleton_rms_mm"] = last.skeleton_mm;
     rep["residuals"]["keypoint_rms_mm"] = last.keypoint_mm;
@@ -603,6 +630,12 @@ int calibrate_command(const CalibrateArgs& a) {
     const auto &first = registration->stages.front(), &last = registration->stages.back();
     std::printf("  skin registration: point cloud %.1f -> %.1f mm RMS, key points %.1f -> %.1f mm (%.2f s)\n",
                 first.cloud_mm, last.cloud_mm, first.keypoint_mm, last.keypoint_mm, registration->seconds);
+    if (transfer) {
+      std::printf("  anatomy transfer: %d bone frames, inner vertices outside the skin %zu -> %zu, longest bone bent "
+                  "%.2f mm (%.2f s)\n",
+                  transfer->bone_frames, transfer->inner_vertices_outside_skin_before,
+                  transfer->inner_vertices_outside_skin, transfer->max_bone_bend_mm, transfer->seconds);
+    }
   }
   if (check.vertices > 0) {
     std::printf("  bones: joint gaps %.1f mm mean, %.1f mm at most (%s); %d of %d bone vertices inside another bone "
