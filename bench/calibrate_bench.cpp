@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "anatomirror/anatomy/generate.hpp"
+#include "anatomirror/calibrate/anatomy_transfer.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
 #include "anatomirror/calibrate/skin_registration.hpp"
 #include "anatomirror/kinect/session.hpp"
@@ -162,5 +163,31 @@ void BM_CalibrateSkinRegistration(benchmark::State& state) {
   state.counters["cloud_pairs"] = pairs;
 }
 BENCHMARK(BM_CalibrateSkinRegistration)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+/// The inner anatomy's transfer (paper §2.3) after the skin grew 3 % about the spine base: the
+/// harmonic fields, the elastic bone model, the soft tissue. Argument: 0 light, 1 standard.
+void BM_CalibrateAnatomyTransfer(benchmark::State& state) {
+  anatomy::BodyParameters b;
+  b.stature_m = 1.66;
+  anatomy::GenerateOptions go;
+  go.detail = state.range(0) == 0 ? anatomy::Detail::Light : anatomy::Detail::Standard;
+  auto m = anatomy::generate_anatomy(b, go);
+  if (!m) return state.SkipWithError(m.error().message.c_str());
+  const Eigen::Vector3f c = m->joints_A[core::index(core::JointId::SpineBase)].cast<float>();
+  std::vector<Eigen::Vector3f> skin;
+  for (const auto& st : m->structures) {
+    if (st.system != anatomy::System::Skin) continue;
+    for (const auto& p : st.mesh.positions) skin.push_back(c + 1.03f * (p - c));
+  }
+  for (auto _ : state) {
+    state.PauseTiming();
+    anatomy::AnatomyModel copy = *m;
+    state.ResumeTiming();
+    auto r = calibrate::transfer_anatomy(copy, skin);
+    if (!r) return state.SkipWithError(r.error().message.c_str());
+    state.counters["grid_unknowns"] = r->grid_unknowns;
+  }
+}
+BENCHMARK(BM_CalibrateAnatomyTransfer)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
