@@ -25,7 +25,7 @@ end=$(date +%s)
 echo
 echo "demo finished in $((end - start)) s; outputs:"
 echo "  $out/recording/          the virtual Kinect's recording (docs/formats.md) with ground_truth.json"
-echo "  $out/user.glb            the user's anatomy from the calibration (paper 2.1), used by run"
+echo "  $out/user.glb            the user's anatomy from the calibration (paper 2: body size, skin registration, anatomy transfer), used by run"
 echo "  $out/calib.html          the calibration: bone lengths calibrated vs true vs baselines, the silhouette"
 echo "  $out/calib.json          the same as JSON (docs/formats.md)"
 echo "  $out/overlay.mp4         the anatomy over the colour video, corrected in image space (paper 5)"
