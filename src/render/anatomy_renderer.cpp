@@ -145,6 +145,10 @@ struct AnatomyRenderer::Impl {
 
   // Pose
   std::array<float, core::kJointCount * 16> X_DA{};
+  std::array<Eigen::Isometry3d, core::kJointCount> X_DA_d;  // the same, for the layers' bounds
+  // Per region and segment, the bind-pose box (A) of the region's vertices weighted to it:
+  // where that segment's transform can take them (the region layers' clear rectangles).
+  std::array<std::array<Eigen::AlignedBox3d, core::kJointCount>, kRegionCount> bind_boxes;
   std::array<float, core::kJointCount * 4> dq_real{};
   std::array<float, core::kJointCount * 4> dq_dual{};
   std::uint64_t pose_version = 1;
@@ -161,6 +165,9 @@ struct AnatomyRenderer::Impl {
   Texture layer_colour;  // RGBA8, 5 layers
   Texture layer_depth;   // DEPTH_COMPONENT32F, 5 layers
   std::array<Framebuffer, kRegionCount> layer_fbo;
+  // Window rectangles (x0, y0, x1, y1) each layer drew into last: all outside it is clear.
+  using Rect = std::array<int, 4>;
+  std::array<Rect, kRegionCount> layer_drawn, secondary_drawn;
   Texture combined_colour;
   Texture combined_depth;
   Framebuffer combined_fbo;
@@ -294,16 +301,62 @@ struct AnatomyRenderer::Impl {
     glDisable(GL_BLEND);
   }
 
+  /// The window rectangle region `region` can cover in a target of W × H for the current
+  /// pose: each of its segments' bind boxes as a sphere, moved by the segment's transform and
+  /// projected (a blended vertex lies in the hull of its segments' images, and a straight line
+  /// projects to one), 10 % and 8 px more for dual-quaternion bulges and rounding. The whole
+  /// target when a sphere reaches behind the camera.
+  Rect region_rect(int region, const RenderSettings& s, int W, int H) const {
+    const core::CameraModel& c = s.camera;
+    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+    for (int j = 0; j < core::kJointCount; ++j) {
+      const Eigen::AlignedBox3d& b = bind_boxes[region][j];
+      if (b.isEmpty()) continue;
+      const Eigen::Vector3d centre_D = X_DA_d[j] * b.center();
+      const double radius = 1.1 * 0.5 * b.diagonal().norm() + 0.01;
+      const Eigen::Vector3d centre_K = c.R_KD * centre_D + c.t_KD;
+      if (centre_K.z() - radius < std::max(s.near_m, 0.05)) return {0, 0, W, H};
+      const double u = c.fx * centre_K.x() / centre_K.z() + c.cx, v = -c.fy * centre_K.y() / centre_K.z() + c.cy;
+      const double r_px = std::max(c.fx, c.fy) * radius / (centre_K.z() - radius) + 8.0;
+      const double wx = s.mirror ? u : W - 1 - u;  // window x (see set_camera); window y = v
+      x0 = std::min(x0, wx - r_px), x1 = std::max(x1, wx + r_px);
+      y0 = std::min(y0, v - r_px), y1 = std::max(y1, v + r_px);
+    }
+    if (x1 < x0) return {0, 0, 0, 0};
+    auto clamp = [](double x, int hi) { return static_cast<int>(std::clamp(x, 0.0, static_cast<double>(hi))); };
+    return {clamp(std::floor(x0), W), clamp(std::floor(y0), H), clamp(std::ceil(x1), W), clamp(std::ceil(y1), H)};
+  }
+
   /// Clears each region layer's framebuffer and draws that region into it (program and vertex
-  /// array bound): the primary layers and the secondary ones alike.
-  void draw_layers(const std::array<Framebuffer, kRegionCount>& fbos, const RenderSettings& s) {
+  /// array bound): the primary layers and the secondary ones alike. Only what the region drew
+  /// last time and can cover now is cleared (scissored): a full clear of five 1080p colour and
+  /// depth layers cost ~5 ms on llvmpipe.
+  void draw_layers(const std::array<Framebuffer, kRegionCount>& fbos, std::array<Rect, kRegionCount>& drawn,
+                   const RenderSettings& s, int W, int H) {
     const float clear_colour[4] = {0, 0, 0, 0};
     const float clear_depth = 1.0f;
     for (int region = 0; region < kRegionCount; ++region) {
       glBindFramebuffer(GL_FRAMEBUFFER, fbos[region].get());
-      glClearBufferfv(GL_COLOR, 0, clear_colour);
-      glClearBufferfv(GL_DEPTH, 0, &clear_depth);
-      draw_regions(region, region + 1, s, true);
+      const Rect now = region_rect(region, s, W, H), before = drawn[region];
+      const Rect clear{std::min(now[0], before[0]), std::min(now[1], before[1]), std::max(now[2], before[2]),
+                       std::max(now[3], before[3])};
+      if (clear[2] > clear[0] && clear[3] > clear[1]) {
+        glEnable(GL_SCISSOR_TEST);
+        glScissor(clear[0], clear[1], clear[2] - clear[0], clear[3] - clear[1]);
+        glClearBufferfv(GL_COLOR, 0, clear_colour);
+        glClearBufferfv(GL_DEPTH, 0, &clear_depth);
+        glDisable(GL_SCISSOR_TEST);
+      }
+      // Nothing is drawn outside `now` (the scissor only makes sure of it).
+      if (now[2] > now[0] && now[3] > now[1]) {
+        glEnable(GL_SCISSOR_TEST);
+        glScissor(now[0], now[1], now[2] - now[0], now[3] - now[1]);
+        draw_regions(region, region + 1, s, true);
+        glDisable(GL_SCISSOR_TEST);
+        drawn[region] = now;
+      } else {
+        drawn[region] = {0, 0, 0, 0};
+      }
     }
   }
 
@@ -490,6 +543,9 @@ Result<AnatomyRenderer> AnatomyRenderer::create(const anatomy::AnatomyModel& mod
       for (int k = 0; k < anatomy::kMaxInfluences; ++k) {
         g.weight[k] = st.weights[v].weight[k];
         g.joint[k] = st.weights[v].joint[k];
+        if (g.weight[k] > 0 && g.joint[k] < core::kJointCount) {
+          r.bind_boxes[int(st.region)][g.joint[k]].extend(st.mesh.positions[v].cast<double>());
+        }
       }
       g.structure = static_cast<std::uint32_t>(i);
       vertices.push_back(g);
@@ -582,6 +638,7 @@ Result<AnatomyRenderer> AnatomyRenderer::create(const anatomy::AnatomyModel& mod
   {  // identity pose until set_pose
     for (int j = 0; j < core::kJointCount; ++j) {
       Eigen::Map<Eigen::Matrix4f>(r.X_DA.data() + 16 * j) = Eigen::Matrix4f::Identity();
+      r.X_DA_d[j] = Eigen::Isometry3d::Identity();
       r.dq_real[4 * j + 3] = 1.0f;
     }
   }
@@ -599,6 +656,7 @@ Result<AnatomyRenderer> AnatomyRenderer::create(const anatomy::AnatomyModel& mod
     glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, r.layer_colour.get(), 0, i);
     glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, r.layer_depth.get(), 0, i);
     if (Status s = check_framebuffer("region layer"); !s) return s.error();
+    r.layer_drawn[i] = {0, 0, width, height};  // the new texture's content is undefined: clear it all
   }
   r.combined_fbo = detail::make_framebuffer();
   glBindFramebuffer(GL_FRAMEBUFFER, r.combined_fbo.get());
@@ -650,6 +708,7 @@ void AnatomyRenderer::set_pose(const std::array<Eigen::Isometry3d, core::kJointC
   Impl& r = *impl_;
   for (int j = 0; j < core::kJointCount; ++j) {
     Eigen::Map<Eigen::Matrix4f>(r.X_DA.data() + 16 * j) = X_DA[j].matrix().cast<float>();
+    r.X_DA_d[j] = X_DA[j];
     const core::DualQuaternion dq = core::DualQuaternion::from_isometry(X_DA[j]);
     for (int c = 0; c < 4; ++c) {  // Eigen coeffs() order is (x, y, z, w), as the shader's vec4
       r.dq_real[4 * j + c] = static_cast<float>(dq.real.coeffs()[c]);
@@ -690,7 +749,7 @@ Status AnatomyRenderer::render(const RenderSettings& settings) {
   glBindVertexArray(r.skinned_vao.get());
   const float clear_colour[4] = {0, 0, 0, 0};
   const float clear_depth = 1.0f;
-  if (settings.draw_layers) r.draw_layers(r.layer_fbo, settings);
+  if (settings.draw_layers) r.draw_layers(r.layer_fbo, r.layer_drawn, settings, r.width, r.height);
   // The combined image draws the (already skinned) geometry again, all regions depth-tested
   // together: on llvmpipe this measured ~4x cheaper than a full-screen depth merge of the layers.
   if (settings.draw_combined) {
@@ -797,6 +856,7 @@ Status AnatomyRenderer::create_secondary_layers(int width, int height) {
       glBindFramebuffer(GL_FRAMEBUFFER, 0);
       return s;
     }
+    r.secondary_drawn[i] = {0, 0, width, height};
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   r.secondary_width = width;
@@ -828,7 +888,7 @@ Status AnatomyRenderer::render_secondary_layers(const RenderSettings& settings) 
   glActiveTexture(GL_TEXTURE2);
   glBindTexture(GL_TEXTURE_BUFFER, r.colour_texture.get());
   glBindVertexArray(r.skinned_vao.get());
-  r.draw_layers(r.secondary_fbo, settings);
+  r.draw_layers(r.secondary_fbo, r.secondary_drawn, settings, r.secondary_width, r.secondary_height);
   glBindVertexArray(0);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   // Back to the primary camera (pick and draw_skeleton use it), and the primary's colours.
