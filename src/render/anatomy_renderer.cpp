@@ -329,8 +329,8 @@ struct AnatomyRenderer::Impl {
 
   /// Clears each region layer's framebuffer and draws that region into it (program and vertex
   /// array bound): the primary layers and the secondary ones alike. Only what the region drew
-  /// last time and can cover now is cleared (scissored): a full clear of five 1080p colour and
-  /// depth layers cost ~5 ms on llvmpipe.
+  /// last time and can cover now is cleared (scissored): measured, about 2 ms a frame less than
+  /// clearing five 1080p colour and depth layers whole on llvmpipe (docs/BENCHMARKS.md).
   void draw_layers(const std::array<Framebuffer, kRegionCount>& fbos, std::array<Rect, kRegionCount>& drawn,
                    const RenderSettings& s, int W, int H) {
     const float clear_colour[4] = {0, 0, 0, 0};
