@@ -12,6 +12,8 @@
 namespace anatomirror::render {
 namespace {
 
+using core::JointId;
+
 GlContext* context() {
   static std::unique_ptr<GlContext> c = [] {
     auto r = GlContext::create_headless();
@@ -89,6 +91,65 @@ TEST(SecondaryLayers, MatchARendererOfThatSize) {
   ImageRGBA8 stale;
   ASSERT_TRUE(big->render(primary));
   EXPECT_FALSE(big->read_secondary_layer(anatomy::Region::HeadTorso, stale));
+}
+
+// The layers are cleared only where their region drew last and can draw now: after the body
+// has moved across the image, and turned, each layer equals a fresh renderer's of the new pose
+// alone (nothing left behind), mirrored or not, primary and secondary.
+TEST(RegionLayers, NothingIsLeftWhereTheBodyWas) {
+  if (!context()) GTEST_SKIP() << "no headless GL";
+  anatomy::GenerateOptions go;
+  go.detail = anatomy::Detail::Light;
+  auto model = anatomy::generate_anatomy(anatomy::BodyParameters{}, go);
+  ASSERT_TRUE(model) << model.error().message;
+  const core::CameraModel cam = scale_camera(core::kinect_v2_color(), 480, 270);
+  const core::CameraModel depth_cam = core::kinect_v2_depth();
+  track::Pose left = model->bind_pose, right = model->bind_pose;
+  left.p_root = Eigen::Vector3d(-0.9, -0.2, 2.5);
+  right.p_root = Eigen::Vector3d(0.7, -0.1, 2.2);
+  const Eigen::Quaterniond turn(Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitY()));
+  right.q_local[0] = turn * right.q_local[0];
+  right.q_world[0] = turn * right.q_world[0];
+  for (JointId j : core::topological_order()) {
+    if (const auto par = core::parent(j)) {
+      right.q_world[core::index(j)] = right.q_world[core::index(*par)] * right.q_local[core::index(j)];
+    }
+  }
+  for (bool mirror : {true, false}) {
+    RenderSettings s;
+    s.camera = cam;
+    s.mirror = mirror;
+    s.draw_combined = false;
+    RenderSettings sd = s;
+    sd.camera = depth_cam;
+    auto moved = AnatomyRenderer::create(*model, cam.width, cam.height);
+    auto fresh = AnatomyRenderer::create(*model, cam.width, cam.height);
+    ASSERT_TRUE(moved && fresh);
+    ASSERT_TRUE(moved->create_secondary_layers(depth_cam.width, depth_cam.height));
+    ASSERT_TRUE(fresh->create_secondary_layers(depth_cam.width, depth_cam.height));
+    moved->set_pose(anatomy::skinning_transforms(*model, left));
+    ASSERT_TRUE(moved->render(s));
+    ASSERT_TRUE(moved->render_secondary_layers(sd));
+    moved->set_pose(anatomy::skinning_transforms(*model, right));
+    ASSERT_TRUE(moved->render(s));
+    ASSERT_TRUE(moved->render_secondary_layers(sd));
+    fresh->set_pose(anatomy::skinning_transforms(*model, right));
+    ASSERT_TRUE(fresh->render(s));
+    ASSERT_TRUE(fresh->render_secondary_layers(sd));
+    long drawn = 0;
+    for (int r = 0; r < anatomy::kRegionCount; ++r) {
+      const auto region = static_cast<anatomy::Region>(r);
+      ImageRGBA8 a, b;
+      ASSERT_TRUE(moved->read_layer(region, a));
+      ASSERT_TRUE(fresh->read_layer(region, b));
+      EXPECT_EQ(a.rgba, b.rgba) << "region " << r << (mirror ? " mirrored" : "");
+      for (std::size_t i = 3; i < b.rgba.size(); i += 4) drawn += b.rgba[i] != 0;
+      ASSERT_TRUE(moved->read_secondary_layer(region, a));
+      ASSERT_TRUE(fresh->read_secondary_layer(region, b));
+      EXPECT_EQ(a.rgba, b.rgba) << "secondary region " << r << (mirror ? " mirrored" : "");
+    }
+    EXPECT_GT(drawn, 2000) << "the body must be in view to test anything";
+  }
 }
 
 }  // namespace
