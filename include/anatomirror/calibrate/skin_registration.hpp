@@ -3,12 +3,17 @@
 /// Skin registration (paper §2.2): the user's skin, built around the calibrated skeleton
 /// (body_size.hpp, anatomy/generate.hpp), fitted to one T-pose frame of the Kinect.
 ///
-/// The skin is rigged with one control frame at each of the 25 joints, each a 9-DOF scalable
-/// rigid (translation, rotation, three scales: along the bone, across it in the image, across it
-/// in depth), blended per
-/// vertex by linear blend skinning with Voronoi-like weights: the model's own skinning weight on
-/// a segment, shared between the frames at the segment's two ends by the vertex's position
-/// along it. The frames minimise, by Gauss–Newton with Levenberg–Marquardt damping,
+/// First the frame's pose is refined (articulated ICP: the root's shift and each joint's
+/// rotation, the skin rigid on its bones, against the key points and the cloud below): the
+/// Kinect skeleton that poses the model sits centimetres and degrees off the body, and fitting
+/// the shape to it as it is would bake that error into the skin.
+///
+/// Then the skin is rigged with one control frame at each of the 25 joints, each a 9-DOF
+/// scalable rigid (translation, rotation, three scales: along the bone, across it in the image,
+/// across it in depth), blended per vertex by linear blend skinning with Voronoi-like weights:
+/// the model's own skinning weight on a segment, shared between the frames at the segment's two
+/// ends by the vertex's position along it. The frames minimise, by Gauss–Newton with
+/// Levenberg–Marquardt damping (E_skeleton + E_keypoint first, then all three, as Fig. 5),
 ///
 ///   E_skeleton   zero-length springs from the frames' origins to the user's joints;
 ///   E_keypoint   the skin's outline in each of the silhouette's key-point slices to the key
@@ -20,15 +25,15 @@
 ///                re-evaluated at every iteration; pairs with a point on the cloud's edge are
 ///                dropped (a skin point beyond the edge would be pulled in to it);
 ///
-/// plus weak priors on the frames' rotations and scales, and a free rigid placement of the
-/// whole body (the Kinect skeleton that poses the model sits a few cm off the body).
+/// plus weak priors on the frames' rotations and scales and a small rigid placement of the
+/// whole body.
 ///
 /// Clothes: the cloud and the key points are the clothes' surface; the skin is drawn to the
 /// garment's allowance beneath it (the shirt on the trunk and upper arms, the trousers on the
 /// pelvis and legs; the head, forearms, hands and feet bare). Tried and measured on the 12
 /// virtual subjects (docs/BENCHMARKS.md): a band beneath the garment in which the skin is free
-/// (0 to 2 allowances) left the torso's breadths further off, and the same user in tight and in
-/// loose clothes 5 % apart, against 1.3 % with the allowance itself.
+/// (0 to 2 allowances) left the same user in tight and in loose clothes 5.1 % apart in torso
+/// breadths, against 2.0 % with the allowance itself.
 ///
 /// Frames: the fit runs in camera space D (m) on the skin posed by the frame's Kinect skeleton
 /// (linear blend skinning); the result is mapped back through each vertex's blend to the model's
