@@ -85,7 +85,9 @@ def main():
                              r["limb_radius_error_pct_after"], r["limb_radius_error_pct_registered"],
                              r["silhouette_fit"][-2]["silhouette_iou"], r["silhouette_fit"][-1]["silhouette_iou"],
                              sr["stages"][0]["cloudpoint_rms_mm"], sr["stages"][-1]["cloudpoint_rms_mm"],
-                             sr["stages"][0]["keypoint_rms_mm"], sr["stages"][-1]["keypoint_rms_mm"], sr["seconds"]))
+                             sr["stages"][0]["keypoint_rms_mm"], sr["stages"][-1]["keypoint_rms_mm"], sr["seconds"],
+                             r["anatomy_transfer"]["inner_vertices_outside_skin_before"],
+                             r["anatomy_transfer"]["inner_vertices_outside_skin"], r["anatomy_transfer"]["seconds"]))
         print(f"| {seed} | {sex} | {stature:.2f} | {clothing} | {t[keys[0]]:.2f} | {t[keys[1]]:.2f} ({t['worst_bone']}) "
               f"| {t[keys[2]]:.2f} | {t[keys[3]]:.2f} | {t[keys[4]]:.2f} | {r['girth_error_pct']:.1f} "
               f"| {r['limb_radius_error_pct_before']:.1f} → {r['limb_radius_error_pct_after']:.1f} "
@@ -99,13 +101,15 @@ def main():
     if reg_rows:
         print("\nThe skin registration (paper 2.2) on the same subjects: the user's model before and after it.\n")
         print("| seed | sex | stature m | clothing | torso breadths % off, before → after | limb radii % off, before → after "
-              "| silhouette IoU, before → after | cloud RMS mm, Kinect pose → end | key points RMS mm | s |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+              "| silhouette IoU, before → after | cloud RMS mm, Kinect pose → end | key points RMS mm | s "
+              "| inner vertices outside the skin, before → after transfer | transfer s |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for row in reg_rows:
-            print("| %d | %s | %.2f | %s | %.2f → %.2f | %.1f → %.1f | %.3f → %.3f | %.1f → %.1f | %.1f → %.1f | %.2f |" % row)
+            print("| %d | %s | %.2f | %s | %.2f → %.2f | %.1f → %.1f | %.3f → %.3f | %.1f → %.1f | %.1f → %.1f | %.2f "
+                  "| %d → %d | %.2f |" % row)
         cols = list(zip(*reg_rows))
-        print("| **mean** | | | | %.2f → %.2f | %.1f → %.1f | %.3f → %.3f | %.1f → %.1f | %.1f → %.1f | %.2f |"
-              % tuple(mean(c) for c in cols[4:]))
+        print("| **mean** | | | | %.2f → %.2f | %.1f → %.1f | %.3f → %.3f | %.1f → %.1f | %.1f → %.1f | %.2f "
+              "| %.0f → %.0f | %.2f |" % tuple(mean(c) for c in cols[4:]))
     print()
     print("Baselines on the same subjects: stature-only (the template at the calibrated stature):",
           ", ".join(f"{k} {mean(base[k]):.2f}" for k in keys))
