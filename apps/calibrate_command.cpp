@@ -502,6 +502,11 @@ int calibrate_command(const CalibrateArgs& a) {
           {"max_symmetry_diff_pct", transfer->max_symmetry_diff_pct}, {"max_pin_drift_mm", transfer->max_pin_drift_mm},
           {"inner_vertices_outside_skin_before", transfer->inner_vertices_outside_skin_before},
           {"inner_vertices_outside_skin", transfer->inner_vertices_outside_skin}, {"seconds", transfer->seconds}};
+      json pushed = json::array();
+      for (const auto& o : transfer->most_pushed_out) {
+        pushed.push_back({{"structure", o.structure}, {"before", o.before}, {"after", o.after}});
+      }
+      rep["anatomy_transfer"]["most_pushed_out"] = pushed;
     }
     const auto& last = registration->stages.back();
     rep["residuals"]["skeleton_rms_mm"] = last.skeleton_mm;

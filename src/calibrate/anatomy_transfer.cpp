@@ -1115,9 +1115,13 @@ Result<TransferReport> transfer_anatomy(anatomy::AnatomyModel& model, const std:
 
   // Inside the skin, before and after.
   const ZRaster new_surface(skin_new, skin_tris, g.h);
-  for (const auto& s : model.structures) {
+  std::vector<OutsideCount> outside(model.structures.size());
+  for (std::size_t i = 0; i < model.structures.size(); ++i) {
+    const auto& s = model.structures[i];
     if (s.system == System::Skin) continue;
-    for (const auto& p : s.mesh.positions) report.inner_vertices_outside_skin_before += !old_surface.inside(p.cast<double>());
+    outside[i].structure = s.name;
+    for (const auto& p : s.mesh.positions) outside[i].before += !old_surface.inside(p.cast<double>());
+    report.inner_vertices_outside_skin_before += outside[i].before;
   }
 
   // Write back.
@@ -1142,9 +1146,17 @@ Result<TransferReport> transfer_anatomy(anatomy::AnatomyModel& model, const std:
     }
     s.mesh.compute_normals();
   }
-  for (const auto& s : model.structures) {
+  for (std::size_t i = 0; i < model.structures.size(); ++i) {
+    const auto& s = model.structures[i];
     if (s.system == System::Skin) continue;
-    for (const auto& p : s.mesh.positions) report.inner_vertices_outside_skin += !new_surface.inside(p.cast<double>());
+    for (const auto& p : s.mesh.positions) outside[i].after += !new_surface.inside(p.cast<double>());
+    report.inner_vertices_outside_skin += outside[i].after;
+  }
+  std::sort(outside.begin(), outside.end(), [](const OutsideCount& a, const OutsideCount& b) {
+    return a.after - std::min(a.after, a.before) > b.after - std::min(b.after, b.before);
+  });
+  for (std::size_t i = 0; i < outside.size() && i < 5 && outside[i].after > outside[i].before; ++i) {
+    report.most_pushed_out.push_back(outside[i]);
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;

@@ -564,14 +564,14 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
                wsg_trunk = 1.0 / (o.log_scale_sd * o.log_scale_sd),
                wsg_limb = 1.0 / (o.limb_log_scale_sd * o.limb_log_scale_sd),
                wsg_along = 1.0 / (o.log_scale_along_sd * o.log_scale_along_sd),
-               wsg_limb_depth = 1.0 / (o.limb_log_scale_depth_sd * o.limb_log_scale_depth_sd);
+               wsg_depth_all = 1.0 / (o.log_scale_depth_sd * o.log_scale_depth_sd);
   // Per frame: the scale prior's weight, and a stiffness on all its priors (the limbs' frames
   // held where they are unless options.fit_limbs).
   std::array<double, kFrames> wsg{}, wsg_depth{}, stiff{};
   for (int j = 0; j < kFrames; ++j) {
     const bool trunk = anatomy::region_of(static_cast<JointId>(j)) == anatomy::Region::HeadTorso;
     wsg[j] = trunk ? wsg_trunk : wsg_limb;
-    wsg_depth[j] = trunk ? wsg_trunk : wsg_limb_depth;
+    wsg_depth[j] = wsg_depth_all;
     stiff[j] = trunk || o.fit_limbs ? 1.0 : 1e4;
   }
   // The placement: the pose stage has placed the body, so only a small rigid adjustment.

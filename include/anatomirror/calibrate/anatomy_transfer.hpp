@@ -23,6 +23,7 @@
 
 #include <array>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -46,6 +47,12 @@ struct TransferOptions {
   Status validate() const;  ///< ranges, with the value in the message
 };
 
+/// One structure's vertices outside the skin, before and after the transfer.
+struct OutsideCount {
+  std::string structure;
+  std::size_t before = 0, after = 0;
+};
+
 struct TransferReport {
   std::array<int, 3> grid_size{};      ///< voxels along x, y, z
   int grid_unknowns = 0;               ///< interior voxels of the skin's solve
@@ -64,6 +71,8 @@ struct TransferReport {
   double max_pin_drift_mm = 0;           ///< largest move of a bone point held at a joint
   std::size_t inner_vertices_outside_skin = 0;         ///< bone, muscle, organ vertices outside the new skin
   std::size_t inner_vertices_outside_skin_before = 0;  ///< the same before, against the old skin
+  /// The (up to 5) structures with the most vertices newly outside the skin, most first.
+  std::vector<OutsideCount> most_pushed_out;
   double seconds = 0;                                  ///< wall time of the whole transfer
 };
 

@@ -83,11 +83,12 @@ struct SkinRegistrationOptions {
   /// are fitted, and the pose of every segment.
   bool fit_limbs = false;
   double log_scale_along_sd = 0.02;  ///< along it (the skeleton's lengths are calibrated)
-  /// A limb's frame across it in depth: one view does not tell a thicker limb farther back
-  /// from a thinner one nearer, so the limbs' depth keeps the generated model's proportions
-  /// (the trunk's is fitted: measured, its breadths came out closer to the truth, 3.7 % off
-  /// against 4.2 % when held).
-  double limb_log_scale_depth_sd = 0.02;
+  /// Across the bone in depth: one view sees only the front, and does not tell a thicker body
+  /// farther back from a thinner one nearer, so the depth keeps the generated model's
+  /// proportions. Measured on the 12 virtual subjects (docs/BENCHMARKS.md): with the trunk's
+  /// depth fitted from the front, its back moved in unseen and pushed the scapulae out through
+  /// the skin (inner vertices outside it 900 → 955, against 900 → 917 held).
+  double log_scale_depth_sd = 0.02;
   /// Per side, m: the shirt (trunk, upper arms) and the trousers (pelvis, legs); clothing_allowance().
   double shirt_allowance_m = 0.010, trousers_allowance_m = 0.014;
   double max_correspondence_m = 0.05;  ///< farther cloud points are not paired
