@@ -304,6 +304,9 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
   if (target.cloud_D.empty() || target.normal_D.size() != target.cloud_D.size()) {
     return make_error("skin registration: the target has no point cloud");
   }
+  if (!target.edge.empty() && target.edge.size() != target.cloud_D.size()) {
+    return make_error("skin registration: ", target.edge.size(), " edge marks for ", target.cloud_D.size(), " points");
+  }
   for (std::size_t i = 0; i < target.cloud_D.size(); ++i) {
     if (!target.cloud_D[i].allFinite() || !target.normal_D[i].allFinite()) {
       return make_error("skin registration: point ", i, " of the cloud is not finite");

@@ -272,6 +272,11 @@ TEST(SkinRegistration, BadTargetsFailWithTheirReason) {
   r = register_skin(m, nan);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("point 10"), std::string::npos) << r.error().message;
+  SkinTarget marks = cloud_of(m, body, 0.0);
+  marks.edge.assign(3, 0);
+  r = register_skin(m, marks);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("3 edge marks"), std::string::npos) << r.error().message;
   anatomy::AnatomyModel no_skin = m;
   no_skin.structures.clear();
   r = register_skin(no_skin, cloud_of(m, body, 0.0));
