@@ -341,14 +341,15 @@ int calibrate_command(const CalibrateArgs& a) {
   if (a.skin_registration == "on") {
     t0 = std::chrono::steady_clock::now();
     if (!a.quiet) std::fprintf(stderr, "calibrate: skin registration\n");
+    const std::string where = source.info().source + ", frame " + std::to_string(cal.key_frame) + ": ";
     auto target = calibrate::skin_target(cal.key_depth, cal.key_body_index, cal.key_slot, source.info().depth_camera,
                                          cal.key_body, cal.key_sample.key_points);
-    if (!target) return fail(source.info().source + ", frame " + std::to_string(cal.key_frame) + ": " + target.error().message);
+    if (!target) return fail(where + target.error().message);
     calibrate::SkinRegistrationOptions ro;
     ro.shirt_allowance_m = opt.shirt_allowance_m;
     ro.trousers_allowance_m = opt.trousers_allowance_m;
     auto reg = calibrate::register_skin(*model, *target, ro);
-    if (!reg) return fail(source.info().source + ", frame " + std::to_string(cal.key_frame) + ": " + reg.error().message);
+    if (!reg) return fail(where + reg.error().message);
     registration = std::move(*reg);
     cal.stage_s.emplace_back("skin_registration", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     // The inner anatomy follows the skin (paper §2.3); a model of skin alone just takes it.
@@ -486,6 +487,8 @@ int calibrate_command(const CalibrateArgs& a) {
                                                         {"translation_mm", f.translation_mm}, {"rotation_deg", f.rotation_deg}};
     }
     rep["skin_registration"] = {{"stages", st}, {"frames", frames}, {"iterations", registration->iterations},
+                                {"pose_shift_mm", registration->pose_shift_mm},
+                                {"pose_rotation_deg_max", registration->pose_rotation_deg_max},
                                 {"mean_displacement_mm", registration->mean_displacement_mm},
                                 {"max_displacement_mm", registration->max_displacement_mm},
                                 {"seconds", registration->seconds},

@@ -109,7 +109,7 @@ struct Problem {
   std::vector<Vertex> v;
   std::vector<std::array<std::uint32_t, 3>> triangles;
   std::array<Vector3d, kFrames> c;   // frames' origins: the user's joints posed, D
-  std::array<Matrix3d, kFrames> B;   // frames' scale axes: the posed segment frames
+  std::array<Matrix3d, kFrames> B;   // frames' scale axes: along the bone, across in the image, in depth
   Vector3d c_g = Vector3d::Zero();   // the body's centre (rotation of the placement)
 };
 
@@ -319,14 +319,12 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
   const track::Pose kinect_pose =
       track::solve_pose(core::positions_of(target.body), model.skeleton, track::default_joint_limits());
   Problem P;
-  std::vector<std::pair<std::size_t, std::size_t>> skin_ranges;  // (structure, first vertex)
   for (std::size_t si = 0; si < model.structures.size(); ++si) {
     const anatomy::Structure& st = model.structures[si];
     if (st.system != anatomy::System::Skin) continue;
     if (st.weights.size() != st.mesh.positions.size()) {
       return make_error("skin registration: the skin \"", st.name, "\" is not rigged");
     }
-    skin_ranges.emplace_back(si, P.v.size());
     const auto first = static_cast<std::uint32_t>(P.v.size());
     for (const auto& tri : st.mesh.triangles) P.triangles.push_back({tri[0] + first, tri[1] + first, tri[2] + first});
     for (std::size_t i = 0; i < st.mesh.positions.size(); ++i) {
@@ -386,7 +384,10 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
       const Vector3d u = child ? Vector3d((joints_D[core::index(*child)] - joints_D[j]).normalized()) : Vector3d(R.col(1));
       const Vector3d view = joints_D[j].normalized();
       Vector3d w = view - view.dot(u) * u;
-      if (w.norm() < 0.2) w = R.col(std::abs(R.col(0).dot(u)) < 0.5 ? 0 : 2) - u * u.dot(R.col(std::abs(R.col(0).dot(u)) < 0.5 ? 0 : 2));
+      if (w.norm() < 0.2) {  // the bone points at the camera: any axis across it
+        const Vector3d e = R.col(std::abs(R.col(0).dot(u)) < 0.5 ? 0 : 2);
+        w = e - e.dot(u) * u;
+      }
       w.normalize();
       P.B[j].col(0) = u;
       P.B[j].col(1) = w.cross(u);
@@ -675,17 +676,13 @@ Result<SkinRegistration> register_skin(const anatomy::AnatomyModel& model, const
   // Back to the bind pose, without the placement: A = M⁻¹ (x' − m).
   out.skin_A.resize(P.v.size());
   double sum = 0;
-  std::size_t i = 0;
-  for (const auto& [si, first] : skin_ranges) {
-    const anatomy::Structure& st = model.structures[si];
-    for (std::size_t k = 0; k < st.mesh.positions.size(); ++k, ++i) {
-      const Vertex& v = P.v[first + k];
-      const Vector3d a = v.M_inv * (deform(P, s, v) - v.m);
-      out.skin_A[first + k] = a.cast<float>();
-      const double d = 1e3 * (a - st.mesh.positions[k].cast<double>()).norm();
-      sum += d;
-      out.max_displacement_mm = std::max(out.max_displacement_mm, d);
-    }
+  for (std::size_t i = 0; i < P.v.size(); ++i) {
+    const Vertex& v = P.v[i];
+    const Vector3d a = v.M_inv * (deform(P, s, v) - v.m);
+    out.skin_A[i] = a.cast<float>();
+    const double d = 1e3 * (a - v.xa).norm();
+    sum += d;
+    out.max_displacement_mm = std::max(out.max_displacement_mm, d);
   }
   out.mean_displacement_mm = sum / static_cast<double>(P.v.size());
   for (int j = 0; j < kFrames; ++j) {

@@ -145,7 +145,6 @@ struct AnatomyRenderer::Impl {
 
   // Pose
   std::array<float, core::kJointCount * 16> X_DA{};
-  std::array<Eigen::Isometry3d, core::kJointCount> X_DA_d;  // the same, for the layers' bounds
   // Per region and segment, the bind-pose box (A) of the region's vertices weighted to it:
   // where that segment's transform can take them (the region layers' clear rectangles).
   std::array<std::array<Eigen::AlignedBox3d, core::kJointCount>, kRegionCount> bind_boxes;
@@ -312,7 +311,8 @@ struct AnatomyRenderer::Impl {
     for (int j = 0; j < core::kJointCount; ++j) {
       const Eigen::AlignedBox3d& b = bind_boxes[region][j];
       if (b.isEmpty()) continue;
-      const Eigen::Vector3d centre_D = X_DA_d[j] * b.center();
+      const Eigen::Matrix4d X = Eigen::Map<const Eigen::Matrix4f>(X_DA.data() + 16 * j).cast<double>();
+      const Eigen::Vector3d centre_D = X.topLeftCorner<3, 3>() * b.center() + X.topRightCorner<3, 1>();
       const double radius = 1.1 * 0.5 * b.diagonal().norm() + 0.01;
       const Eigen::Vector3d centre_K = c.R_KD * centre_D + c.t_KD;
       if (centre_K.z() - radius < std::max(s.near_m, 0.05)) return {0, 0, W, H};
@@ -329,7 +329,7 @@ struct AnatomyRenderer::Impl {
 
   /// Clears each region layer's framebuffer and draws that region into it (program and vertex
   /// array bound): the primary layers and the secondary ones alike. Only what the region drew
-  /// last time and can cover now is cleared (scissored): measured, about 2 ms a frame less than
+  /// last time and can cover now is cleared (scissored): measured, 1–2 ms a frame less than
   /// clearing five 1080p colour and depth layers whole on llvmpipe (docs/BENCHMARKS.md).
   void draw_layers(const std::array<Framebuffer, kRegionCount>& fbos, std::array<Rect, kRegionCount>& drawn,
                    const RenderSettings& s, int W, int H) {
@@ -638,7 +638,6 @@ Result<AnatomyRenderer> AnatomyRenderer::create(const anatomy::AnatomyModel& mod
   {  // identity pose until set_pose
     for (int j = 0; j < core::kJointCount; ++j) {
       Eigen::Map<Eigen::Matrix4f>(r.X_DA.data() + 16 * j) = Eigen::Matrix4f::Identity();
-      r.X_DA_d[j] = Eigen::Isometry3d::Identity();
       r.dq_real[4 * j + 3] = 1.0f;
     }
   }
@@ -708,7 +707,6 @@ void AnatomyRenderer::set_pose(const std::array<Eigen::Isometry3d, core::kJointC
   Impl& r = *impl_;
   for (int j = 0; j < core::kJointCount; ++j) {
     Eigen::Map<Eigen::Matrix4f>(r.X_DA.data() + 16 * j) = X_DA[j].matrix().cast<float>();
-    r.X_DA_d[j] = X_DA[j];
     const core::DualQuaternion dq = core::DualQuaternion::from_isometry(X_DA[j]);
     for (int c = 0; c < 4; ++c) {  // Eigen coeffs() order is (x, y, z, w), as the shader's vec4
       r.dq_real[4 * j + c] = static_cast<float>(dq.real.coeffs()[c]);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <optional>
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/render/anatomy_renderer.hpp"
@@ -23,12 +24,22 @@ GlContext* context() {
   return c.get();
 }
 
+/// The generated light model, built once for the file's tests (null when it cannot be).
+const anatomy::AnatomyModel* light_model() {
+  static const std::optional<anatomy::AnatomyModel> m = []() -> std::optional<anatomy::AnatomyModel> {
+    anatomy::GenerateOptions go;
+    go.detail = anatomy::Detail::Light;
+    auto r = anatomy::generate_anatomy(anatomy::BodyParameters{}, go);
+    if (!r) return std::nullopt;
+    return std::move(*r);
+  }();
+  return m ? &*m : nullptr;
+}
+
 TEST(SecondaryLayers, MatchARendererOfThatSize) {
   if (!context()) GTEST_SKIP() << "no headless GL";
-  anatomy::GenerateOptions go;
-  go.detail = anatomy::Detail::Light;
-  auto model = anatomy::generate_anatomy(anatomy::BodyParameters{}, go);
-  ASSERT_TRUE(model) << model.error().message;
+  const anatomy::AnatomyModel* model = light_model();
+  ASSERT_TRUE(model);
   track::Pose pose = model->bind_pose;
   pose.p_root = Eigen::Vector3d(0.0, -0.2, 2.5);
   const auto X = anatomy::skinning_transforms(*model, pose);
@@ -98,10 +109,8 @@ TEST(SecondaryLayers, MatchARendererOfThatSize) {
 // alone (nothing left behind), mirrored or not, primary and secondary.
 TEST(RegionLayers, NothingIsLeftWhereTheBodyWas) {
   if (!context()) GTEST_SKIP() << "no headless GL";
-  anatomy::GenerateOptions go;
-  go.detail = anatomy::Detail::Light;
-  auto model = anatomy::generate_anatomy(anatomy::BodyParameters{}, go);
-  ASSERT_TRUE(model) << model.error().message;
+  const anatomy::AnatomyModel* model = light_model();
+  ASSERT_TRUE(model);
   const core::CameraModel cam = scale_camera(core::kinect_v2_color(), 480, 270);
   const core::CameraModel depth_cam = core::kinect_v2_depth();
   track::Pose left = model->bind_pose, right = model->bind_pose;
