@@ -359,9 +359,10 @@ int run_pipeline(const RunArgs& a) {
         for (int r = 0; r < anatomy::kRegionCount; ++r) {
           const auto& rc = result.regions[r];
           std::fprintf(stderr, "debug frame %d region %s: %s, eta %.4f -> %.4f, px %ld -> %ld, %d features, %d landmarks, "
-                       "residual %.2f px, max shift %.2f px\n", a.debug_frame, std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str(),
+                       "residual %.2f px, max shift %.2f px, limb shift (%.0f, %.0f) px\n", a.debug_frame, std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str(),
                        std::string(correct::name(rc.skipped)).c_str(), rc.eta_before, rc.eta_after, rc.pixels_before,
-                       rc.pixels_after, rc.features, rc.landmarks, rc.residual_px, rc.max_shift_px);
+                       rc.pixels_after, rc.features, rc.landmarks, rc.residual_px, rc.max_shift_px,
+                       rc.limb_shift_px.x(), rc.limb_shift_px.y());
           for (std::size_t l = 0; l < rc.from.size(); ++l) {
             std::fprintf(stderr, "  link %zu: (%.1f %.1f)-(%.1f %.1f) -> (%.1f %.1f)-(%.1f %.1f), lateral %.3f\n", l,
                          rc.from[l].a.x(), rc.from[l].a.y(), rc.from[l].b.x(), rc.from[l].b.y(), rc.to[l].a.x(),

@@ -101,6 +101,8 @@ Status CorrectionOptions::validate() const {
   if (!(min_shrink > 0 && min_shrink <= 1)) return bad("min_shrink", min_shrink, "in (0, 1]");
   if (!(min_area_ratio >= 0 && min_area_ratio <= 1)) return bad("min_area_ratio", min_area_ratio, "[0, 1]");
   if (!(limb_search_deg >= 0 && limb_search_deg <= 90)) return bad("limb_search_deg", limb_search_deg, "[0, 90]");
+  if (!(limb_shift_px >= 0 && limb_shift_px <= 64)) return bad("limb_shift_px", limb_shift_px, "[0, 64]");
+  if (!(limb_shift_depth_m > 0)) return bad("limb_shift_depth_m", limb_shift_depth_m, "> 0");
   if (!(lateral_min > 0 && lateral_min <= 1 && lateral_max >= 1)) {
     return bad("lateral_min", lateral_min, "0 < lateral_min <= 1 <= lateral_max");
   }
@@ -151,6 +153,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     rc.skipped = SkipReason::None;
     rc.features = rc.landmarks = 0;
     rc.residual_px = rc.max_shift_px = 0.0;
+    rc.limb_shift_px.setZero();
     rc.from.clear();
     rc.to.clear();
     rc.source_link.clear();
@@ -424,6 +427,16 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     out.features.target.push_back(target);
     out.features.region.push_back(static_cast<std::uint8_t>(r));
   };
+  // A link pointing so far toward or away from the camera that its image is shorter than
+  // min_foreshortening of its length (its normals say nothing about its outline).
+  auto foreshortened = [&](const RegionLink& l) {
+    const Eigen::Vector3d& A = in.anatomy_joints[core::index(l.a)];
+    const Eigen::Vector3d& B = in.anatomy_joints[core::index(l.b)];
+    const double z = 0.5 * (A.z() + B.z());
+    const double full_px = z > 0 ? (A - B).norm() * camera_.fx / z : 0.0;
+    const double image_px = (out.anatomy_2d[core::index(l.b)] - out.anatomy_2d[core::index(l.a)]).norm();
+    return !(full_px > 0) || image_px < options_.min_foreshortening * full_px;
+  };
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     RegionCorrection& rc = out.regions[r];
     if (rc.skipped != SkipReason::None) continue;
@@ -465,6 +478,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         return u >= 0 && v >= 0 && u < W && v < H && bi[static_cast<std::size_t>(v) * W + u] == in.slot;
       };
       Eigen::Rotation2Dd total(0.0);
+      std::array<double, kMaxLinks> link_turn{};  // rad, each link's turn so far
       for (std::size_t li = 0; li < 3 && li < links.size(); ++li) {
         const Vec2 a0 = out.anatomy_2d[core::index(links[li].a)];
         const Vec2 a = searched[core::index(links[li].a)];
@@ -497,8 +511,73 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           const int ib = core::index(links[lj].b);
           searched[ib] = R * (searched[ib] - a) + a;
           moved[ib] = true;
+          link_turn[lj] += R.angle();
         }
         total = R * total;
+      }
+      // The limb shift (see CorrectionOptions::limb_shift_px): the pixels as the turns placed
+      // them, each with the depth of its link's axis where it lies nearest.
+      const bool any_foreshortened = std::any_of(links.begin(), links.end(), [&](const RegionLink& l) {
+        return l.rays && foreshortened(l);
+      });
+      const int max_shift = static_cast<int>(options_.limb_shift_px);
+      if (any_foreshortened && max_shift > 0 && limb_px_.size() >= 8) {
+        std::vector<Vec2> pts;
+        std::vector<double> z_max_mm;
+        pts.reserve(limb_px_.size());
+        z_max_mm.reserve(limb_px_.size());
+        for (std::size_t k = 0; k < limb_px_.size(); ++k) {
+          const RegionLink& l = links[static_cast<std::size_t>(limb_link_[k])];
+          const int ia = core::index(l.a), ib = core::index(l.b);
+          double t = 0;
+          segment_distance(limb_px_[k], out.anatomy_2d[ia], out.anatomy_2d[ib], &t);
+          const double z = (1 - t) * in.anatomy_joints[ia].z() + t * in.anatomy_joints[ib].z();
+          z_max_mm.push_back(1000.0 * (z + options_.limb_shift_depth_m));
+          const Eigen::Rotation2Dd R(link_turn[static_cast<std::size_t>(limb_link_[k])]);
+          pts.push_back(searched[ia] + R * (limb_px_[k] - out.anatomy_2d[ia]));
+        }
+        // On the user, and not behind the limb (a reading of 0 is a hole: it counts).
+        auto score = [&](int du, int dv) {
+          long on = 0;
+          for (std::size_t k = 0; k < pts.size(); ++k) {
+            const int u = static_cast<int>(std::lround(pts[k].x())) + du;
+            const int v = static_cast<int>(std::lround(pts[k].y())) + dv;
+            if (u < 0 || v < 0 || u >= W || v >= H) continue;
+            const std::size_t i = static_cast<std::size_t>(v) * W + u;
+            on += bi[i] == in.slot && (mm[i] == 0 || mm[i] <= z_max_mm[k]);
+          }
+          return on;
+        };
+        const long on0 = score(0, 0);
+        long best = on0;
+        int best_du = 0, best_dv = 0;
+        for (int dv = -max_shift; dv <= max_shift; ++dv) {
+          for (int du = -max_shift; du <= max_shift; ++du) {
+            if (du * du + dv * dv > max_shift * max_shift) continue;
+            const long on = score(du, dv);
+            // Strictly better, or as good and a smaller shift.
+            if (on > best || (on == best && du * du + dv * dv < best_du * best_du + best_dv * best_dv)) {
+              best = on;
+              best_du = du;
+              best_dv = dv;
+            }
+          }
+        }
+        // Only for a clear gain, as the turns.
+        if ((best_du != 0 || best_dv != 0) && best - on0 >= 0.03 * static_cast<double>(pts.size())) {
+          const Vec2 shift(best_du, best_dv);
+          std::array<bool, core::kJointCount> done{};
+          for (const RegionLink& l : links) {
+            for (JointId j : {l.a, l.b}) {
+              const int i = core::index(j);
+              if (done[i]) continue;
+              done[i] = true;
+              searched[i] += shift;
+              moved[i] = true;
+            }
+          }
+          rc.limb_shift_px = shift;
+        }
       }
     }
     for (int j = 0; j < core::kJointCount; ++j) {
@@ -517,13 +596,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       const Vec2 ka = searched_link ? searched[ia] : kinect_link ? out.kinect_2d[ia] : a;
       const Vec2 kb = searched_link ? searched[ib] : kinect_link ? out.kinect_2d[ib] : b;
       if ((b - a).norm() < 2.0 || (kb - ka).norm() < 2.0) continue;
-      {  // foreshortened links: their normals do not cross their outline
-        const Eigen::Vector3d& A = in.anatomy_joints[ia];
-        const Eigen::Vector3d& B = in.anatomy_joints[ib];
-        const double z = 0.5 * (A.z() + B.z());
-        const double full_px = z > 0 ? (A - B).norm() * camera_.fx / z : 0.0;
-        if (!(full_px > 0) || (b - a).norm() < options_.min_foreshortening * full_px) continue;
-      }
+      if (foreshortened(l)) continue;  // its normals do not cross its outline
       const Vec2 na = perp(b - a).normalized();
       Vec2 nk = perp(kb - ka).normalized();
       const double c = na.dot(nk);
@@ -647,6 +720,14 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       continue;
     }
     auto t = fit_tps(src, dst, weight, options_.tps);
+    if (!t && rc.limb_shift_px != Vec2::Zero()) {
+      // A limb seen end-on has its joints within a few px of each other, too close for a
+      // spline: the shift alone is the map.
+      Tps2d shift;
+      shift.kind = Tps2d::Kind::Similarity;
+      shift.a0 = rc.limb_shift_px;
+      t = std::move(shift);
+    }
     if (!t) {
       rc.skipped = SkipReason::FitFailed;
       continue;

@@ -138,6 +138,114 @@ TEST(Corrector, AWideAnatomyIsNarrowedToFitNotInflatedWhenNarrow) {
   EXPECT_LT(r.regions[kArm].pixels_after, r.regions[kArm].pixels_before);
 }
 
+/// A left arm pointing at the camera, seen end-on: the user's arm is a disc of radius 9 px at
+/// (200, 145), 1.95 m away, above a trunk 2.5 m away (rows 175 on); the arm's anatomy is the same
+/// disc drawn at `anatomy_uv`, its five joints 2 px apart there, 0.1 m apart in depth
+/// from 2.3 m (the shoulder) to 1.9 m (the hand tip), so every link is foreshortened.
+struct EndOnArmScene {
+  core::CameraModel camera = core::kinect_v2_depth();
+  Layers layers;
+  core::DepthImage16 depth;
+  core::BodyIndexImage body_index;
+  core::Body kinect;
+  core::JointPositions anatomy_joints{};
+
+  explicit EndOnArmScene(Eigen::Vector2d anatomy_uv, bool with_arm = true) {
+    const int W = camera.width, H = camera.height;
+    for (auto& L : layers) {
+      L.resize(W, H);
+      std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
+    }
+    depth.resize(W, H);
+    body_index.resize(W, H);
+    const Eigen::Vector2d arm_uv(200, 145);
+    for (int v = 0; v < H; ++v) {
+      for (int u = 0; u < W; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * W + u;
+        const bool arm = with_arm && (Eigen::Vector2d(u, v) - arm_uv).norm() <= 9.0;
+        const bool trunk = v >= 175 && v < 330 && std::abs(u - 200) <= 40;
+        body_index.index[i] = arm || trunk ? 0 : core::BodyIndexImage::kNoBody;
+        depth.mm[i] = arm ? 1950 : trunk ? 2500 : 4000;
+        if ((Eigen::Vector2d(u, v) - anatomy_uv).norm() <= 9.0) {
+          std::uint8_t* p = layers[static_cast<int>(anatomy::Region::LeftArm)].at(u, v);
+          p[0] = 200, p[1] = 40, p[2] = 40, p[3] = 255;
+        }
+      }
+    }
+    for (int j = 0; j < core::kJointCount; ++j) {
+      anatomy_joints[j] = camera.unproject({420, 200}, kZ);
+      kinect.joints[j].p_D = anatomy_joints[j];
+      kinect.joints[j].state = core::TrackingState::Tracked;
+    }
+    const JointId arm_joints[] = {JointId::ShoulderLeft, JointId::ElbowLeft, JointId::WristLeft, JointId::HandLeft,
+                                  JointId::HandTipLeft};
+    for (int k = 0; k < 5; ++k) {
+      const Eigen::Vector2d d(1.5 * k, -1.5 * k);
+      anatomy_joints[core::index(arm_joints[k])] = camera.unproject(anatomy_uv + d, 2.3 - 0.1 * k);
+      kinect.joints[core::index(arm_joints[k])].p_D = camera.unproject(arm_uv + d, 2.3 - 0.1 * k);
+    }
+    kinect.id = 1;
+  }
+
+  CorrectionInput input() const {
+    CorrectionInput in;
+    in.layers = &layers;
+    in.depth = &depth;
+    in.body_index = &body_index;
+    in.slot = 0;
+    in.anatomy_joints = anatomy_joints;
+    in.kinect_body = &kinect;
+    return in;
+  }
+};
+
+TEST(Corrector, AnArmPointingAtTheCameraIsMovedOntoItsOutline) {
+  // Drawn 4 px right and 6 px below the user's arm: its normals find nothing (every link is
+  // foreshortened), so only the limb shift can move it.
+  EndOnArmScene scene({204, 151});
+  CorrectionOptions o;
+  o.skip_eta = 2.0;
+  Corrector c(scene.camera, kRadii, o);
+  CorrectionResult r;
+  Layers warped;
+  ASSERT_TRUE(c.correct(scene.input(), r, warped));
+  const RegionCorrection& arm = r.regions[kArm];
+  ASSERT_EQ(arm.skipped, SkipReason::None) << name(arm.skipped) << " shift " << arm.limb_shift_px.transpose()
+                                           << " eta " << arm.eta_before;
+  EXPECT_EQ(arm.features, 0);
+  EXPECT_LT(arm.eta_before, 0.6);
+  EXPECT_GT(arm.eta_after, 0.95);
+  EXPECT_NEAR(arm.limb_shift_px.x(), -4.0, 1.0);
+  EXPECT_NEAR(arm.limb_shift_px.y(), -6.0, 1.0);
+  // Moved, not shrunk.
+  EXPECT_NEAR(static_cast<double>(arm.pixels_after) / arm.pixels_before, 1.0, 0.05);
+
+  // Off: the same arm stays where it was drawn (nothing else can move it).
+  o.limb_shift_px = 0;
+  Corrector off(scene.camera, kRadii, o);
+  ASSERT_TRUE(off.correct(scene.input(), r, warped));
+  EXPECT_EQ(r.regions[kArm].limb_shift_px, Eigen::Vector2d::Zero());
+  EXPECT_LT(r.regions[kArm].eta_after, 0.6);
+}
+
+TEST(Corrector, AnArmPointingAtTheCameraIsNotSlidOntoTheTrunkBehindIt) {
+  // The user's arm is not seen (out of the body index); its anatomy is drawn just above the
+  // trunk, which lies 0.5 m behind the arm. Moving it down would put it "inside" the silhouette.
+  EndOnArmScene scene({200, 170}, /*with_arm=*/false);
+  CorrectionOptions o;
+  o.skip_eta = 2.0;
+  Corrector c(scene.camera, kRadii, o);
+  CorrectionResult r;
+  Layers warped;
+  ASSERT_TRUE(c.correct(scene.input(), r, warped));
+  EXPECT_EQ(r.regions[kArm].limb_shift_px, Eigen::Vector2d::Zero());
+  // Without the depth test it would be slid onto the trunk: the test above is what stops it.
+  o.limb_shift_depth_m = 10.0;
+  Corrector no_depth(scene.camera, kRadii, o);
+  ASSERT_TRUE(no_depth.correct(scene.input(), r, warped));
+  EXPECT_GT(r.regions[kArm].limb_shift_px.y(), 3.0);
+}
+
 /// Head and torso on the depth grid: the user's silhouette where `user(u, v)`, the head-and-torso
 /// layer where `anatomy(u, v)`; the `placed` joints (px) for both skeletons, the others off to
 /// the side. Corrected with every region warped whatever its η.
@@ -384,6 +492,15 @@ TEST(Corrector, BadOptionsAreNamed) {
   EXPECT_FALSE(o.validate());
   o = {};
   o.canny_high = 1;
+  EXPECT_FALSE(o.validate());
+  for (double shift : {-1.0, 100.0, std::numeric_limits<double>::quiet_NaN()}) {
+    o = {};
+    o.limb_shift_px = shift;
+    ASSERT_FALSE(o.validate()) << shift;
+    EXPECT_NE(o.validate().error().message.find("limb_shift_px"), std::string::npos);
+  }
+  o = {};
+  o.limb_shift_depth_m = 0;
   EXPECT_FALSE(o.validate());
   for (double shrink : {0.0, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
     o = {};

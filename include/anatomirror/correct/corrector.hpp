@@ -98,6 +98,12 @@ struct CorrectionOptions {
   /// Limb search: each limb's first three links turned by up to this much (2° steps)
   /// to lie on the user's silhouette before the features are sought (0: off; beyond the paper).
   double limb_search_deg = 40.0;
+  /// Limb shift: a limb with a link foreshortened (pointing at the camera: a squat's arms
+  /// reaching forward), as the limb search placed it, is moved by the 2D shift of up to this
+  /// many px (1 px steps) that puts most of its pixels on the user at a depth no farther than
+  /// its own plus `limb_shift_depth_m` (so it is not slid onto the trunk behind it). 0: off.
+  double limb_shift_px = 8.0;
+  double limb_shift_depth_m = 0.10;
   double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
   int canny_low = 20, canny_high = 40;  ///< Canny thresholds on the 8-bit user depth (8 mm per level)
   double kalman_q_px2 = 0.3;   ///< process noise of the depth-feature filter, px² per frame
@@ -146,6 +152,7 @@ struct RegionCorrection {
   int landmarks = 0;         ///< Kinect landmark constraints in the fit
   double residual_px = 0.0;  ///< RMS fit residual
   double max_shift_px = 0.0; ///< largest landmark update
+  Eigen::Vector2d limb_shift_px = Eigen::Vector2d::Zero();  ///< the limb shift applied (0: none)
   /// The cage's links, anatomy and updated 2D skeleton: the region's links in region_links
   /// order, each extended one followed by its continuation past its end joint.
   std::vector<Link2d> from, to;
