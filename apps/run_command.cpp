@@ -307,6 +307,7 @@ int run_pipeline(const RunArgs& a) {
   std::array<MeanSd, anatomy::kRegionCount> reg_before, reg_after;
   std::array<long, anatomy::kRegionCount> reg_frames{}, reg_warped{};
   std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
+  std::array<double, anatomy::kRegionCount> reg_out_before{}, reg_out_after{};  // anatomy px off the user
   std::map<std::string, long> reasons;
   json per_frame = json::array();
   json memory = json::array();  // resident memory, frame time and bone lengths once a minute of input
@@ -415,6 +416,8 @@ int run_pipeline(const RunArgs& a) {
           reg_warped[r] += rc.warped();
           reg_px_before[r] += static_cast<double>(rc.pixels_before);
           reg_px_after[r] += static_cast<double>(rc.pixels_after);
+          if (std::isfinite(rc.eta_before)) reg_out_before[r] += (1.0 - rc.eta_before) * static_cast<double>(rc.pixels_before);
+          if (std::isfinite(rc.eta_after)) reg_out_after[r] += (1.0 - rc.eta_after) * static_cast<double>(rc.pixels_after);
           ++reasons[std::string(correct::name(rc.skipped))];
         }
         eb.push_back(finite_or_null(rc.eta_before));
@@ -511,7 +514,9 @@ int run_pipeline(const RunArgs& a) {
         {"eta_after_mean", finite_or_null(reg_after[r].mean())},
         {"eta_after_std", finite_or_null(reg_after[r].sd())},
         {"warped_fraction", reg_frames[r] ? json(static_cast<double>(reg_warped[r]) / reg_frames[r]) : json()},
-        {"area_ratio", reg_px_before[r] > 0 ? json(reg_px_after[r] / reg_px_before[r]) : json()}};
+        {"area_ratio", reg_px_before[r] > 0 ? json(reg_px_after[r] / reg_px_before[r]) : json()},
+        {"outside_px_before_mean", reg_frames[r] ? json(reg_out_before[r] / reg_frames[r]) : json()},
+        {"outside_px_after_mean", reg_frames[r] ? json(reg_out_after[r] / reg_frames[r]) : json()}};
   }
   rep["area_ratio"] = px_b > 0 ? json(px_a / px_b) : json();
   rep["regions"] = regions;

@@ -48,7 +48,12 @@ TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
   EXPECT_GT(j["coverage_after_mean"].get<double>(), 0.95 * j["coverage_before_mean"].get<double>());
   for (const char* region : {"head_torso", "left_arm", "right_arm", "left_leg", "right_leg"}) {
     ASSERT_TRUE(j["regions"].contains(region)) << region;
-    EXPECT_TRUE(j["regions"][region]["eta_after_mean"].is_number()) << region;
+    const json& rg = j["regions"][region];
+    EXPECT_TRUE(rg["eta_after_mean"].is_number()) << region;
+    // The pixels off the user, consistent with η: none when η is 1, some when below.
+    ASSERT_TRUE(rg["outside_px_after_mean"].is_number()) << region;
+    EXPECT_GE(rg["outside_px_after_mean"].get<double>(), 0.0) << region;
+    if (rg["eta_before_mean"].get<double>() < 0.999) EXPECT_GT(rg["outside_px_before_mean"].get<double>(), 0.0) << region;
   }
   for (const char* stage : {"track", "skin_render", "correct", "composite", "pipeline"}) {
     ASSERT_TRUE(j["ms_per_frame"][stage].is_number()) << stage;
