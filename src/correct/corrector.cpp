@@ -522,10 +522,10 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
       });
       const int max_shift = static_cast<int>(options_.limb_shift_px);
       if (any_foreshortened && max_shift > 0 && limb_px_.size() >= 8) {
-        std::vector<Vec2> pts;
-        std::vector<double> z_max_mm;
-        pts.reserve(limb_px_.size());
-        z_max_mm.reserve(limb_px_.size());
+        std::vector<Vec2>& pts = shift_px_;
+        std::vector<double>& z_max_mm = shift_z_max_mm_;
+        pts.clear();
+        z_max_mm.clear();
         for (std::size_t k = 0; k < limb_px_.size(); ++k) {
           const RegionLink& l = links[static_cast<std::size_t>(limb_link_[k])];
           const int ia = core::index(l.a), ib = core::index(l.b);

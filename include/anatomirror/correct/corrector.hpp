@@ -219,6 +219,8 @@ class Corrector {
   PixelBox roi_;  // this frame's user and anatomy pixels, with a margin
   std::vector<Eigen::Vector2d> limb_px_;
   std::vector<int> limb_link_;
+  std::vector<Eigen::Vector2d> shift_px_;  // the limb shift's pixels, as the turns placed them
+  std::vector<double> shift_z_max_mm_;     // and the farthest depth each may land on
 };
 
 /// Each region's largest cross-section radius, m: the 95th percentile over the region's
