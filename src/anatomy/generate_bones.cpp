@@ -808,21 +808,29 @@ void add_hand(const Skeleton& s, Side side) {
   const double kh = HL / (0.108 * kRefStature);  // hand-size scale
   auto m = [&](double x) { return x * 1e-3 * kh; };
   auto at = [&](double lat, double dist, double dorsal) { return Vec3(wr + f.lat * m(lat) + f.d * dist + back * m(dorsal)); };
-  const Mat3 Rh = basis(-f.d, back);
-  struct Carpal { const char* name; double lat, dist, dorsal, rl, rd, rdors; };
+  struct Carpal { const char* name; double lat, dist, dorsal, rl, rd, rdors, tilt; };
   // Positions: lateral offset (mm), distance below the wrist (fraction of HL), dorsal offset
-  // (mm); semi-axes (mm) from BP3D carpal extents.
-  constexpr std::array<Carpal, 8> kCarpals = {{{"scaphoid", 14, 0.050, 1, 11, 7, 7},
-                                               {"lunate", 1, 0.045, 2, 8, 7, 8},
-                                               {"triquetral", -12, 0.062, 2, 6.5, 6.5, 7},
-                                               {"pisiform", -15, 0.065, -8, 5, 5.5, 5},
-                                               {"trapezium", 20, 0.135, -3, 9, 9, 8},
-                                               {"trapezoid", 9, 0.140, 0, 6, 7, 7.5},
-                                               {"capitate", -2, 0.125, 1, 8, 11.5, 8.5},
-                                               {"hamate", -15, 0.125, 0, 8, 10, 9}}};
+  // (mm); semi-axes (mm) along the lateral, distal and dorsal axes turned by `tilt` (deg, in the
+  // palm plane, lateral toward distal). The semi-axes are half of each carpal's three BP3D
+  // extents plus the ~0.3 mm that meshing takes off (the first version's were 10–24 % short on
+  // the long axis and up to 30 % too thick: docs/anatomy_comparison.md); the scaphoid,
+  // triquetral and trapezium lie oblique in the carpus (Gray's).
+  constexpr std::array<Carpal, 8> kCarpals = {{{"scaphoid", 14, 0.050, 1, 13.2, 7.5, 6.7, 20},
+                                               {"lunate", 1, 0.045, 2, 9.1, 6.0, 8.8, 0},
+                                               {"triquetral", -12, 0.062, 2, 8.9, 6.8, 5.0, -20},
+                                               {"pisiform", -15, 0.065, -8, 5.5, 6.4, 4.4, 0},
+                                               {"trapezium", 21, 0.140, -3, 11.7, 8.3, 7.4, 55},
+                                               {"trapezoid", 9, 0.140, 0, 5.8, 7.2, 8.6, 0},
+                                               {"capitate", -2, 0.125, 1, 7.0, 12.0, 8.8, 0},
+                                               {"hamate", -15, 0.125, 0, 8.1, 11.8, 10.5, 0}}};
   for (const Carpal& c : kCarpals) {
     const Vec3 p = at(c.lat, c.dist * HL, c.dorsal);
-    Shape sh = ellipsoid(p, Vec3(m(c.rl), m(c.rd), m(c.rdors)), Rh);
+    const double t = c.tilt * kDeg;
+    Mat3 Rc;  // columns: long, distal and dorsal axes (mirrored on the left with f.lat)
+    Rc.col(0) = (f.lat * std::cos(t) + f.d * std::sin(t)).normalized();
+    Rc.col(1) = (f.d * std::cos(t) - f.lat * std::sin(t)).normalized();
+    Rc.col(2) = back;
+    Shape sh = ellipsoid(p, Vec3(m(c.rl), m(c.rd), m(c.rdors)), Rc);
     if (std::string(c.name) == "hamate") sh = unite(sh, sphere(p + f.fwd * m(8) + f.d * m(3), m(3.5)), m(2));  // hook
     s.add(sided_name(side, c.name), side, wrist_j, sh, kVoxelSmall * 0.8);
   }
