@@ -69,7 +69,9 @@ struct Vertebra {
 /// Nominal vertebral dimensions at kRefStature, mm: body height, body half width, body half
 /// depth (Panjabi 1991/1992, Gilad & Nissan 1986), disc below (Gray's), canal half width and
 /// half depth, spinous process length and downward slope (deg), transverse process reach
-/// from the body centre (BP3D half widths), and the body centre's depth behind the joint line
+/// from the body centre (BP3D half widths; the thoracic slopes 15° steeper than the first
+/// version's, whose thoracic vertebrae were 20–37 % lower in their sagittal profile than BP3D's:
+/// docs/anatomy_comparison.md), and the body centre's depth behind the joint line
 /// (the sagittal curves: cervical lordosis apex C4, thoracic kyphosis apex T6–T7, lumbar
 /// lordosis apex L3; from BP3D centroids less the posterior elements, shifted so the lumbar
 /// bodies lie just behind the SpineBase–SpineMid line).
@@ -85,18 +87,18 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"fifth cervical vertebra", 13.5, 9, 7.8, 5, 12, 8, 23, 22, 30, -3},
     {"sixth cervical vertebra", 14, 10, 8, 5, 12, 8, 25, 25, 31, -1},
     {"seventh cervical vertebra", 15, 11, 8.5, 5, 11.5, 8, 34, 25, 33, 3},
-    {"first thoracic vertebra", 16, 13, 9, 4.5, 10, 8, 36, 35, 36, 8},
-    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 40, 35, 15},
-    {"third thoracic vertebra", 17.5, 13.5, 11, 4.5, 8.5, 8.5, 40, 50, 34, 23},
-    {"fourth thoracic vertebra", 18, 14, 12, 4.5, 8.5, 8.5, 42, 55, 33, 31},
-    {"fifth thoracic vertebra", 19, 14.5, 13, 4.5, 8.5, 8.5, 43, 60, 33, 37},
-    {"sixth thoracic vertebra", 19.5, 15, 13.5, 5, 8.5, 8.5, 44, 62, 33, 41},
-    {"seventh thoracic vertebra", 20.5, 16, 14, 5, 8.5, 8.5, 46, 62, 32, 43},
-    {"eighth thoracic vertebra", 21, 17, 14.5, 5, 8.5, 8.5, 46, 58, 32, 43},
-    {"ninth thoracic vertebra", 22, 18, 15, 5, 8.5, 8.5, 43, 50, 31, 41},
-    {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 39, 40, 30, 36},
-    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 35, 25, 24, 30},
-    {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 31, 15, 20, 23},
+    {"first thoracic vertebra", 16, 13, 9, 4.5, 10, 8, 36, 50, 36, 8},
+    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 55, 35, 15},
+    {"third thoracic vertebra", 17.5, 13.5, 11, 4.5, 8.5, 8.5, 40, 65, 34, 23},
+    {"fourth thoracic vertebra", 18, 14, 12, 4.5, 8.5, 8.5, 42, 70, 33, 31},
+    {"fifth thoracic vertebra", 19, 14.5, 13, 4.5, 8.5, 8.5, 43, 75, 33, 37},
+    {"sixth thoracic vertebra", 19.5, 15, 13.5, 5, 8.5, 8.5, 44, 77, 33, 41},
+    {"seventh thoracic vertebra", 20.5, 16, 14, 5, 8.5, 8.5, 46, 77, 32, 43},
+    {"eighth thoracic vertebra", 21, 17, 14.5, 5, 8.5, 8.5, 46, 73, 32, 43},
+    {"ninth thoracic vertebra", 22, 18, 15, 5, 8.5, 8.5, 43, 65, 31, 41},
+    {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 39, 55, 30, 36},
+    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 35, 40, 24, 30},
+    {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 31, 30, 20, 23},
     {"first lumbar vertebra", 26, 21, 16, 9, 11, 9, 30, 5, 36, 16},
     {"second lumbar vertebra", 27, 22, 16.5, 10, 11, 9, 31, 3, 40, 11},
     {"third lumbar vertebra", 27, 23, 17, 10, 11.5, 9.5, 31, 0, 42, 9},
@@ -329,10 +331,14 @@ void posterior_arch(const Skeleton& s, int level, const Vertebra& v, std::vector
   for (double sx : {-1.0, 1.0}) {
     const Vec3 root = at(sx * (cw + r_ped * 0.6), 0, v.d + cd);  // pedicle–lamina junction
     // Superior and inferior articular processes: short pillars up and down (facet joints).
-    const double reach = s.mm(lumbar ? 8 : 4);  // lumbar facets stand tall (BP3D L3 42 mm high)
-    parts.push_back(capsule(root + ey * v.hh * 0.3, root + ey * (v.hh + reach) - ez * s.mm(cervical ? 0 : 2),
-                            s.mm(cervical ? 3.5 : 3.8)));
-    parts.push_back(capsule(root - ey * v.hh * 0.3, root - ey * (v.hh + reach) + ez * s.mm(3), s.mm(cervical ? 3.5 : 3.8)));
+    // Lumbar facets stand tall (BP3D L3 42 mm high); the thoracic superior processes rise
+    // 12 mm above the body and the inferior ones hang 8 mm below it, each inferior behind the
+    // superior of the vertebra below (the facets face back and forward: Gray's), for BP3D's
+    // sagittal height of the thoracic vertebrae.
+    const double up = s.mm(lumbar ? 8 : (thoracic ? 12 : 4)), down = s.mm(lumbar ? 8 : (thoracic ? 8 : 4));
+    const double sup_z = s.mm(cervical ? 0 : (thoracic ? 3 : 2)), inf_z = s.mm(thoracic ? 7 : 3);
+    parts.push_back(capsule(root + ey * v.hh * 0.3, root + ey * (v.hh + up) - ez * sup_z, s.mm(cervical ? 3.5 : 3.8)));
+    parts.push_back(capsule(root - ey * v.hh * 0.3, root - ey * (v.hh + down) + ez * inf_z, s.mm(cervical ? 3.5 : 3.8)));
     // Transverse process: cervical ones lateral and forward from the body side (anterior
     // and posterior tubercles around the foramen transversarium); thoracic posterolateral
     // with a costal facet knob; lumbar long and thin, straight out.
