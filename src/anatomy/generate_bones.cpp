@@ -467,8 +467,16 @@ void add_sacrum_coccyx(const Skeleton& s) {
 // Thorax: ribs, costal cartilages, sternum
 // ---------------------------------------------------------------------------------------------
 
-/// Rib half widths relative to the widest (ribs 7–8), from BP3D's rib extents.
-constexpr double kRibWidth[12] = {0.47, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
+/// Rib half widths relative to the widest (ribs 7–8), from BP3D's rib extents (the first rib
+/// 0.41: at 0.47 its curve was 25 % too wide across).
+constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
+
+/// How far each rib's curve departs from a plane (its torsion; 1 = the shape the profile below
+/// gives, 0 = flat in the plane through its head, tubercle and front end): the first rib is
+/// flat, the second nearly so, the typical ribs twisted most at 6–8 and the floating ribs
+/// nearly flat (Gray's). The figures make each rib's smallest extent BP3D's: the first
+/// version's were 24–109 % too thick for ribs 1–4 and 11–12 and 11–19 % too thin for 6–8.
+constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.25, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
 
 constexpr std::array<const char*, 12> kOrdinal = {"first", "second", "third", "fourth", "fifth", "sixth",
                                                   "seventh", "eighth", "ninth", "tenth", "eleventh", "twelfth"};
@@ -477,9 +485,11 @@ constexpr std::array<const char*, 12> kOrdinal = {"first", "second", "third", "f
 /// (the cartilages 1–3 run medially, 4–7 rise ever more to the sternum: Gray's), 8–10 on the
 /// costal margin, rib 10's lowest point at the ANSUR tenth-rib height, 11–12 free.
 Vec3 rib_front_end(const Skeleton& s, int n) {
-  // Lateral offset (mm) of the costochondral junction and its drop below the costal notch.
-  constexpr double kX[7] = {40, 50, 60, 68, 78, 88, 97};
-  constexpr double kDrop[7] = {-4, 4, 8, 14, 22, 34, 50};
+  // Lateral offset (mm) of the costochondral junction and its drop below the costal notch
+  // (ribs 2–5 reach further forward and down than in the first version, whose ribs 2–5 were
+  // 10–18 % short and cartilages 2–4 28–55 % long against BP3D).
+  constexpr double kX[7] = {40, 40, 43, 54, 70, 88, 97};
+  constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 50};
   if (n <= 7) {
     const Vec3& notch = s.sternal_notch[n - 1];
     return Vec3(s.mm(kX[n - 1]), notch.y() - s.mm(kDrop[n - 1]), 0);
@@ -536,8 +546,26 @@ void add_rib(const Skeleton& s, int n, Side side) {
     pts.emplace_back(sx * a * std::sin(th), tubercle.y() + fall * (end.y() - tubercle.y()), zc + bz * std::cos(th));
     radii.push_back(n >= 11 ? r_mid * (1.0 - 0.45 * t) : r_mid * (1.0 + 0.1 * t));
   }
+  // Torsion: blend each shaft point's height with the plane y = y_t + g_z (z − z_t) +
+  // g_x (|x| − |x_t|) through the head, the tubercle and the front end.
+  Vec3 normal = kUp;  // of that plane
+  {
+    const Vec3 &H = pts[0], &T = pts[1], &E = pts.back();
+    const double a11 = E.z() - T.z(), a12 = std::abs(E.x()) - std::abs(T.x()), b1 = E.y() - T.y();
+    const double a21 = H.z() - T.z(), a22 = std::abs(H.x()) - std::abs(T.x()), b2 = H.y() - T.y();
+    const double det = a11 * a22 - a12 * a21;
+    if (std::abs(det) > 1e-12) {
+      const double gz = (b1 * a22 - a12 * b2) / det, gx = (a11 * b2 - b1 * a21) / det;
+      const double twist = kRibTwist[n - 1];
+      for (std::size_t i = 2; i < pts.size(); ++i) {
+        const double y_plane = T.y() + gz * (pts[i].z() - T.z()) + gx * (std::abs(pts[i].x()) - std::abs(T.x()));
+        pts[i].y() = y_plane + twist * (pts[i].y() - y_plane);
+      }
+      normal = Vec3(-gx * sx, 1.0, -gz).normalized();
+    }
+  }
   // Per-segment flattened cones: thin across the cage wall (radially), the first rib thin
-  // vertically (its faces look up and down).
+  // across its own plane (its faces look up and forward, down and back).
   std::vector<Shape> segs;
   const auto sp = spline(pts, 2);
   const auto rr = spline_radii(radii, sp.size());
@@ -545,7 +573,7 @@ void add_rib(const Skeleton& s, int n, Side side) {
     const Vec3 mid = 0.5 * (sp[i] + sp[i + 1]);
     Vec3 radial(mid.x(), 0, mid.z() - zc);
     radial = radial.norm() > 1e-6 ? Vec3(radial.normalized()) : kRight;
-    const Vec3 thin = n == 1 ? kUp : radial;
+    const Vec3 thin = n == 1 ? normal : radial;
     Vec3 along = (sp[i + 1] - sp[i]);
     if (along.norm() < 1e-6) continue;
     along.normalize();
