@@ -626,23 +626,59 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
   }
 }
 
-/// Manubrium (with clavicular notches), body of sternum (widest at the 4th–5th cartilages)
-/// and xiphoid process: plates 9–10 mm thick in the inclined sternal plane.
+/// The clavicle's sternal end as add_clavicle places it: the centre of its end cap, after the
+/// clavicle's vertical thickening about its lateral third.
+Vec3 clavicle_sternal_end(const Skeleton& s, Side side) {
+  const double sx = Builder::sx(side);
+  const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
+  const Vec3 sc = s.jugular + Vec3(sx * s.mm(24), s.mm(6), s.mm(10));
+  const Vec3 ac = sh + Vec3(-sx * s.mm(12), s.mm(30), s.mm(16));
+  const Vec3 d = ac - sc;
+  const Vec3 p2 = sc + 0.7 * d + Vec3(0, s.mm(2), -s.mm(4)), p3 = ac - Vec3(sx * s.mm(4), 0, -s.mm(2));
+  const Vec3 lateral = p2 + 0.5 * (p3 - p2);
+  return lateral + Vec3(sc.x() - lateral.x(), 1.4 * (sc.y() - lateral.y()), sc.z() - lateral.z());
+}
+
+/// Manubrium, body of sternum (widest at the 4th–5th cartilages) and xiphoid process: plates
+/// in the inclined sternal plane, their fronts where the first version had them. Against BP3D
+/// the first version's were 38–56 % too thin, so: manubrium 16 mm thick with a 26 mm thick
+/// superior border, and clavicular notches that seat the clavicles' ends; body 15 mm thick and
+/// bowed 5 mm back at its middle; the xiphoid a short thick tongue. The three are 2 mm apart
+/// at the manubriosternal and xiphisternal joints (fibrocartilage), where the first version's
+/// plates overlapped.
 void add_sternum(const Skeleton& s) {
-  const Vec3 back(0, 0, s.mm(6));  // plate mid-plane behind the front surface
   auto w = [&](double mmx) { return Vec3(s.mm(mmx), 0, 0); };
-  const Vec3 j = s.jugular + back, a = s.angle + back, x = s.xiphisternal + back, t = s.xiphoid_tip + back;
-  const Vec3 j_down = (a - j).normalized() * s.mm(8);
-  Shape man = unite({plate4(j - w(26) + j_down, j + w(26) + j_down, a + w(14), a - w(14), s.mm(5)),
-                     plate(j - w(12), j + w(12), a, s.mm(5))},
-                    s.mm(3));
-  s.add("manubrium", Side::None, JointId::SpineMid, man, kVoxelSmall);
-  const Vec3 mid = a + 0.6 * (x - a);
-  Shape body = unite({plate4(a - w(14), a + w(14), mid + w(18), mid - w(18), s.mm(5.5)),
-                      plate4(mid - w(18), mid + w(18), x + w(12), x - w(12), s.mm(5.5))},
+  // Plate half thicknesses (mm); each plate's mid-plane lies 1 mm + its half thickness behind
+  // the front surface.
+  constexpr double kManubrium = 8, kBody = 7.5, kXiphoid = 7, kJoint = 1;
+  auto back = [&](double r) { return Vec3(0, 0, s.mm(1 + r)); };
+  {
+    const Vec3 j = s.jugular + back(kManubrium);
+    const Vec3 u = (s.angle - s.jugular).normalized();
+    const Vec3 a = s.angle + back(kManubrium) - u * s.mm(kManubrium + kJoint);
+    const Vec3 j_down = u * s.mm(8);
+    const double r = kManubrium, dw = r - 5;  // narrower outlines keep the widths of 5 mm plates
+    Shape man = unite({plate4(j - w(26 - dw) + j_down, j + w(26 - dw) + j_down, a + w(14 - dw), a - w(14 - dw), s.mm(r)),
+                       plate(j - w(12), j + w(12), a, s.mm(r)),
+                       capsule(j - w(16) + j_down + Vec3(0, 0, s.mm(3)), j + w(16) + j_down + Vec3(0, 0, s.mm(3)), s.mm(13))},
+                      s.mm(3));
+    for (Side side : {Side::Right, Side::Left}) {  // clavicular notches around the clavicle's end cap (9 mm × 1.4)
+      man = subtract(man, ellipsoid(clavicle_sternal_end(s, side), Vec3(s.mm(10), s.mm(14), s.mm(10))), s.mm(1));
+    }
+    s.add("manubrium", Side::None, JointId::SpineMid, man, kVoxelSmall);
+  }
+  const Vec3 u = (s.xiphisternal - s.angle).normalized();
+  const Vec3 a = s.angle + back(kBody) + u * s.mm(kBody + kJoint), x = s.xiphisternal + back(kBody) - u * s.mm(kBody + kJoint);
+  const Vec3 mid = s.angle + back(kBody) + 0.6 * (s.xiphisternal - s.angle) + Vec3(0, 0, s.mm(5));
+  const double dw = kBody - 5.5;
+  Shape body = unite({plate4(a - w(14 - dw), a + w(14 - dw), mid + w(18 - dw), mid - w(18 - dw), s.mm(kBody)),
+                      plate4(mid - w(18 - dw), mid + w(18 - dw), x + w(12 - dw), x - w(12 - dw), s.mm(kBody))},
                      s.mm(3));
   s.add("body of sternum", Side::None, JointId::SpineMid, body, kVoxelSmall);
-  s.add("xiphoid process", Side::None, JointId::SpineMid, plate(x - w(10), x + w(10), t, s.mm(3.5)), kVoxelPhalanx);
+  // Xiphoid: from 5 mm below the xiphisternal junction, 40 % of the nominal length (BP3D 22 mm long,
+  // 15 mm thick).
+  const Vec3 xb = s.xiphisternal + back(kXiphoid) + u * s.mm(5), t = xb + 0.4 * (s.xiphoid_tip - s.xiphisternal);
+  s.add("xiphoid process", Side::None, JointId::SpineMid, plate(xb - w(4), xb + w(4), t, s.mm(kXiphoid)), kVoxelPhalanx);
 }
 
 // ---------------------------------------------------------------------------------------------
