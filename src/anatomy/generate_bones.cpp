@@ -1121,41 +1121,64 @@ void add_foot(const Skeleton& s, Side side) {
   };
   const double ya = an.y() / ky * 1e3;  // ankle height, mm at reference
   const Mat3 Rf = basis(kUp, -fwd);
-  {
-    Shape talus = unite({ellipsoid(P(0, ya - 12, 0), Vec3(m(16), m(14), m(20)), Rf),
-                         round_cone(P(-2, ya - 16, 10), P(-6, ya - 24, 25), m(11), m(11)), sphere(P(-7, ya - 25, 28), m(12.5))},
-                        m(3));
-    s.add(sided_name(side, "talus"), side, ankle_j, talus, kVoxelSmall);
-  }
-  {
-    Shape calc = unite({ellipsoid(P(2, 34, -38), Vec3(m(20), m(25), m(15)), Rf), round_cone(P(3, 30, -34), P(10, 30, 4), m(18), m(15)),
-                        sphere(P(12, 28, 8), m(11)), sphere(P(-19, 40, -2), m(9))},
-                       m(4));
-    s.add(sided_name(side, "calcaneus"), side, ankle_j, calc, kVoxelSmall);
-  }
-  s.add("navicular bone of " + sided_name(side, "foot"), side, ankle_j, ellipsoid(P(-12, 44, 47), Vec3(m(16), m(11), m(7)), Rf), kVoxelSmall * 0.8);
-  s.add(sided_name(side, "cuboid bone"), side, ankle_j, ellipsoid(P(20, 26, 32), Vec3(m(12), m(13), m(15)), Rf), kVoxelSmall * 0.8);
-  struct Cun { const char* name; double x, y, f, rx, ry, rf; };
-  constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 9, 15, 11},
-                                        {"intermediate cuneiform bone", -3, 46, 64, 7, 10, 8},
-                                        {"lateral cuneiform bone", 9, 42, 64, 8, 11, 10}}};
-  for (const Cun& c : kCun) {
-    s.add(sided_name(side, c.name), side, ankle_j, ellipsoid(P(c.x, c.y, c.f), Vec3(m(c.rx), m(c.ry), m(c.rf)), Rf), kVoxelSmall * 0.8);
-  }
-  // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm).
+  // Talus: body under the tibia, neck and head turned medially to the navicular. Calcaneus:
+  // tuber behind, sustentaculum medial. Navicular, cuboid and cuneiforms: ellipsoids with
+  // semi-axes from BP3D's extents (the first version's were 15–35 % small; the talus 21–23 %
+  // narrow and low), each carved by its neighbours 0.5 mm off, as joint surfaces are, so that
+  // they fill the midfoot without passing into one another (the navicular's back is the
+  // talar head's socket).
+  constexpr double kJoint = 0.5;  // mm
+  auto carve = [&](Shape x, std::initializer_list<Shape> neighbours) {
+    for (const Shape& n : neighbours) x = subtract(x, offset(n, m(kJoint)), m(1));
+    return x;
+  };
+  const Vec3 talar_head = P(-13, ya - 25, 28);
+  const Shape talus = unite({ellipsoid(P(0, ya - 12, 0), Vec3(m(20), m(17.5), m(16)), Rf),
+                             round_cone(P(-2, ya - 16, 10), P(-12, ya - 24, 25), m(12.5), m(12.5)), sphere(talar_head, m(13))},
+                            m(3));
+  s.add(sided_name(side, "talus"), side, ankle_j, talus, kVoxelSmall);
+  const Shape calc = unite({ellipsoid(P(2, 34, -38), Vec3(m(20), m(25), m(15)), Rf), round_cone(P(3, 30, -34), P(10, 30, 4), m(18), m(15)),
+                            sphere(P(12, 28, 8), m(11)), sphere(P(-19, 40, -2), m(9))},
+                           m(4));
+  s.add(sided_name(side, "calcaneus"), side, ankle_j, carve(calc, {talus}), kVoxelSmall);
+  // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm). The first
+  // is the shortest and thickest (Gray's; it was 17 % long against BP3D, the big toe's phalanges
+  // 16–22 %).
   struct Ray { const char* toe; double bx, by, bf, hx, hy, hf, rb, rh; double p1, p2, p3; };
-  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 76, -24, 18, 126, 10.5, 9, 30, 0, 24},
+  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 26, 0, 20},
                                          {"second toe", -3, 42, 74, -4, 16, 131, 6.5, 6.5, 24, 11, 9},
                                          {"third toe", 9, 40, 74, 12, 15, 126, 6, 6, 21, 10, 8},
                                          {"fourth toe", 19, 34, 54, 26, 14, 118, 6, 6, 19, 9, 8},
                                          {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 16, 7, 7}}};
+  std::array<Shape, 5> mts;
+  for (std::size_t i = 0; i < kRays.size(); ++i) {
+    const Ray& r = kRays[i];
+    const Vec3 b0 = P(r.bx, r.by, r.bf);
+    mts[i] = small_long_bone(b0, P(r.hx, r.hy, r.hf), m(r.rb), m(r.rh), -kUp, section::kMetatarsal);
+    if (i == 4) mts[i] = unite(mts[i], sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
+  }
+  const Shape nav = ellipsoid(P(-12, 44, 49), Vec3(m(20), m(13), m(10)), Rf);
+  s.add("navicular bone of " + sided_name(side, "foot"), side, ankle_j, subtract(nav, sphere(talar_head, m(14)), m(1)),
+        kVoxelSmall * 0.8);
+  const Shape cub = ellipsoid(P(20, 26, 32), Vec3(m(15), m(12.3), m(17.5)), Rf);
+  s.add(sided_name(side, "cuboid bone"), side, ankle_j, carve(cub, {calc, mts[3], mts[4]}), kVoxelSmall * 0.8);
+  struct Cun { const char* name; double x, y, f, rx, ry, rf; };
+  constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 11, 19, 19},
+                                        {"intermediate cuneiform bone", -3, 46, 64, 8.6, 10.8, 13.5},
+                                        {"lateral cuneiform bone", 9, 42, 64, 8.4, 13.75, 17}}};
+  std::array<Shape, 3> cun;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const Cun& c = kCun[i];
+    cun[i] = ellipsoid(P(c.x, c.y, c.f), Vec3(m(c.rx), m(c.ry), m(c.rf)), Rf);
+  }
+  const std::array<Shape, 3> cun_carved = {carve(cun[0], {nav, mts[0], mts[1]}), carve(cun[1], {nav, mts[1], cun[0], cun[2]}),
+                                           carve(cun[2], {nav, mts[2], mts[1], cub})};
+  for (std::size_t i = 0; i < 3; ++i) s.add(sided_name(side, kCun[i].name), side, ankle_j, cun_carved[i], kVoxelSmall * 0.8);
   constexpr std::array<const char*, 5> kOrd = {"first", "second", "third", "fourth", "fifth"};
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
-    const Vec3 b0 = P(r.bx, r.by, r.bf), h0 = P(r.hx, r.hy, r.hf);
-    Shape mt = small_long_bone(b0, h0, m(r.rb), m(r.rh), -kUp, section::kMetatarsal);
-    if (i == 4) mt = unite(mt, sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
-    s.add(sided_name(side, std::string(kOrd[i]) + " metatarsal bone"), side, ankle_j, mt, kVoxelSmall);
+    const Vec3 h0 = P(r.hx, r.hy, r.hf);
+    s.add(sided_name(side, std::string(kOrd[i]) + " metatarsal bone"), side, ankle_j, mts[i], kVoxelSmall);
     // Toes run forward and slightly down to the floor.
     const Vec3 dir = (fwd - kUp * 0.12).normalized();
     Vec3 p = h0 + dir * m(r.rh * 0.9 + 2.5);
