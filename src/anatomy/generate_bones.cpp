@@ -849,15 +849,17 @@ Shape small_long_bone(const Vec3& a, const Vec3& b, double r_base, double r_head
 /// Section scales (width, length, depth) per kind of small long bone, from the comparison with
 /// BodyParts3D (docs/anatomy_comparison.md): the first version's phalanges were 25–45 % too
 /// narrow and thin (mean over each kind, both sides), its distal phalanges 8–15 % too long with
-/// the tuft, its metacarpals 8 % short.
+/// the tuft, its metacarpals 8 % short. A second pass widened the distal phalanges of the
+/// fingers (were 10–22 % narrow), the middle and distal phalanges of the toes (10–17 %) and the
+/// metatarsals (10–19 %), and thickened the toes' distal phalanges (up to 24 % thin).
 namespace section {
 const Vec3 kFingerShaft(1.70, 0.97, 1.50);   // proximal and middle phalanges of the fingers
-const Vec3 kFingerDistal(1.55, 0.88, 1.0);
+const Vec3 kFingerDistal(1.80, 0.88, 1.0);
 const Vec3 kMetacarpal(1.62, 1.04, 1.80);
 const Vec3 kToeProximal(1.33, 0.98, 1.40);
-const Vec3 kToeMiddle(1.50, 0.92, 1.38);
-const Vec3 kToeDistal(1.62, 0.94, 1.25);
-const Vec3 kMetatarsal(1.45, 1.0, 1.55);
+const Vec3 kToeMiddle(1.68, 0.92, 1.38);
+const Vec3 kToeDistal(1.80, 0.94, 1.40);
+const Vec3 kMetatarsal(1.60, 1.0, 1.55);
 }  // namespace section
 
 /// Hand on `side` in the anatomical position (palm forward, −z): eight carpals in two rows,
@@ -1138,7 +1140,7 @@ void add_foot(const Skeleton& s, Side side) {
                             m(3));
   s.add(sided_name(side, "talus"), side, ankle_j, talus, kVoxelSmall);
   const Shape calc = unite({ellipsoid(P(2, 34, -38), Vec3(m(20), m(25), m(15)), Rf), round_cone(P(3, 30, -34), P(10, 30, 4), m(18), m(15)),
-                            sphere(P(12, 28, 8), m(11)), sphere(P(-19, 40, -2), m(9))},
+                            sphere(P(12, 28, 8), m(11)), sphere(P(-13, 40, -2), m(9))},
                            m(4));
   s.add(sided_name(side, "calcaneus"), side, ankle_j, carve(calc, {talus}), kVoxelSmall);
   // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm). The first
