@@ -785,9 +785,10 @@ void add_arm_bones(const Skeleton& s, Side side) {
     const Vec3 mid = sh + u.d * (0.55 * L) + u.lat * s.mm(3);
     const Vec3 low = el - u.d * (0.14 * L) + u.fwd * s.mm(1);
     p.push_back(tube({sh + u.d * s.mm(10) + u.lat * s.mm(6), top, mid, low}, {s.mm(17), s.mm(12), s.mm(11), s.mm(12)}));
-    // Distal end: flattened supracondylar flare, epicondyles, trochlea (medial) and capitulum.
-    const Vec3 med_epi = el - u.lat * s.mm(32) - u.d * s.mm(4) + u.fwd * s.mm(-3);
-    const Vec3 lat_epi = el + u.lat * s.mm(26) - u.d * s.mm(6);
+    // Distal end: flattened supracondylar flare, epicondyles (63 mm across: the first version's
+    // 70 mm was 12 % wider than BP3D's), trochlea (medial) and capitulum.
+    const Vec3 med_epi = el - u.lat * s.mm(28) - u.d * s.mm(4) + u.fwd * s.mm(-3);
+    const Vec3 lat_epi = el + u.lat * s.mm(23) - u.d * s.mm(6);
     p.push_back(plate(low, med_epi, lat_epi, s.mm(7)));
     p.push_back(sphere(med_epi, s.mm(8)));
     p.push_back(sphere(lat_epi, s.mm(6.5)));
@@ -1026,8 +1027,10 @@ void add_hip_bone(const Skeleton& s, Side side) {
 }
 
 /// Femur, patella, tibia, fibula on `side`. Femur: head in the acetabulum (= hip joint),
-/// neck at ~125° to the shaft with ~12° anteversion, greater and lesser trochanters, shaft from
-/// below the trochanter to the knee with a slight anterior bow, condyles reaching 25 mm below
+/// greater trochanter 50 mm lateral of the head centre (the first version's 70 mm made the
+/// proximal femur 24 % wider than BP3D's), neck at ~125° to the shaft with ~12° anteversion,
+/// lesser trochanter, shaft from below the trochanter to the knee with a slight anterior bow,
+/// condyles reaching 25 mm below
 /// the knee centre (the tibial plateau; knee centre = epicondylar axis); length ≈ hip–knee +
 /// 48 mm (BP3D 0.274 H). Tibia from the plateau to the medial malleolus (BP3D 0.223 H; here
 /// the joints set it), fibula lateral and posterior from below the lateral condyle to the
@@ -1043,11 +1046,11 @@ void add_leg_bones(const Skeleton& s, Side side) {
   {
     std::vector<Shape> p;
     p.push_back(sphere(hj, rf));
-    const Vec3 neck_end = hj + lat * s.mm(44) + kUp * s.mm(-30) - fwd * s.mm(10);
+    const Vec3 neck_end = hj + lat * s.mm(34) + kUp * s.mm(-30) - fwd * s.mm(10);
     p.push_back(round_cone(hj, neck_end, s.mm(16), s.mm(19)));
-    p.push_back(ellipsoid(hj + lat * s.mm(70) - kUp * s.mm(20) - fwd * s.mm(6), Vec3(s.mm(16), s.mm(28), s.mm(21))));  // greater trochanter
+    p.push_back(ellipsoid(hj + lat * s.mm(50) - kUp * s.mm(20) - fwd * s.mm(6), Vec3(s.mm(14), s.mm(28), s.mm(21))));  // greater trochanter
     p.push_back(sphere(hj + lat * s.mm(38) - kUp * s.mm(68) - fwd * s.mm(12), s.mm(9)));  // lesser trochanter
-    const Vec3 top = hj + lat * s.mm(58) - kUp * s.mm(62);
+    const Vec3 top = hj + lat * s.mm(46) - kUp * s.mm(62);
     const Vec3 mid = 0.5 * (top + kn) + fwd * s.mm(8);  // anterior bow
     const Vec3 low = kn + kUp * s.mm(70);
     p.push_back(tube({neck_end, top, mid, low}, {s.mm(19), s.mm(15), s.mm(13.5), s.mm(16)}));
