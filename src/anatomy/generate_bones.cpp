@@ -478,6 +478,14 @@ constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 
 /// version's were 24–109 % too thick for ribs 1–4 and 11–12 and 11–19 % too thin for 6–8.
 constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.25, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
 
+/// The clavicle's forward bow (mm) at 35 % and 70 % of its length (medial two thirds convex
+/// forward, the lateral third concave: the S was 18 % too shallow against BP3D at 14 and 4 mm),
+/// and its vertical thickening: ×1.4 (was 0.85) because
+/// BodyParts3D's clavicle was 40 % thicker than the first version's (docs/anatomy_comparison.md;
+/// scaling its front–back depth too made it 15 % longer).
+constexpr double kClavicleBow[2] = {20, 2};
+constexpr double kClavicleThick = 1.4;
+
 constexpr std::array<const char*, 12> kOrdinal = {"first", "second", "third", "fourth", "fifth", "sixth",
                                                   "seventh", "eighth", "ninth", "tenth", "eleventh", "twelfth"};
 
@@ -626,17 +634,26 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
   }
 }
 
+/// The clavicle's centreline (sternoclavicular joint beside the jugular notch, then back and up
+/// to the acromioclavicular joint above the shoulder), before its vertical thickening.
+std::vector<Vec3> clavicle_centreline(const Skeleton& s, Side side) {
+  const double sx = Builder::sx(side);
+  const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
+  const Vec3 sc = s.jugular + Vec3(sx * s.mm(24), s.mm(6), s.mm(10));  // sternoclavicular
+  const Vec3 ac = sh + Vec3(-sx * s.mm(12), s.mm(30), s.mm(16));       // acromioclavicular
+  const Vec3 d = ac - sc;
+  return {sc, sc + 0.35 * d + Vec3(0, s.mm(3), -s.mm(kClavicleBow[0])), sc + 0.7 * d + Vec3(0, s.mm(2), -s.mm(kClavicleBow[1])),
+          ac - Vec3(sx * s.mm(4), 0, -s.mm(2))};
+}
+/// The centre about which the clavicle is thickened (the middle of its lateral third).
+Vec3 clavicle_lateral(const std::vector<Vec3>& pts) { return pts[2] + 0.5 * (pts[3] - pts[2]); }
+
 /// The clavicle's sternal end as add_clavicle places it: the centre of its end cap, after the
 /// clavicle's vertical thickening about its lateral third.
 Vec3 clavicle_sternal_end(const Skeleton& s, Side side) {
-  const double sx = Builder::sx(side);
-  const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
-  const Vec3 sc = s.jugular + Vec3(sx * s.mm(24), s.mm(6), s.mm(10));
-  const Vec3 ac = sh + Vec3(-sx * s.mm(12), s.mm(30), s.mm(16));
-  const Vec3 d = ac - sc;
-  const Vec3 p2 = sc + 0.7 * d + Vec3(0, s.mm(2), -s.mm(4)), p3 = ac - Vec3(sx * s.mm(4), 0, -s.mm(2));
-  const Vec3 lateral = p2 + 0.5 * (p3 - p2);
-  return lateral + Vec3(sc.x() - lateral.x(), 1.4 * (sc.y() - lateral.y()), sc.z() - lateral.z());
+  const auto pts = clavicle_centreline(s, side);
+  const Vec3 lateral = clavicle_lateral(pts);
+  return lateral + Vec3(pts[0].x() - lateral.x(), kClavicleThick * (pts[0].y() - lateral.y()), pts[0].z() - lateral.z());
 }
 
 /// Manubrium, body of sternum (widest at the 4th–5th cartilages) and xiphoid process: plates
@@ -689,18 +706,10 @@ void add_sternum(const Skeleton& s) {
 /// sternoclavicular joint beside the jugular notch back and up to the acromioclavicular joint
 /// above the shoulder (BP3D 152 mm ≈ 0.089 H).
 void add_clavicle(const Skeleton& s, Side side) {
-  const double sx = Builder::sx(side);
-  const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
-  const Vec3 sc = s.jugular + Vec3(sx * s.mm(24), s.mm(6), s.mm(10));  // sternoclavicular
-  const Vec3 ac = sh + Vec3(-sx * s.mm(12), s.mm(30), s.mm(16));       // acromioclavicular
-  const Vec3 d = ac - sc;
-  const std::vector<Vec3> pts = {sc, sc + 0.35 * d + Vec3(0, s.mm(3), -s.mm(14)), sc + 0.7 * d + Vec3(0, s.mm(2), -s.mm(4)),
-                                 ac - Vec3(sx * s.mm(4), 0, -s.mm(2))};
+  const auto pts = clavicle_centreline(s, side);
   Shape c = curved_tube(pts, {s.mm(9), s.mm(6.5), s.mm(6), s.mm(7)}, 5);
-  const Vec3 lateral = pts[2] + 0.5 * (pts[3] - pts[2]);
-  // Thickness ×1.4 (was 0.85): BodyParts3D's clavicle was 40 % thicker than the first version
-  // (docs/anatomy_comparison.md); scaling its front–back depth too made it 15 % longer.
-  s.add(sided_name(side, "clavicle"), side, JointId::SpineShoulder, scaled(c, lateral, Vec3(1, 1.4, 1)), kVoxelSmall);
+  s.add(sided_name(side, "clavicle"), side, JointId::SpineShoulder, scaled(c, clavicle_lateral(pts), Vec3(1, kClavicleThick, 1)),
+        kVoxelSmall);
 }
 
 /// Scapula: triangular blade on the back of ribs 2–7 (medial border ~7 cm from the midline,
