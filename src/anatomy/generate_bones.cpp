@@ -956,7 +956,9 @@ void add_hand(const Skeleton& s, Side side) {
   const double tfit = ((thumb - base).norm() - m(5) - 2 * gap) / ((0.23 + 0.16 + 0.12) * HL);
   Vec3 p = base;
   const double tlen[3] = {0.23, 0.16, 0.12};
-  const double trad[3][2] = {{6.5, 6.0}, {6.0, 5.0}, {4.8, 3.6}};
+  // Radii (mm) of base and head; the metacarpal's and the proximal phalanx's were 6.5/6.0 and
+  // 6.0/5.0 in the first version, 20–25 % thicker than BP3D's.
+  const double trad[3][2] = {{5.8, 5.3}, {5.0, 4.2}, {4.8, 3.6}};
   for (int k = 0; k < 3; ++k) {
     const Vec3 q = p + tdir * (tlen[k] * HL * tfit);
     Shape bone = small_long_bone(p, q, m(trad[k][0]), m(trad[k][1]), (back + f.lat).normalized(),
