@@ -713,9 +713,10 @@ void add_clavicle(const Skeleton& s, Side side) {
 }
 
 /// Scapula: triangular blade on the back of ribs 2–7 (medial border ~7 cm from the midline,
-/// inferior angle 0.077 H below the glenohumeral joint: BP3D 129 mm), thick lateral border,
-/// spine rising to the acromion over the humeral head, coracoid hooking forward, glenoid cup
-/// facing the humeral head.
+/// inferior angle 0.068 H below the glenohumeral joint: at 0.077 H, BP3D's 129 mm, the blade
+/// came out 12 % longer than BP3D's along its main axis), thick lateral border, spine rising to
+/// the acromion over the humeral head, coracoid hooking 40 mm forward (at 28 mm the scapula was
+/// 33 % thin across its smallest extent), glenoid cup facing the humeral head.
 void add_scapula(const Skeleton& s, Side side) {
   const double sx = Builder::sx(side);
   const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
@@ -730,7 +731,7 @@ void add_scapula(const Skeleton& s, Side side) {
   };
   const Vec3 glenoid = sh + Vec3(-sx * (rh + s.mm(4)), 0, s.mm(6));
   const Vec3 neck = glenoid + Vec3(-sx * s.mm(12), 0, s.mm(10));
-  const double y_sup = sh.y() + s.mm(22), y_root = sh.y() - s.mm(8), y_inf = sh.y() - 0.077 * s.H;
+  const double y_sup = sh.y() + s.mm(22), y_root = sh.y() - s.mm(8), y_inf = sh.y() - 0.068 * s.H;
   const Vec3 sup(sx * s.mm(76), y_sup, back_at(y_sup) - s.mm(10));
   const Vec3 root(sx * s.mm(72), y_root, back_at(y_root) - s.mm(4));
   const Vec3 inf(sx * s.mm(92), y_inf, back_at(y_inf) - s.mm(6));
@@ -749,7 +750,7 @@ void add_scapula(const Skeleton& s, Side side) {
   parts.push_back(ellipsoid(acromion, Vec3(s.mm(15), s.mm(5.5), s.mm(18)), basis(kUp, Vec3(sx * 0.5, 0, 1))));
   // Coracoid: up from the neck, then forward and lateral.
   const Vec3 cor0 = neck + Vec3(sx * s.mm(2), s.mm(18), -s.mm(2));
-  parts.push_back(curved_tube({cor0, cor0 + Vec3(sx * s.mm(2), s.mm(6), -s.mm(16)), cor0 + Vec3(sx * s.mm(12), s.mm(2), -s.mm(28))},
+  parts.push_back(curved_tube({cor0, cor0 + Vec3(sx * s.mm(2), s.mm(6), -s.mm(22)), cor0 + Vec3(sx * s.mm(12), s.mm(2), -s.mm(40))},
                               {s.mm(6), s.mm(5.5), s.mm(4.5)}, 4));
   parts.push_back(ellipsoid(glenoid, Vec3(s.mm(9), s.mm(19), s.mm(13)), basis(kUp, Vec3(-sx * 0.4, 0, 1))));
   Shape scap = subtract(unite(parts, s.mm(3)), sphere(sh, rh + s.mm(1.5)), s.mm(1));
