@@ -335,7 +335,9 @@ void posterior_arch(const Skeleton& s, int level, const Vertebra& v, std::vector
     // 12 mm above the body and the inferior ones hang 8 mm below it, each inferior behind the
     // superior of the vertebra below (the facets face back and forward: Gray's), for BP3D's
     // sagittal height of the thoracic vertebrae.
-    const double up = s.mm(lumbar ? 8 : (thoracic ? 12 : 4)), down = s.mm(lumbar ? 8 : (thoracic ? 8 : 4));
+    // C7, the transition to the thoracic column, halfway (its sagittal extent was 23 % short).
+    const double up = s.mm(lumbar ? 8 : (thoracic ? 12 : (level == kC7 ? 8 : 4)));
+    const double down = s.mm(lumbar ? 8 : (thoracic ? 8 : (level == kC7 ? 5 : 4)));
     const double sup_z = s.mm(cervical ? 0 : (thoracic ? 3 : 2)), inf_z = s.mm(thoracic ? 7 : 3);
     parts.push_back(capsule(root + ey * v.hh * 0.3, root + ey * (v.hh + up) - ez * sup_z, s.mm(cervical ? 3.5 : 3.8)));
     parts.push_back(capsule(root - ey * v.hh * 0.3, root - ey * (v.hh + down) + ez * inf_z, s.mm(cervical ? 3.5 : 3.8)));
