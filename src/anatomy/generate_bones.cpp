@@ -588,7 +588,9 @@ void add_rib(const Skeleton& s, int n, Side side) {
     if (along.norm() < 1e-6) continue;
     along.normalize();
     const Mat3 R = basis(along, thin);  // z column = thin direction
-    segs.push_back(scaled(round_cone(sp[i], sp[i + 1], rr[i], rr[i + 1]), mid, Vec3(1, 1, 0.5), R));
+    // The floating ribs' tapering ends stay 5 mm thick (at half their radius they thinned to 3 mm,
+    // below what Light detail meshes whole).
+    segs.push_back(scaled(round_cone(sp[i], sp[i + 1], rr[i], rr[i + 1]), mid, Vec3(1, 1, n >= 11 ? 0.7 : 0.5), R));
   }
   s.add(sided_name(side, std::string(kOrdinal[n - 1]) + " rib"), side, JointId::SpineMid, unite(segs, s.mm(1)), kVoxelRib);
 }
@@ -632,7 +634,10 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
     path[n - 1] = {e, mid, m_end};
     const double r = 1.2 * s.mm(n <= 7 ? 5.5 : 4.5);  // 1.2: BodyParts3D's were 15–18 % wider and thicker
     const std::string name = sided_name(side, std::string(kOrdinal[n - 1]) + " costal cartilage");
-    s.add(name, side, JointId::SpineMid, curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5), kVoxelRib);
+    // At Light detail (twice the voxel) meshed at the small bones' voxel: at the ribs' one the
+    // short upper cartilages came out with left and right a voxel apart in length.
+    s.add(name, side, JointId::SpineMid, curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5),
+          s.b.detail() == Detail::Light ? kVoxelSmall : kVoxelRib);
   }
 }
 
