@@ -295,11 +295,12 @@ void add_skull(const Skeleton& s) {
   }
   s.add("mandible", Side::None, JointId::Neck, unite(mand, m(3)), kVoxelFlat * 0.8);
 
-  // Hyoid: U-shaped body and greater horns at C3, behind and below the chin (BP3D 38 mm wide).
+  // Hyoid: U-shaped body and greater horns at C3, behind and below the chin (BP3D 38 mm wide;
+  // the body 12 mm tall: at 8 mm the hyoid was 47 % thin on its smallest extent).
   const std::vector<Vec3> hy = {Vec3(-m(20), vy - m(224), zc - m(26)), Vec3(-m(12), vy - m(230), zc - m(48)),
                                 Vec3(0, vy - m(232), zc - m(54)), Vec3(m(12), vy - m(230), zc - m(48)),
                                 Vec3(m(20), vy - m(224), zc - m(26))};
-  s.add("hyoid bone", Side::None, JointId::Neck, curved_tube(hy, {m(2.5), m(3.5), m(4), m(3.5), m(2.5)}, 3),
+  s.add("hyoid bone", Side::None, JointId::Neck, curved_tube(hy, {m(3), m(4.5), m(6), m(4.5), m(3)}, 3),
         kVoxelPhalanx);
 }
 
@@ -869,11 +870,12 @@ Shape small_long_bone(const Vec3& a, const Vec3& b, double r_base, double r_head
 /// narrow and thin (mean over each kind, both sides), its distal phalanges 8–15 % too long with
 /// the tuft, its metacarpals 8 % short. A second pass widened the distal phalanges of the
 /// fingers (were 10–22 % narrow), the middle and distal phalanges of the toes (10–17 %) and the
-/// metatarsals (10–19 %), and thickened the toes' distal phalanges (up to 24 % thin).
+/// metatarsals (10–19 %), and thickened the toes' distal phalanges (up to 24 % thin) and the
+/// metacarpals (11–13 % thin, mean of II–V).
 namespace section {
 const Vec3 kFingerShaft(1.70, 0.97, 1.50);   // proximal and middle phalanges of the fingers
 const Vec3 kFingerDistal(1.80, 0.88, 1.0);
-const Vec3 kMetacarpal(1.62, 1.04, 1.80);
+const Vec3 kMetacarpal(1.62, 1.04, 1.95);
 const Vec3 kToeProximal(1.33, 0.98, 1.40);
 const Vec3 kToeMiddle(1.68, 0.92, 1.38);
 const Vec3 kToeDistal(1.80, 0.94, 1.40);
@@ -1209,7 +1211,11 @@ void add_foot(const Skeleton& s, Side side) {
     const double lens[3] = {r.p1, r.p2, r.p3};
     const char* kinds[3] = {"proximal", "middle", "distal"};
     const double sc = i == 0 ? 1.0 : 0.8;
-    const double rads[3][2] = {{7 * sc, 5.5 * sc}, {4.5 * sc, 4 * sc}, {(i == 0 ? 7 : 4) * sc, (i == 0 ? 5.5 : 3.5) * sc}};
+    // The big toe's proximal phalanx 8/6.3 mm and its distal one 6/4.8 mm at base/head (were
+    // 7/5.5 for both: the proximal one 16 % thin, the distal one 16–27 % thick against BP3D).
+    const double rads[3][2] = {{(i == 0 ? 8 : 7) * sc, (i == 0 ? 6.3 : 5.5) * sc},
+                               {4.5 * sc, 4 * sc},
+                               {(i == 0 ? 6 : 4) * sc, (i == 0 ? 4.8 : 3.5) * sc}};
     for (int k = 0; k < 3; ++k) {
       if (lens[k] <= 0) continue;  // the big toe has no middle phalanx
       const Vec3 q = p + dir * m(lens[k]);
