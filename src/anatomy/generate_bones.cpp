@@ -69,7 +69,9 @@ struct Vertebra {
 /// Nominal vertebral dimensions at kRefStature, mm: body height, body half width, body half
 /// depth (Panjabi 1991/1992, Gilad & Nissan 1986), disc below (Gray's), canal half width and
 /// half depth, spinous process length and downward slope (deg), transverse process reach
-/// from the body centre (BP3D half widths), and the body centre's depth behind the joint line
+/// from the body centre (BP3D half widths; the thoracic slopes 15° steeper than the first
+/// version's, whose thoracic vertebrae were 20–37 % lower in their sagittal profile than BP3D's:
+/// docs/anatomy_comparison.md), and the body centre's depth behind the joint line
 /// (the sagittal curves: cervical lordosis apex C4, thoracic kyphosis apex T6–T7, lumbar
 /// lordosis apex L3; from BP3D centroids less the posterior elements, shifted so the lumbar
 /// bodies lie just behind the SpineBase–SpineMid line).
@@ -85,18 +87,18 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"fifth cervical vertebra", 13.5, 9, 7.8, 5, 12, 8, 23, 22, 30, -3},
     {"sixth cervical vertebra", 14, 10, 8, 5, 12, 8, 25, 25, 31, -1},
     {"seventh cervical vertebra", 15, 11, 8.5, 5, 11.5, 8, 34, 25, 33, 3},
-    {"first thoracic vertebra", 16, 13, 9, 4.5, 10, 8, 36, 35, 36, 8},
-    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 40, 35, 15},
-    {"third thoracic vertebra", 17.5, 13.5, 11, 4.5, 8.5, 8.5, 40, 50, 34, 23},
-    {"fourth thoracic vertebra", 18, 14, 12, 4.5, 8.5, 8.5, 42, 55, 33, 31},
-    {"fifth thoracic vertebra", 19, 14.5, 13, 4.5, 8.5, 8.5, 43, 60, 33, 37},
-    {"sixth thoracic vertebra", 19.5, 15, 13.5, 5, 8.5, 8.5, 44, 62, 33, 41},
-    {"seventh thoracic vertebra", 20.5, 16, 14, 5, 8.5, 8.5, 46, 62, 32, 43},
-    {"eighth thoracic vertebra", 21, 17, 14.5, 5, 8.5, 8.5, 46, 58, 32, 43},
-    {"ninth thoracic vertebra", 22, 18, 15, 5, 8.5, 8.5, 43, 50, 31, 41},
-    {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 39, 40, 30, 36},
-    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 35, 25, 24, 30},
-    {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 31, 15, 20, 23},
+    {"first thoracic vertebra", 16, 13, 9, 4.5, 10, 8, 36, 50, 36, 8},
+    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 55, 35, 15},
+    {"third thoracic vertebra", 17.5, 13.5, 11, 4.5, 8.5, 8.5, 40, 65, 34, 23},
+    {"fourth thoracic vertebra", 18, 14, 12, 4.5, 8.5, 8.5, 42, 70, 33, 31},
+    {"fifth thoracic vertebra", 19, 14.5, 13, 4.5, 8.5, 8.5, 43, 75, 33, 37},
+    {"sixth thoracic vertebra", 19.5, 15, 13.5, 5, 8.5, 8.5, 44, 77, 33, 41},
+    {"seventh thoracic vertebra", 20.5, 16, 14, 5, 8.5, 8.5, 46, 77, 32, 43},
+    {"eighth thoracic vertebra", 21, 17, 14.5, 5, 8.5, 8.5, 46, 73, 32, 43},
+    {"ninth thoracic vertebra", 22, 18, 15, 5, 8.5, 8.5, 43, 65, 31, 41},
+    {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 39, 55, 30, 36},
+    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 35, 40, 24, 30},
+    {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 31, 30, 20, 23},
     {"first lumbar vertebra", 26, 21, 16, 9, 11, 9, 30, 5, 36, 16},
     {"second lumbar vertebra", 27, 22, 16.5, 10, 11, 9, 31, 3, 40, 11},
     {"third lumbar vertebra", 27, 23, 17, 10, 11.5, 9.5, 31, 0, 42, 9},
@@ -293,11 +295,12 @@ void add_skull(const Skeleton& s) {
   }
   s.add("mandible", Side::None, JointId::Neck, unite(mand, m(3)), kVoxelFlat * 0.8);
 
-  // Hyoid: U-shaped body and greater horns at C3, behind and below the chin (BP3D 38 mm wide).
+  // Hyoid: U-shaped body and greater horns at C3, behind and below the chin (BP3D 38 mm wide;
+  // the body 12 mm tall: at 8 mm the hyoid was 47 % thin on its smallest extent).
   const std::vector<Vec3> hy = {Vec3(-m(20), vy - m(224), zc - m(26)), Vec3(-m(12), vy - m(230), zc - m(48)),
                                 Vec3(0, vy - m(232), zc - m(54)), Vec3(m(12), vy - m(230), zc - m(48)),
                                 Vec3(m(20), vy - m(224), zc - m(26))};
-  s.add("hyoid bone", Side::None, JointId::Neck, curved_tube(hy, {m(2.5), m(3.5), m(4), m(3.5), m(2.5)}, 3),
+  s.add("hyoid bone", Side::None, JointId::Neck, curved_tube(hy, {m(3), m(4.5), m(6), m(4.5), m(3)}, 3),
         kVoxelPhalanx);
 }
 
@@ -329,10 +332,16 @@ void posterior_arch(const Skeleton& s, int level, const Vertebra& v, std::vector
   for (double sx : {-1.0, 1.0}) {
     const Vec3 root = at(sx * (cw + r_ped * 0.6), 0, v.d + cd);  // pedicle–lamina junction
     // Superior and inferior articular processes: short pillars up and down (facet joints).
-    const double reach = s.mm(lumbar ? 8 : 4);  // lumbar facets stand tall (BP3D L3 42 mm high)
-    parts.push_back(capsule(root + ey * v.hh * 0.3, root + ey * (v.hh + reach) - ez * s.mm(cervical ? 0 : 2),
-                            s.mm(cervical ? 3.5 : 3.8)));
-    parts.push_back(capsule(root - ey * v.hh * 0.3, root - ey * (v.hh + reach) + ez * s.mm(3), s.mm(cervical ? 3.5 : 3.8)));
+    // Lumbar facets stand tall (BP3D L3 42 mm high); the thoracic superior processes rise
+    // 12 mm above the body and the inferior ones hang 8 mm below it, each inferior behind the
+    // superior of the vertebra below (the facets face back and forward: Gray's), for BP3D's
+    // sagittal height of the thoracic vertebrae.
+    // C7, the transition to the thoracic column, halfway (its sagittal extent was 23 % short).
+    const double up = s.mm(lumbar ? 8 : (thoracic ? 12 : (level == kC7 ? 8 : 4)));
+    const double down = s.mm(lumbar ? 8 : (thoracic ? 8 : (level == kC7 ? 5 : 4)));
+    const double sup_z = s.mm(cervical ? 0 : (thoracic ? 3 : 2)), inf_z = s.mm(thoracic ? 7 : 3);
+    parts.push_back(capsule(root + ey * v.hh * 0.3, root + ey * (v.hh + up) - ez * sup_z, s.mm(cervical ? 3.5 : 3.8)));
+    parts.push_back(capsule(root - ey * v.hh * 0.3, root - ey * (v.hh + down) + ez * inf_z, s.mm(cervical ? 3.5 : 3.8)));
     // Transverse process: cervical ones lateral and forward from the body side (anterior
     // and posterior tubercles around the foramen transversarium); thoracic posterolateral
     // with a costal facet knob; lumbar long and thin, straight out.
@@ -461,8 +470,24 @@ void add_sacrum_coccyx(const Skeleton& s) {
 // Thorax: ribs, costal cartilages, sternum
 // ---------------------------------------------------------------------------------------------
 
-/// Rib half widths relative to the widest (ribs 7–8), from BP3D's rib extents.
-constexpr double kRibWidth[12] = {0.47, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
+/// Rib half widths relative to the widest (ribs 7–8), from BP3D's rib extents (the first rib
+/// 0.41: at 0.47 its curve was 25 % too wide across).
+constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
+
+/// How far each rib's curve departs from a plane (its torsion; 1 = the shape the profile below
+/// gives, 0 = flat in the plane through its head, tubercle and front end): the first rib is
+/// flat, the second nearly so, the typical ribs twisted most at 6–8 and the floating ribs
+/// nearly flat (Gray's). The figures make each rib's smallest extent BP3D's: the first
+/// version's were 24–109 % too thick for ribs 1–4 and 11–12 and 11–19 % too thin for 6–8.
+constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.25, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
+
+/// The clavicle's forward bow (mm) at 35 % and 70 % of its length (medial two thirds convex
+/// forward, the lateral third concave: the S was 18 % too shallow against BP3D at 14 and 4 mm),
+/// and its vertical thickening: ×1.4 (was 0.85) because
+/// BodyParts3D's clavicle was 40 % thicker than the first version's (docs/anatomy_comparison.md;
+/// scaling its front–back depth too made it 15 % longer).
+constexpr double kClavicleBow[2] = {20, 2};
+constexpr double kClavicleThick = 1.4;
 
 constexpr std::array<const char*, 12> kOrdinal = {"first", "second", "third", "fourth", "fifth", "sixth",
                                                   "seventh", "eighth", "ninth", "tenth", "eleventh", "twelfth"};
@@ -471,9 +496,11 @@ constexpr std::array<const char*, 12> kOrdinal = {"first", "second", "third", "f
 /// (the cartilages 1–3 run medially, 4–7 rise ever more to the sternum: Gray's), 8–10 on the
 /// costal margin, rib 10's lowest point at the ANSUR tenth-rib height, 11–12 free.
 Vec3 rib_front_end(const Skeleton& s, int n) {
-  // Lateral offset (mm) of the costochondral junction and its drop below the costal notch.
-  constexpr double kX[7] = {40, 50, 60, 68, 78, 88, 97};
-  constexpr double kDrop[7] = {-4, 4, 8, 14, 22, 34, 50};
+  // Lateral offset (mm) of the costochondral junction and its drop below the costal notch
+  // (ribs 2–5 reach further forward and down than in the first version, whose ribs 2–5 were
+  // 10–18 % short and cartilages 2–4 28–55 % long against BP3D).
+  constexpr double kX[7] = {40, 40, 43, 54, 70, 88, 97};
+  constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 50};
   if (n <= 7) {
     const Vec3& notch = s.sternal_notch[n - 1];
     return Vec3(s.mm(kX[n - 1]), notch.y() - s.mm(kDrop[n - 1]), 0);
@@ -530,8 +557,26 @@ void add_rib(const Skeleton& s, int n, Side side) {
     pts.emplace_back(sx * a * std::sin(th), tubercle.y() + fall * (end.y() - tubercle.y()), zc + bz * std::cos(th));
     radii.push_back(n >= 11 ? r_mid * (1.0 - 0.45 * t) : r_mid * (1.0 + 0.1 * t));
   }
+  // Torsion: blend each shaft point's height with the plane y = y_t + g_z (z − z_t) +
+  // g_x (|x| − |x_t|) through the head, the tubercle and the front end.
+  Vec3 normal = kUp;  // of that plane
+  {
+    const Vec3 &H = pts[0], &T = pts[1], &E = pts.back();
+    const double a11 = E.z() - T.z(), a12 = std::abs(E.x()) - std::abs(T.x()), b1 = E.y() - T.y();
+    const double a21 = H.z() - T.z(), a22 = std::abs(H.x()) - std::abs(T.x()), b2 = H.y() - T.y();
+    const double det = a11 * a22 - a12 * a21;
+    if (std::abs(det) > 1e-12) {
+      const double gz = (b1 * a22 - a12 * b2) / det, gx = (a11 * b2 - b1 * a21) / det;
+      const double twist = kRibTwist[n - 1];
+      for (std::size_t i = 2; i < pts.size(); ++i) {
+        const double y_plane = T.y() + gz * (pts[i].z() - T.z()) + gx * (std::abs(pts[i].x()) - std::abs(T.x()));
+        pts[i].y() = y_plane + twist * (pts[i].y() - y_plane);
+      }
+      normal = Vec3(-gx * sx, 1.0, -gz).normalized();
+    }
+  }
   // Per-segment flattened cones: thin across the cage wall (radially), the first rib thin
-  // vertically (its faces look up and down).
+  // across its own plane (its faces look up and forward, down and back).
   std::vector<Shape> segs;
   const auto sp = spline(pts, 2);
   const auto rr = spline_radii(radii, sp.size());
@@ -539,12 +584,14 @@ void add_rib(const Skeleton& s, int n, Side side) {
     const Vec3 mid = 0.5 * (sp[i] + sp[i + 1]);
     Vec3 radial(mid.x(), 0, mid.z() - zc);
     radial = radial.norm() > 1e-6 ? Vec3(radial.normalized()) : kRight;
-    const Vec3 thin = n == 1 ? kUp : radial;
+    const Vec3 thin = n == 1 ? normal : radial;
     Vec3 along = (sp[i + 1] - sp[i]);
     if (along.norm() < 1e-6) continue;
     along.normalize();
     const Mat3 R = basis(along, thin);  // z column = thin direction
-    segs.push_back(scaled(round_cone(sp[i], sp[i + 1], rr[i], rr[i + 1]), mid, Vec3(1, 1, 0.5), R));
+    // The floating ribs' tapering ends stay 5 mm thick (at half their radius they thinned to 3 mm,
+    // below what Light detail meshes whole).
+    segs.push_back(scaled(round_cone(sp[i], sp[i + 1], rr[i], rr[i + 1]), mid, Vec3(1, 1, n >= 11 ? 0.7 : 0.5), R));
   }
   s.add(sided_name(side, std::string(kOrdinal[n - 1]) + " rib"), side, JointId::SpineMid, unite(segs, s.mm(1)), kVoxelRib);
 }
@@ -588,27 +635,75 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
     path[n - 1] = {e, mid, m_end};
     const double r = 1.2 * s.mm(n <= 7 ? 5.5 : 4.5);  // 1.2: BodyParts3D's were 15–18 % wider and thicker
     const std::string name = sided_name(side, std::string(kOrdinal[n - 1]) + " costal cartilage");
-    s.add(name, side, JointId::SpineMid, curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5), kVoxelRib);
+    // At Light detail (twice the voxel) meshed at the small bones' voxel: at the ribs' one the
+    // short upper cartilages came out with left and right a voxel apart in length.
+    s.add(name, side, JointId::SpineMid, curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5),
+          s.b.detail() == Detail::Light ? kVoxelSmall : kVoxelRib);
   }
 }
 
-/// Manubrium (with clavicular notches), body of sternum (widest at the 4th–5th cartilages)
-/// and xiphoid process: plates 9–10 mm thick in the inclined sternal plane.
+/// The clavicle's centreline (sternoclavicular joint beside the jugular notch, then back and up
+/// to the acromioclavicular joint above the shoulder), before its vertical thickening.
+std::vector<Vec3> clavicle_centreline(const Skeleton& s, Side side) {
+  const double sx = Builder::sx(side);
+  const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
+  const Vec3 sc = s.jugular + Vec3(sx * s.mm(24), s.mm(6), s.mm(10));  // sternoclavicular
+  const Vec3 ac = sh + Vec3(-sx * s.mm(12), s.mm(30), s.mm(16));       // acromioclavicular
+  const Vec3 d = ac - sc;
+  return {sc, sc + 0.35 * d + Vec3(0, s.mm(3), -s.mm(kClavicleBow[0])), sc + 0.7 * d + Vec3(0, s.mm(2), -s.mm(kClavicleBow[1])),
+          ac - Vec3(sx * s.mm(4), 0, -s.mm(2))};
+}
+/// The centre about which the clavicle is thickened (the middle of its lateral third).
+Vec3 clavicle_lateral(const std::vector<Vec3>& pts) { return pts[2] + 0.5 * (pts[3] - pts[2]); }
+
+/// The clavicle's sternal end as add_clavicle places it: the centre of its end cap, after the
+/// clavicle's vertical thickening about its lateral third.
+Vec3 clavicle_sternal_end(const Skeleton& s, Side side) {
+  const auto pts = clavicle_centreline(s, side);
+  const Vec3 lateral = clavicle_lateral(pts);
+  return lateral + Vec3(pts[0].x() - lateral.x(), kClavicleThick * (pts[0].y() - lateral.y()), pts[0].z() - lateral.z());
+}
+
+/// Manubrium, body of sternum (widest at the 4th–5th cartilages) and xiphoid process: plates
+/// in the inclined sternal plane, their fronts where the first version had them. Against BP3D
+/// the first version's were 38–56 % too thin, so: manubrium 16 mm thick with a 26 mm thick
+/// superior border, and clavicular notches that seat the clavicles' ends; body 15 mm thick and
+/// bowed 5 mm back at its middle; the xiphoid a short thick tongue. The three are 2 mm apart
+/// at the manubriosternal and xiphisternal joints (fibrocartilage), where the first version's
+/// plates overlapped.
 void add_sternum(const Skeleton& s) {
-  const Vec3 back(0, 0, s.mm(6));  // plate mid-plane behind the front surface
   auto w = [&](double mmx) { return Vec3(s.mm(mmx), 0, 0); };
-  const Vec3 j = s.jugular + back, a = s.angle + back, x = s.xiphisternal + back, t = s.xiphoid_tip + back;
-  const Vec3 j_down = (a - j).normalized() * s.mm(8);
-  Shape man = unite({plate4(j - w(26) + j_down, j + w(26) + j_down, a + w(14), a - w(14), s.mm(5)),
-                     plate(j - w(12), j + w(12), a, s.mm(5))},
-                    s.mm(3));
-  s.add("manubrium", Side::None, JointId::SpineMid, man, kVoxelSmall);
-  const Vec3 mid = a + 0.6 * (x - a);
-  Shape body = unite({plate4(a - w(14), a + w(14), mid + w(18), mid - w(18), s.mm(5.5)),
-                      plate4(mid - w(18), mid + w(18), x + w(12), x - w(12), s.mm(5.5))},
+  // Plate half thicknesses (mm); each plate's mid-plane lies 1 mm + its half thickness behind
+  // the front surface.
+  constexpr double kManubrium = 8, kBody = 7.5, kXiphoid = 7, kJoint = 1;
+  auto back = [&](double r) { return Vec3(0, 0, s.mm(1 + r)); };
+  {
+    const Vec3 j = s.jugular + back(kManubrium);
+    const Vec3 u = (s.angle - s.jugular).normalized();
+    const Vec3 a = s.angle + back(kManubrium) - u * s.mm(kManubrium + kJoint);
+    const Vec3 j_down = u * s.mm(8);
+    const double r = kManubrium, dw = r - 5;  // narrower outlines keep the widths of 5 mm plates
+    Shape man = unite({plate4(j - w(26 - dw) + j_down, j + w(26 - dw) + j_down, a + w(14 - dw), a - w(14 - dw), s.mm(r)),
+                       plate(j - w(12), j + w(12), a, s.mm(r)),
+                       capsule(j - w(16) + j_down + Vec3(0, 0, s.mm(3)), j + w(16) + j_down + Vec3(0, 0, s.mm(3)), s.mm(13))},
+                      s.mm(3));
+    for (Side side : {Side::Right, Side::Left}) {  // clavicular notches around the clavicle's end cap (9 mm × 1.4)
+      man = subtract(man, ellipsoid(clavicle_sternal_end(s, side), Vec3(s.mm(10), s.mm(14), s.mm(10))), s.mm(1));
+    }
+    s.add("manubrium", Side::None, JointId::SpineMid, man, kVoxelSmall);
+  }
+  const Vec3 u = (s.xiphisternal - s.angle).normalized();
+  const Vec3 a = s.angle + back(kBody) + u * s.mm(kBody + kJoint), x = s.xiphisternal + back(kBody) - u * s.mm(kBody + kJoint);
+  const Vec3 mid = s.angle + back(kBody) + 0.6 * (s.xiphisternal - s.angle) + Vec3(0, 0, s.mm(5));
+  const double dw = kBody - 5.5;
+  Shape body = unite({plate4(a - w(14 - dw), a + w(14 - dw), mid + w(18 - dw), mid - w(18 - dw), s.mm(kBody)),
+                      plate4(mid - w(18 - dw), mid + w(18 - dw), x + w(12 - dw), x - w(12 - dw), s.mm(kBody))},
                      s.mm(3));
   s.add("body of sternum", Side::None, JointId::SpineMid, body, kVoxelSmall);
-  s.add("xiphoid process", Side::None, JointId::SpineMid, plate(x - w(10), x + w(10), t, s.mm(3.5)), kVoxelPhalanx);
+  // Xiphoid: from 5 mm below the xiphisternal junction, 40 % of the nominal length (BP3D 22 mm long,
+  // 15 mm thick).
+  const Vec3 xb = s.xiphisternal + back(kXiphoid) + u * s.mm(5), t = xb + 0.4 * (s.xiphoid_tip - s.xiphisternal);
+  s.add("xiphoid process", Side::None, JointId::SpineMid, plate(xb - w(4), xb + w(4), t, s.mm(kXiphoid)), kVoxelPhalanx);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -619,24 +714,17 @@ void add_sternum(const Skeleton& s) {
 /// sternoclavicular joint beside the jugular notch back and up to the acromioclavicular joint
 /// above the shoulder (BP3D 152 mm ≈ 0.089 H).
 void add_clavicle(const Skeleton& s, Side side) {
-  const double sx = Builder::sx(side);
-  const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
-  const Vec3 sc = s.jugular + Vec3(sx * s.mm(24), s.mm(6), s.mm(10));  // sternoclavicular
-  const Vec3 ac = sh + Vec3(-sx * s.mm(12), s.mm(30), s.mm(16));       // acromioclavicular
-  const Vec3 d = ac - sc;
-  const std::vector<Vec3> pts = {sc, sc + 0.35 * d + Vec3(0, s.mm(3), -s.mm(14)), sc + 0.7 * d + Vec3(0, s.mm(2), -s.mm(4)),
-                                 ac - Vec3(sx * s.mm(4), 0, -s.mm(2))};
+  const auto pts = clavicle_centreline(s, side);
   Shape c = curved_tube(pts, {s.mm(9), s.mm(6.5), s.mm(6), s.mm(7)}, 5);
-  const Vec3 lateral = pts[2] + 0.5 * (pts[3] - pts[2]);
-  // Thickness ×1.4 (was 0.85): BodyParts3D's clavicle was 40 % thicker than the first version
-  // (docs/anatomy_comparison.md); scaling its front–back depth too made it 15 % longer.
-  s.add(sided_name(side, "clavicle"), side, JointId::SpineShoulder, scaled(c, lateral, Vec3(1, 1.4, 1)), kVoxelSmall);
+  s.add(sided_name(side, "clavicle"), side, JointId::SpineShoulder, scaled(c, clavicle_lateral(pts), Vec3(1, kClavicleThick, 1)),
+        kVoxelSmall);
 }
 
 /// Scapula: triangular blade on the back of ribs 2–7 (medial border ~7 cm from the midline,
-/// inferior angle 0.077 H below the glenohumeral joint: BP3D 129 mm), thick lateral border,
-/// spine rising to the acromion over the humeral head, coracoid hooking forward, glenoid cup
-/// facing the humeral head.
+/// inferior angle 0.068 H below the glenohumeral joint: at 0.077 H, BP3D's 129 mm, the blade
+/// came out 12 % longer than BP3D's along its main axis), thick lateral border, spine rising to
+/// the acromion over the humeral head, coracoid hooking 40 mm forward (at 28 mm the scapula was
+/// 33 % thin across its smallest extent), glenoid cup facing the humeral head.
 void add_scapula(const Skeleton& s, Side side) {
   const double sx = Builder::sx(side);
   const Vec3 sh = s.J(Builder::sided(JointId::ShoulderRight, side));
@@ -651,7 +739,7 @@ void add_scapula(const Skeleton& s, Side side) {
   };
   const Vec3 glenoid = sh + Vec3(-sx * (rh + s.mm(4)), 0, s.mm(6));
   const Vec3 neck = glenoid + Vec3(-sx * s.mm(12), 0, s.mm(10));
-  const double y_sup = sh.y() + s.mm(22), y_root = sh.y() - s.mm(8), y_inf = sh.y() - 0.077 * s.H;
+  const double y_sup = sh.y() + s.mm(22), y_root = sh.y() - s.mm(8), y_inf = sh.y() - 0.068 * s.H;
   const Vec3 sup(sx * s.mm(76), y_sup, back_at(y_sup) - s.mm(10));
   const Vec3 root(sx * s.mm(72), y_root, back_at(y_root) - s.mm(4));
   const Vec3 inf(sx * s.mm(92), y_inf, back_at(y_inf) - s.mm(6));
@@ -670,7 +758,7 @@ void add_scapula(const Skeleton& s, Side side) {
   parts.push_back(ellipsoid(acromion, Vec3(s.mm(15), s.mm(5.5), s.mm(18)), basis(kUp, Vec3(sx * 0.5, 0, 1))));
   // Coracoid: up from the neck, then forward and lateral.
   const Vec3 cor0 = neck + Vec3(sx * s.mm(2), s.mm(18), -s.mm(2));
-  parts.push_back(curved_tube({cor0, cor0 + Vec3(sx * s.mm(2), s.mm(6), -s.mm(16)), cor0 + Vec3(sx * s.mm(12), s.mm(2), -s.mm(28))},
+  parts.push_back(curved_tube({cor0, cor0 + Vec3(sx * s.mm(2), s.mm(6), -s.mm(22)), cor0 + Vec3(sx * s.mm(12), s.mm(2), -s.mm(40))},
                               {s.mm(6), s.mm(5.5), s.mm(4.5)}, 4));
   parts.push_back(ellipsoid(glenoid, Vec3(s.mm(9), s.mm(19), s.mm(13)), basis(kUp, Vec3(-sx * 0.4, 0, 1))));
   Shape scap = subtract(unite(parts, s.mm(3)), sphere(sh, rh + s.mm(1.5)), s.mm(1));
@@ -715,9 +803,10 @@ void add_arm_bones(const Skeleton& s, Side side) {
     const Vec3 mid = sh + u.d * (0.55 * L) + u.lat * s.mm(3);
     const Vec3 low = el - u.d * (0.14 * L) + u.fwd * s.mm(1);
     p.push_back(tube({sh + u.d * s.mm(10) + u.lat * s.mm(6), top, mid, low}, {s.mm(17), s.mm(12), s.mm(11), s.mm(12)}));
-    // Distal end: flattened supracondylar flare, epicondyles, trochlea (medial) and capitulum.
-    const Vec3 med_epi = el - u.lat * s.mm(32) - u.d * s.mm(4) + u.fwd * s.mm(-3);
-    const Vec3 lat_epi = el + u.lat * s.mm(26) - u.d * s.mm(6);
+    // Distal end: flattened supracondylar flare, epicondyles (63 mm across: the first version's
+    // 70 mm was 12 % wider than BP3D's), trochlea (medial) and capitulum.
+    const Vec3 med_epi = el - u.lat * s.mm(28) - u.d * s.mm(4) + u.fwd * s.mm(-3);
+    const Vec3 lat_epi = el + u.lat * s.mm(23) - u.d * s.mm(6);
     p.push_back(plate(low, med_epi, lat_epi, s.mm(7)));
     p.push_back(sphere(med_epi, s.mm(8)));
     p.push_back(sphere(lat_epi, s.mm(6.5)));
@@ -779,15 +868,18 @@ Shape small_long_bone(const Vec3& a, const Vec3& b, double r_base, double r_head
 /// Section scales (width, length, depth) per kind of small long bone, from the comparison with
 /// BodyParts3D (docs/anatomy_comparison.md): the first version's phalanges were 25–45 % too
 /// narrow and thin (mean over each kind, both sides), its distal phalanges 8–15 % too long with
-/// the tuft, its metacarpals 8 % short.
+/// the tuft, its metacarpals 8 % short. A second pass widened the distal phalanges of the
+/// fingers (were 10–22 % narrow), the middle and distal phalanges of the toes (10–17 %) and the
+/// metatarsals (10–19 %), and thickened the toes' distal phalanges (up to 24 % thin) and the
+/// metacarpals (11–13 % thin, mean of II–V).
 namespace section {
 const Vec3 kFingerShaft(1.70, 0.97, 1.50);   // proximal and middle phalanges of the fingers
-const Vec3 kFingerDistal(1.55, 0.88, 1.0);
-const Vec3 kMetacarpal(1.62, 1.04, 1.80);
+const Vec3 kFingerDistal(1.80, 0.88, 1.0);
+const Vec3 kMetacarpal(1.62, 1.04, 1.95);
 const Vec3 kToeProximal(1.33, 0.98, 1.40);
-const Vec3 kToeMiddle(1.50, 0.92, 1.38);
-const Vec3 kToeDistal(1.62, 0.94, 1.25);
-const Vec3 kMetatarsal(1.45, 1.0, 1.55);
+const Vec3 kToeMiddle(1.68, 0.92, 1.38);
+const Vec3 kToeDistal(1.80, 0.94, 1.40);
+const Vec3 kMetatarsal(1.60, 1.0, 1.55);
 }  // namespace section
 
 /// Hand on `side` in the anatomical position (palm forward, −z): eight carpals in two rows,
@@ -808,21 +900,29 @@ void add_hand(const Skeleton& s, Side side) {
   const double kh = HL / (0.108 * kRefStature);  // hand-size scale
   auto m = [&](double x) { return x * 1e-3 * kh; };
   auto at = [&](double lat, double dist, double dorsal) { return Vec3(wr + f.lat * m(lat) + f.d * dist + back * m(dorsal)); };
-  const Mat3 Rh = basis(-f.d, back);
-  struct Carpal { const char* name; double lat, dist, dorsal, rl, rd, rdors; };
+  struct Carpal { const char* name; double lat, dist, dorsal, rl, rd, rdors, tilt; };
   // Positions: lateral offset (mm), distance below the wrist (fraction of HL), dorsal offset
-  // (mm); semi-axes (mm) from BP3D carpal extents.
-  constexpr std::array<Carpal, 8> kCarpals = {{{"scaphoid", 14, 0.050, 1, 11, 7, 7},
-                                               {"lunate", 1, 0.045, 2, 8, 7, 8},
-                                               {"triquetral", -12, 0.062, 2, 6.5, 6.5, 7},
-                                               {"pisiform", -15, 0.065, -8, 5, 5.5, 5},
-                                               {"trapezium", 20, 0.135, -3, 9, 9, 8},
-                                               {"trapezoid", 9, 0.140, 0, 6, 7, 7.5},
-                                               {"capitate", -2, 0.125, 1, 8, 11.5, 8.5},
-                                               {"hamate", -15, 0.125, 0, 8, 10, 9}}};
+  // (mm); semi-axes (mm) along the lateral, distal and dorsal axes turned by `tilt` (deg, in the
+  // palm plane, lateral toward distal). The semi-axes are half of each carpal's three BP3D
+  // extents plus the ~0.3 mm that meshing takes off (the first version's were 10–24 % short on
+  // the long axis and up to 30 % too thick: docs/anatomy_comparison.md); the scaphoid,
+  // triquetral and trapezium lie oblique in the carpus (Gray's).
+  constexpr std::array<Carpal, 8> kCarpals = {{{"scaphoid", 14, 0.050, 1, 13.2, 7.5, 6.7, 20},
+                                               {"lunate", 1, 0.045, 2, 9.1, 6.0, 8.8, 0},
+                                               {"triquetral", -12, 0.062, 2, 8.9, 6.8, 5.0, -20},
+                                               {"pisiform", -15, 0.065, -8, 5.5, 6.4, 4.4, 0},
+                                               {"trapezium", 21, 0.140, -3, 11.7, 8.3, 7.4, 55},
+                                               {"trapezoid", 9, 0.140, 0, 5.8, 7.2, 8.6, 0},
+                                               {"capitate", -2, 0.125, 1, 7.0, 12.0, 8.8, 0},
+                                               {"hamate", -15, 0.125, 0, 8.1, 11.8, 10.5, 0}}};
   for (const Carpal& c : kCarpals) {
     const Vec3 p = at(c.lat, c.dist * HL, c.dorsal);
-    Shape sh = ellipsoid(p, Vec3(m(c.rl), m(c.rd), m(c.rdors)), Rh);
+    const double t = c.tilt * kDeg;
+    Mat3 Rc;  // columns: long, distal and dorsal axes (mirrored on the left with f.lat)
+    Rc.col(0) = (f.lat * std::cos(t) + f.d * std::sin(t)).normalized();
+    Rc.col(1) = (f.d * std::cos(t) - f.lat * std::sin(t)).normalized();
+    Rc.col(2) = back;
+    Shape sh = ellipsoid(p, Vec3(m(c.rl), m(c.rd), m(c.rdors)), Rc);
     if (std::string(c.name) == "hamate") sh = unite(sh, sphere(p + f.fwd * m(8) + f.d * m(3), m(3.5)), m(2));  // hook
     s.add(sided_name(side, c.name), side, wrist_j, sh, kVoxelSmall * 0.8);
   }
@@ -866,7 +966,9 @@ void add_hand(const Skeleton& s, Side side) {
   const double tfit = ((thumb - base).norm() - m(5) - 2 * gap) / ((0.23 + 0.16 + 0.12) * HL);
   Vec3 p = base;
   const double tlen[3] = {0.23, 0.16, 0.12};
-  const double trad[3][2] = {{6.5, 6.0}, {6.0, 5.0}, {4.8, 3.6}};
+  // Radii (mm) of base and head; the metacarpal's and the proximal phalanx's were 6.5/6.0 and
+  // 6.0/5.0 in the first version, 20–25 % thicker than BP3D's.
+  const double trad[3][2] = {{5.8, 5.3}, {5.0, 4.2}, {4.8, 3.6}};
   for (int k = 0; k < 3; ++k) {
     const Vec3 q = p + tdir * (tlen[k] * HL * tfit);
     Shape bone = small_long_bone(p, q, m(trad[k][0]), m(trad[k][1]), (back + f.lat).normalized(),
@@ -946,8 +1048,10 @@ void add_hip_bone(const Skeleton& s, Side side) {
 }
 
 /// Femur, patella, tibia, fibula on `side`. Femur: head in the acetabulum (= hip joint),
-/// neck at ~125° to the shaft with ~12° anteversion, greater and lesser trochanters, shaft from
-/// below the trochanter to the knee with a slight anterior bow, condyles reaching 25 mm below
+/// greater trochanter 50 mm lateral of the head centre (the first version's 70 mm made the
+/// proximal femur 24 % wider than BP3D's), neck at ~125° to the shaft with ~12° anteversion,
+/// lesser trochanter, shaft from below the trochanter to the knee with a slight anterior bow,
+/// condyles reaching 25 mm below
 /// the knee centre (the tibial plateau; knee centre = epicondylar axis); length ≈ hip–knee +
 /// 48 mm (BP3D 0.274 H). Tibia from the plateau to the medial malleolus (BP3D 0.223 H; here
 /// the joints set it), fibula lateral and posterior from below the lateral condyle to the
@@ -963,11 +1067,11 @@ void add_leg_bones(const Skeleton& s, Side side) {
   {
     std::vector<Shape> p;
     p.push_back(sphere(hj, rf));
-    const Vec3 neck_end = hj + lat * s.mm(44) + kUp * s.mm(-30) - fwd * s.mm(10);
+    const Vec3 neck_end = hj + lat * s.mm(34) + kUp * s.mm(-30) - fwd * s.mm(10);
     p.push_back(round_cone(hj, neck_end, s.mm(16), s.mm(19)));
-    p.push_back(ellipsoid(hj + lat * s.mm(70) - kUp * s.mm(20) - fwd * s.mm(6), Vec3(s.mm(16), s.mm(28), s.mm(21))));  // greater trochanter
+    p.push_back(ellipsoid(hj + lat * s.mm(50) - kUp * s.mm(20) - fwd * s.mm(6), Vec3(s.mm(14), s.mm(28), s.mm(21))));  // greater trochanter
     p.push_back(sphere(hj + lat * s.mm(38) - kUp * s.mm(68) - fwd * s.mm(12), s.mm(9)));  // lesser trochanter
-    const Vec3 top = hj + lat * s.mm(58) - kUp * s.mm(62);
+    const Vec3 top = hj + lat * s.mm(46) - kUp * s.mm(62);
     const Vec3 mid = 0.5 * (top + kn) + fwd * s.mm(8);  // anterior bow
     const Vec3 low = kn + kUp * s.mm(70);
     p.push_back(tube({neck_end, top, mid, low}, {s.mm(19), s.mm(15), s.mm(13.5), s.mm(16)}));
@@ -1043,48 +1147,75 @@ void add_foot(const Skeleton& s, Side side) {
   };
   const double ya = an.y() / ky * 1e3;  // ankle height, mm at reference
   const Mat3 Rf = basis(kUp, -fwd);
-  {
-    Shape talus = unite({ellipsoid(P(0, ya - 12, 0), Vec3(m(16), m(14), m(20)), Rf),
-                         round_cone(P(-2, ya - 16, 10), P(-6, ya - 24, 25), m(11), m(11)), sphere(P(-7, ya - 25, 28), m(12.5))},
-                        m(3));
-    s.add(sided_name(side, "talus"), side, ankle_j, talus, kVoxelSmall);
-  }
-  {
-    Shape calc = unite({ellipsoid(P(2, 34, -38), Vec3(m(20), m(25), m(15)), Rf), round_cone(P(3, 30, -34), P(10, 30, 4), m(18), m(15)),
-                        sphere(P(12, 28, 8), m(11)), sphere(P(-19, 40, -2), m(9))},
-                       m(4));
-    s.add(sided_name(side, "calcaneus"), side, ankle_j, calc, kVoxelSmall);
-  }
-  s.add("navicular bone of " + sided_name(side, "foot"), side, ankle_j, ellipsoid(P(-12, 44, 47), Vec3(m(16), m(11), m(7)), Rf), kVoxelSmall * 0.8);
-  s.add(sided_name(side, "cuboid bone"), side, ankle_j, ellipsoid(P(20, 26, 32), Vec3(m(12), m(13), m(15)), Rf), kVoxelSmall * 0.8);
-  struct Cun { const char* name; double x, y, f, rx, ry, rf; };
-  constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 9, 15, 11},
-                                        {"intermediate cuneiform bone", -3, 46, 64, 7, 10, 8},
-                                        {"lateral cuneiform bone", 9, 42, 64, 8, 11, 10}}};
-  for (const Cun& c : kCun) {
-    s.add(sided_name(side, c.name), side, ankle_j, ellipsoid(P(c.x, c.y, c.f), Vec3(m(c.rx), m(c.ry), m(c.rf)), Rf), kVoxelSmall * 0.8);
-  }
-  // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm).
+  // Talus: body under the tibia, neck and head turned medially to the navicular. Calcaneus:
+  // tuber behind, sustentaculum medial. Navicular, cuboid and cuneiforms: ellipsoids with
+  // semi-axes from BP3D's extents (the first version's were 15–35 % small; the talus 21–23 %
+  // narrow and low), each carved by its neighbours 0.5 mm off, as joint surfaces are, so that
+  // they fill the midfoot without passing into one another (the navicular's back is the
+  // talar head's socket).
+  constexpr double kJoint = 0.5;  // mm
+  auto carve = [&](Shape x, std::initializer_list<Shape> neighbours) {
+    for (const Shape& n : neighbours) x = subtract(x, offset(n, m(kJoint)), m(1));
+    return x;
+  };
+  const Vec3 talar_head = P(-13, ya - 25, 28);
+  const Shape talus = unite({ellipsoid(P(0, ya - 12, 0), Vec3(m(20), m(17.5), m(16)), Rf),
+                             round_cone(P(-2, ya - 16, 10), P(-12, ya - 24, 25), m(12.5), m(12.5)), sphere(talar_head, m(13))},
+                            m(3));
+  s.add(sided_name(side, "talus"), side, ankle_j, talus, kVoxelSmall);
+  const Shape calc = unite({ellipsoid(P(2, 34, -38), Vec3(m(20), m(25), m(15)), Rf), round_cone(P(3, 30, -34), P(10, 30, 4), m(18), m(15)),
+                            sphere(P(12, 28, 8), m(11)), sphere(P(-13, 40, -2), m(9))},
+                           m(4));
+  s.add(sided_name(side, "calcaneus"), side, ankle_j, carve(calc, {talus}), kVoxelSmall);
+  // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm). The first
+  // is the shortest and thickest (Gray's; it was 17 % long against BP3D, the big toe's phalanges
+  // 16–22 %).
   struct Ray { const char* toe; double bx, by, bf, hx, hy, hf, rb, rh; double p1, p2, p3; };
-  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 76, -24, 18, 126, 10.5, 9, 30, 0, 24},
+  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 26, 0, 20},
                                          {"second toe", -3, 42, 74, -4, 16, 131, 6.5, 6.5, 24, 11, 9},
                                          {"third toe", 9, 40, 74, 12, 15, 126, 6, 6, 21, 10, 8},
                                          {"fourth toe", 19, 34, 54, 26, 14, 118, 6, 6, 19, 9, 8},
                                          {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 16, 7, 7}}};
+  std::array<Shape, 5> mts;
+  for (std::size_t i = 0; i < kRays.size(); ++i) {
+    const Ray& r = kRays[i];
+    const Vec3 b0 = P(r.bx, r.by, r.bf);
+    mts[i] = small_long_bone(b0, P(r.hx, r.hy, r.hf), m(r.rb), m(r.rh), -kUp, section::kMetatarsal);
+    if (i == 4) mts[i] = unite(mts[i], sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
+  }
+  const Shape nav = ellipsoid(P(-12, 44, 49), Vec3(m(20), m(13), m(10)), Rf);
+  s.add("navicular bone of " + sided_name(side, "foot"), side, ankle_j, subtract(nav, sphere(talar_head, m(14)), m(1)),
+        kVoxelSmall * 0.8);
+  const Shape cub = ellipsoid(P(20, 26, 32), Vec3(m(15), m(12.3), m(17.5)), Rf);
+  s.add(sided_name(side, "cuboid bone"), side, ankle_j, carve(cub, {calc, mts[3], mts[4]}), kVoxelSmall * 0.8);
+  struct Cun { const char* name; double x, y, f, rx, ry, rf; };
+  constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 11, 19, 19},
+                                        {"intermediate cuneiform bone", -3, 46, 64, 8.6, 10.8, 13.5},
+                                        {"lateral cuneiform bone", 9, 42, 64, 8.4, 13.75, 17}}};
+  std::array<Shape, 3> cun;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const Cun& c = kCun[i];
+    cun[i] = ellipsoid(P(c.x, c.y, c.f), Vec3(m(c.rx), m(c.ry), m(c.rf)), Rf);
+  }
+  const std::array<Shape, 3> cun_carved = {carve(cun[0], {nav, mts[0], mts[1]}), carve(cun[1], {nav, mts[1], cun[0], cun[2]}),
+                                           carve(cun[2], {nav, mts[2], mts[1], cub})};
+  for (std::size_t i = 0; i < 3; ++i) s.add(sided_name(side, kCun[i].name), side, ankle_j, cun_carved[i], kVoxelSmall * 0.8);
   constexpr std::array<const char*, 5> kOrd = {"first", "second", "third", "fourth", "fifth"};
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
-    const Vec3 b0 = P(r.bx, r.by, r.bf), h0 = P(r.hx, r.hy, r.hf);
-    Shape mt = small_long_bone(b0, h0, m(r.rb), m(r.rh), -kUp, section::kMetatarsal);
-    if (i == 4) mt = unite(mt, sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
-    s.add(sided_name(side, std::string(kOrd[i]) + " metatarsal bone"), side, ankle_j, mt, kVoxelSmall);
+    const Vec3 h0 = P(r.hx, r.hy, r.hf);
+    s.add(sided_name(side, std::string(kOrd[i]) + " metatarsal bone"), side, ankle_j, mts[i], kVoxelSmall);
     // Toes run forward and slightly down to the floor.
     const Vec3 dir = (fwd - kUp * 0.12).normalized();
     Vec3 p = h0 + dir * m(r.rh * 0.9 + 2.5);
     const double lens[3] = {r.p1, r.p2, r.p3};
     const char* kinds[3] = {"proximal", "middle", "distal"};
     const double sc = i == 0 ? 1.0 : 0.8;
-    const double rads[3][2] = {{7 * sc, 5.5 * sc}, {4.5 * sc, 4 * sc}, {(i == 0 ? 7 : 4) * sc, (i == 0 ? 5.5 : 3.5) * sc}};
+    // The big toe's proximal phalanx 8/6.3 mm and its distal one 6/4.8 mm at base/head (were
+    // 7/5.5 for both: the proximal one 16 % thin, the distal one 16–27 % thick against BP3D).
+    const double rads[3][2] = {{(i == 0 ? 8 : 7) * sc, (i == 0 ? 6.3 : 5.5) * sc},
+                               {4.5 * sc, 4 * sc},
+                               {(i == 0 ? 6 : 4) * sc, (i == 0 ? 4.8 : 3.5) * sc}};
     for (int k = 0; k < 3; ++k) {
       if (lens[k] <= 0) continue;  // the big toe has no middle phalanx
       const Vec3 q = p + dir * m(lens[k]);
