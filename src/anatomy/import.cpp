@@ -632,14 +632,78 @@ Result<AnatomyModel> import_bodyparts3d(const std::string& dir, const AnatomyMod
     }
     rep.fit_rms_m = std::sqrt(ss / rep.fit_joints.size());
   }
-  rep.joint_centres_A = est;
-  rep.estimated = ok;
-
+  // Segments against BodyParts3D's own arms: its subject stands in the anatomical position,
+  // arms hanging, where the generated bind pose has them abducted (25°), so an arm muscle is
+  // nearest the arm's own bones, not the generated skeleton's.
+  core::JointPositions bp_joints = model.joints_A;
+  const auto has_arm = [&ok](bool left) {
+    for (JointId j : {JointId::ShoulderLeft, JointId::ElbowLeft, JointId::WristLeft}) {
+      if (!ok[core::index(left ? j : core::mirror(j))]) return false;
+    }
+    return true;
+  };
+  for (const bool left : {true, false}) {
+    if (!options.align || !has_arm(left)) continue;
+    const auto J = [left](JointId l) { return left ? l : core::mirror(l); };
+    for (JointId j : {JointId::ShoulderLeft, JointId::ElbowLeft, JointId::WristLeft}) bp_joints[core::index(J(j))] = est[core::index(J(j))];
+    // The hand's joints go on past the wrist along the forearm, as far as the generated ones.
+    const Vector3d w = est[core::index(J(JointId::WristLeft))];
+    const Vector3d dir = (w - est[core::index(J(JointId::ElbowLeft))]).normalized();
+    const Vector3d gw = model.joints_A[core::index(J(JointId::WristLeft))];
+    for (JointId j : {JointId::HandLeft, JointId::HandTipLeft, JointId::ThumbLeft}) {
+      bp_joints[core::index(J(j))] = w + dir * (model.joints_A[core::index(J(j))] - gw).norm();
+    }
+  }
   for (Structure& s : model.structures) {
     const StructureClass c = classify_structure(s.name);
-    s.segment = c.segment ? *c.segment : nearest_segment(model.joints_A, centroid(s.mesh), s.side);
+    s.segment = c.segment ? *c.segment : nearest_segment(bp_joints, centroid(s.mesh), s.side);
     s.region = region_of(s.segment);
   }
+  // Each arm then turned into the generated bind pose: the whole arm about its shoulder so the
+  // upper arm lies along the generated one, then the forearm and hand about the elbow (the
+  // skeleton they are rigged to is the generated one: left hanging, their bones would sit a
+  // hand's breadth off their joints).
+  for (const bool left : {true, false}) {
+    if (!options.align || !has_arm(left)) continue;
+    const auto J = [left](JointId l) { return left ? l : core::mirror(l); };
+    const Vector3d S = est[core::index(J(JointId::ShoulderLeft))];
+    const Vector3d E = est[core::index(J(JointId::ElbowLeft))];
+    const Vector3d W = est[core::index(J(JointId::WristLeft))];
+    const auto& g = model.joints_A;
+    const Eigen::Matrix3d R1 =
+        Eigen::Quaterniond::FromTwoVectors(E - S, g[core::index(J(JointId::ElbowLeft))] - g[core::index(J(JointId::ShoulderLeft))])
+            .toRotationMatrix();
+    const Vector3d E1 = S + R1 * (E - S), W1 = S + R1 * (W - S);
+    const Eigen::Matrix3d R2 =
+        Eigen::Quaterniond::FromTwoVectors(W1 - E1, g[core::index(J(JointId::WristLeft))] - g[core::index(J(JointId::ElbowLeft))])
+            .toRotationMatrix();
+    const auto in_arm = [&](JointId seg, bool forearm_on) {
+      if (seg == J(JointId::ShoulderLeft)) return !forearm_on;
+      for (JointId j : {JointId::ElbowLeft, JointId::WristLeft, JointId::HandLeft, JointId::HandTipLeft, JointId::ThumbLeft}) {
+        if (seg == J(j)) return true;
+      }
+      return false;
+    };
+    for (Structure& st : model.structures) {
+      if (st.system == System::Skin || !in_arm(st.segment, false)) continue;
+      const bool forearm = in_arm(st.segment, true);
+      for (auto& p : st.mesh.positions) {
+        Vector3d q = S + R1 * (p.cast<double>() - S);
+        if (forearm) q = E1 + R2 * (q - E1);
+        p = q.cast<float>();
+      }
+      for (auto& n : st.mesh.normals) {
+        Vector3d m = R1 * n.cast<double>();
+        if (forearm) m = R2 * m;
+        n = m.cast<float>();
+      }
+    }
+    est[core::index(J(JointId::ElbowLeft))] = E1;
+    est[core::index(J(JointId::WristLeft))] = E1 + R2 * (W1 - E1);
+    rep.arms_reposed.push_back(J(JointId::ShoulderLeft));
+  }
+  rep.joint_centres_A = est;
+  rep.estimated = ok;
   if (options.fill_missing) {
     for (const Structure& g : generated.structures) {
       if (lacking_in_bp3d(g) && model.find(g.name) < 0) {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <chrono>
 #include <fstream>
 
@@ -244,12 +246,26 @@ TEST_F(BodyParts3D, JointCentresLandOnTheSkeleton) {
   }
   EXPECT_EQ(report_->fit_joints.size(), 8u);
   EXPECT_LT(report_->fit_rms_m, 0.04);
-  for (JointId j : {JointId::ElbowRight, JointId::WristLeft}) {
+  // Not in the fit: BodyParts3D's arms hang where the generated bind pose abducts them. Each arm
+  // is turned into that pose (upper arm about the shoulder, forearm about the elbow), so its
+  // elbow and wrist land on the generated ones as near as the shoulder does, each along its
+  // bone, and the forearm's bones about the joint they are rigged to.
+  EXPECT_EQ(report_->arms_reposed.size(), 2u);
+  for (JointId j : {JointId::ElbowLeft, JointId::ElbowRight, JointId::WristLeft, JointId::WristRight}) {
     ASSERT_TRUE(report_->estimated[core::index(j)]);
-    // Not fitted: BodyParts3D's forearms are not quite straight down like the rest pose here.
     const double d = (report_->joint_centres_A[core::index(j)] - ref_->joints_A[core::index(j)]).norm();
-    EXPECT_LT(d, 0.15) << core::joint_name(j);
-    std::printf("  %-14s %.3f m (not fitted)\n", std::string(core::joint_name(j)).c_str(), d);
+    EXPECT_LT(d, 0.06) << core::joint_name(j);
+    std::printf("  %-14s %.3f m (turned into the bind pose)\n", std::string(core::joint_name(j)).c_str(), d);
+  }
+  const std::pair<const char*, std::pair<JointId, JointId>> forearm[] = {
+      {"right radius", {JointId::ElbowRight, JointId::WristRight}}, {"left ulna", {JointId::ElbowLeft, JointId::WristLeft}}};
+  for (const auto& [name, link] : forearm) {
+    const int i = model_->find(name);
+    ASSERT_GE(i, 0) << name;
+    const Eigen::Vector3d c = shape_stats(model_->structures[i].mesh).centroid_A;
+    const Eigen::Vector3d a = ref_->joints_A[core::index(link.first)], b = ref_->joints_A[core::index(link.second)];
+    const double t = std::clamp((c - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+    EXPECT_LT((a + t * (b - a) - c).norm(), 0.03) << name << ": its centroid off the generated forearm";
   }
 }
 

@@ -100,6 +100,9 @@ struct Bp3dImportReport {
   core::JointPositions joint_centres_A{};
   std::array<bool, core::kJointCount> estimated{};
   std::vector<core::JointId> fit_joints;  ///< the correspondences of the fit
+  /// The arms (by their shoulder joint) turned from BodyParts3D's hanging pose into the
+  /// generated bind pose (upper arm about the shoulder, forearm and hand about the elbow).
+  std::vector<core::JointId> arms_reposed;
   double scale = 1.0;                     ///< similarity: p ← s R p + t
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
