@@ -74,7 +74,9 @@ struct Vertebra {
 /// docs/anatomy_comparison.md), and the body centre's depth behind the joint line
 /// (the sagittal curves: cervical lordosis apex C4, thoracic kyphosis apex T6–T7, lumbar
 /// lordosis apex L3; from BP3D centroids less the posterior elements, shifted so the lumbar
-/// bodies lie just behind the SpineBase–SpineMid line).
+/// bodies lie just behind the SpineBase–SpineMid line). The spinous processes of T10–L1 are
+/// 4–7 mm longer than the first version's, whose T10–L1 were 8–13 % short of BP3D's ~90 mm
+/// front to back.
 struct Nominal {
   const char* name;
   double h, w, d, disc, canal_w, canal_d, sp_len, sp_slope, tp, z;
@@ -96,10 +98,10 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"seventh thoracic vertebra", 20.5, 16, 14, 5, 8.5, 8.5, 46, 77, 32, 43},
     {"eighth thoracic vertebra", 21, 17, 14.5, 5, 8.5, 8.5, 46, 73, 32, 43},
     {"ninth thoracic vertebra", 22, 18, 15, 5, 8.5, 8.5, 43, 65, 31, 41},
-    {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 39, 55, 30, 36},
-    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 35, 40, 24, 30},
-    {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 31, 30, 20, 23},
-    {"first lumbar vertebra", 26, 21, 16, 9, 11, 9, 30, 5, 36, 16},
+    {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 43, 55, 30, 36},
+    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 42, 40, 24, 30},
+    {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 38, 30, 20, 23},
+    {"first lumbar vertebra", 26, 21, 16, 9, 11, 9, 37, 5, 36, 16},
     {"second lumbar vertebra", 27, 22, 16.5, 10, 11, 9, 31, 3, 40, 11},
     {"third lumbar vertebra", 27, 23, 17, 10, 11.5, 9.5, 31, 0, 42, 9},
     {"fourth lumbar vertebra", 27, 24, 17.5, 11, 12, 10, 29, 0, 42, 11},
@@ -297,10 +299,12 @@ void add_skull(const Skeleton& s) {
 
   // Hyoid: U-shaped body and greater horns at C3, behind and below the chin (BP3D 38 mm wide;
   // the body 12 mm tall: at 8 mm the hyoid was 47 % thin on its smallest extent).
-  const std::vector<Vec3> hy = {Vec3(-m(20), vy - m(224), zc - m(26)), Vec3(-m(12), vy - m(230), zc - m(48)),
-                                Vec3(0, vy - m(232), zc - m(54)), Vec3(m(12), vy - m(230), zc - m(48)),
-                                Vec3(m(20), vy - m(224), zc - m(26))};
-  s.add("hyoid bone", Side::None, JointId::Neck, curved_tube(hy, {m(3), m(4.5), m(6), m(4.5), m(3)}, 3),
+  // Greater horns' tips 35 mm apart and the body 14 mm tall, its front where it was (at 40 mm
+  // and 12 mm the hyoid was 12 % wider and 22 % thinner than BP3D's).
+  const std::vector<Vec3> hy = {Vec3(-m(17.5), vy - m(224), zc - m(26)), Vec3(-m(11), vy - m(230), zc - m(48)),
+                                Vec3(0, vy - m(232), zc - m(53)), Vec3(m(11), vy - m(230), zc - m(48)),
+                                Vec3(m(17.5), vy - m(224), zc - m(26))};
+  s.add("hyoid bone", Side::None, JointId::Neck, curved_tube(hy, {m(3), m(5), m(7), m(5), m(3)}, 3),
         kVoxelPhalanx);
 }
 
@@ -479,6 +483,9 @@ constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 
 /// flat, the second nearly so, the typical ribs twisted most at 6–8 and the floating ribs
 /// nearly flat (Gray's). The figures make each rib's smallest extent BP3D's: the first
 /// version's were 24–109 % too thick for ribs 1–4 and 11–12 and 11–19 % too thin for 6–8.
+/// How far the floating ribs' shafts (11, 12) are drawn from the cage's ellipse toward the
+/// chord from tubercle to tip (0 = on the ellipse).
+constexpr double kFloatingStraighten[2] = {0.2, 0.6};
 constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.25, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
 
 /// The clavicle's forward bow (mm) at 35 % and 70 % of its length (medial two thirds convex
@@ -557,6 +564,17 @@ void add_rib(const Skeleton& s, int n, Side side) {
     pts.emplace_back(sx * a * std::sin(th), tubercle.y() + fall * (end.y() - tubercle.y()), zc + bz * std::cos(th));
     radii.push_back(n >= 11 ? r_mid * (1.0 - 0.45 * t) : r_mid * (1.0 + 0.1 * t));
   }
+  // The floating ribs are barely curved (Gray's: the 11th slightly, the 12th hardly at all):
+  // their shafts drawn toward the tubercle–tip chord by kFloatingStraighten (on the cage's
+  // ellipse their width across the curve was 14 and 25 % over BP3D's).
+  if (n >= 11) {
+    const double f = kFloatingStraighten[n - 11];
+    const Vec3 T = pts[1], E = pts.back(), ch = (E - T).normalized();
+    for (std::size_t i = 2; i + 1 < pts.size(); ++i) {
+      const Vec3 on_chord = T + ch * ch.dot(pts[i] - T);
+      pts[i] += f * (on_chord - pts[i]);
+    }
+  }
   // Torsion: blend each shaft point's height with the plane y = y_t + g_z (z − z_t) +
   // g_x (|x| − |x_t|) through the head, the tubercle and the front end.
   Vec3 normal = kUp;  // of that plane
@@ -591,7 +609,8 @@ void add_rib(const Skeleton& s, int n, Side side) {
     const Mat3 R = basis(along, thin);  // z column = thin direction
     // The floating ribs' tapering ends stay 5 mm thick (at half their radius they thinned to 3 mm,
     // below what Light detail meshes whole).
-    segs.push_back(scaled(round_cone(sp[i], sp[i + 1], rr[i], rr[i + 1]), mid, Vec3(1, 1, n >= 11 ? 0.7 : 0.5), R));
+    // The straighter 12th rib 0.8 thick (at 0.7 its smallest extent was 12–14 % under BP3D's).
+    segs.push_back(scaled(round_cone(sp[i], sp[i + 1], rr[i], rr[i + 1]), mid, Vec3(1, 1, n == 12 ? 0.8 : (n == 11 ? 0.7 : 0.5)), R));
   }
   s.add(sided_name(side, std::string(kOrdinal[n - 1]) + " rib"), side, JointId::SpineMid, unite(segs, s.mm(1)), kVoxelRib);
 }
@@ -635,10 +654,18 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
     path[n - 1] = {e, mid, m_end};
     const double r = 1.2 * s.mm(n <= 7 ? 5.5 : 4.5);  // 1.2: BodyParts3D's were 15–18 % wider and thicker
     const std::string name = sided_name(side, std::string(kOrdinal[n - 1]) + " costal cartilage");
+    Shape cart = curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5);
+    if (n <= 3) {
+      // The upper cartilages are flat, broad in the chest wall and thin across it, the first
+      // broadest (Gray's); round, cartilages 1–3 were 18–43 % too thick across the wall and
+      // the first 24 % too narrow against BP3D. Thin across the wall's normal (forward and up).
+      const Vec3 along = (m_end - e).normalized();
+      const double kWide[3] = {1.35, 1.0, 1.0}, kThin[3] = {0.7, 0.85, 0.8};
+      cart = scaled(cart, 0.5 * (e + m_end), Vec3(kWide[n - 1], 1, kThin[n - 1]), basis(along, Vec3(0, 0.6, -0.8)));
+    }
     // At Light detail (twice the voxel) meshed at the small bones' voxel: at the ribs' one the
     // short upper cartilages came out with left and right a voxel apart in length.
-    s.add(name, side, JointId::SpineMid, curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5),
-          s.b.detail() == Detail::Light ? kVoxelSmall : kVoxelRib);
+    s.add(name, side, JointId::SpineMid, cart, s.b.detail() == Detail::Light ? kVoxelSmall : kVoxelRib);
   }
 }
 
@@ -758,7 +785,9 @@ void add_scapula(const Skeleton& s, Side side) {
   parts.push_back(ellipsoid(acromion, Vec3(s.mm(15), s.mm(5.5), s.mm(18)), basis(kUp, Vec3(sx * 0.5, 0, 1))));
   // Coracoid: up from the neck, then forward and lateral.
   const Vec3 cor0 = neck + Vec3(sx * s.mm(2), s.mm(18), -s.mm(2));
-  parts.push_back(curved_tube({cor0, cor0 + Vec3(sx * s.mm(2), s.mm(6), -s.mm(22)), cor0 + Vec3(sx * s.mm(12), s.mm(2), -s.mm(40))},
+  // (Its tip 46 mm forward: at 40 mm the scapula was still 19 % thin across its smallest extent,
+  // perpendicular to the blade, against BP3D.)
+  parts.push_back(curved_tube({cor0, cor0 + Vec3(sx * s.mm(2), s.mm(6), -s.mm(25)), cor0 + Vec3(sx * s.mm(12), s.mm(2), -s.mm(46))},
                               {s.mm(6), s.mm(5.5), s.mm(4.5)}, 4));
   parts.push_back(ellipsoid(glenoid, Vec3(s.mm(9), s.mm(19), s.mm(13)), basis(kUp, Vec3(-sx * 0.4, 0, 1))));
   Shape scap = subtract(unite(parts, s.mm(3)), sphere(sh, rh + s.mm(1.5)), s.mm(1));
@@ -828,7 +857,9 @@ void add_arm_bones(const Skeleton& s, Side side) {
     const Vec3 dist = wr - f.d * s.mm(14) + f.lat * s.mm(10);
     p.push_back(tube({head, neck, mid, dist}, {s.mm(8), s.mm(7), s.mm(7.5), s.mm(11)}));
     p.push_back(sphere(neck + f.d * s.mm(12) - f.lat * s.mm(4) + f.fwd * s.mm(2), s.mm(7)));  // radial tuberosity
-    p.push_back(ellipsoid(wr - f.d * s.mm(9) + f.lat * s.mm(8), Vec3(s.mm(16), s.mm(11), s.mm(11)),
+    // Distal end 25 mm front to back (at 22 mm the radius was 10–13 % thin on its smallest extent
+    // against BP3D).
+    p.push_back(ellipsoid(wr - f.d * s.mm(9) + f.lat * s.mm(8), Vec3(s.mm(16), s.mm(11), s.mm(12.5)),
                           basis(-f.d, back)));
     p.push_back(round_cone(wr - f.d * s.mm(6) + f.lat * s.mm(18), wr + f.d * s.mm(2) + f.lat * s.mm(23), s.mm(6), s.mm(4)));  // styloid
     s.add(sided_name(side, "radius"), side, Builder::sided(JointId::ElbowRight, side), unite(p, s.mm(4)), kVoxelLong);
@@ -836,15 +867,22 @@ void add_arm_bones(const Skeleton& s, Side side) {
   {
     // Ulna: olecranon behind and above the elbow centre, trochlear notch around the trochlea,
     // coronoid in front, shaft tapering to the head and styloid at the wrist (little finger side).
+    // The olecranon's tip ~22 mm above the elbow centre and the ulnar styloid ending ~10 mm short
+    // of the radial one (Gray's: the radial styloid reaches further distally): with the tip at
+    // 31 mm and the styloid past the wrist joint the ulna was 10 % longer than BP3D's, 16 %
+    // longer than our radius where BP3D's is 8 %.
     std::vector<Shape> p;
-    const Vec3 olecranon = el - f.d * s.mm(20) + back * s.mm(14) - f.lat * s.mm(10);
+    const Vec3 olecranon = el - f.d * s.mm(11) + back * s.mm(14) - f.lat * s.mm(10);
     const Vec3 below = el + f.d * s.mm(28) + back * s.mm(5) - f.lat * s.mm(12);
-    p.push_back(round_cone(olecranon, below, s.mm(11), s.mm(10)));
+    // The proximal ulna ~25 mm across (olecranon and coronoid with the radial notch): round at
+    // 22 mm, the ulna was 11–17 % narrower than BP3D's across its smallest extent.
+    p.push_back(scaled(round_cone(olecranon, below, s.mm(11), s.mm(10)), 0.5 * (olecranon + below), Vec3(1.2, 1, 1),
+                       basis(-f.d, back)));
     p.push_back(sphere(el + f.d * s.mm(11) + f.fwd * s.mm(9) - f.lat * s.mm(11), s.mm(7)));  // coronoid
-    const Vec3 head = wr - f.d * s.mm(12) - f.lat * s.mm(15) + back * s.mm(3);
+    const Vec3 head = wr - f.d * s.mm(16) - f.lat * s.mm(15) + back * s.mm(3);
     p.push_back(tube({below, el + f.d * (0.5 * Lf) - f.lat * s.mm(14) + back * s.mm(4), head}, {s.mm(10), s.mm(7), s.mm(6)}));
     p.push_back(sphere(head, s.mm(8.5)));
-    p.push_back(round_cone(head, wr + f.d * s.mm(1) - f.lat * s.mm(19) + back * s.mm(5), s.mm(4.5), s.mm(3)));  // styloid
+    p.push_back(round_cone(head, wr - f.d * s.mm(5) - f.lat * s.mm(19) + back * s.mm(5), s.mm(4.5), s.mm(3)));  // styloid
     Shape ulna = subtract(unite(p, s.mm(4)), capsule(el - f.lat * s.mm(24), el - f.lat * s.mm(0), s.mm(11.5)), s.mm(1));
     s.add(sided_name(side, "ulna"), side, Builder::sided(JointId::ElbowRight, side), ulna, kVoxelLong);
   }
