@@ -654,7 +654,18 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
     path[n - 1] = {e, mid, m_end};
     const double r = 1.2 * s.mm(n <= 7 ? 5.5 : 4.5);  // 1.2: BodyParts3D's were 15–18 % wider and thicker
     const std::string name = sided_name(side, std::string(kOrdinal[n - 1]) + " costal cartilage");
-    Shape cart = curved_tube(path[n - 1], {r, r * 0.9, r * 0.85}, 5);
+    std::vector<Vec3> ctrl = path[n - 1];
+    std::vector<double> radii = {r, r * 0.9, r * 0.85};
+    if (n >= 5 && n <= 7) {
+      // Cartilages 5–7 rise from their bend to the sternum over the chest's forward convexity,
+      // so they do not lie in one plane: their ascending part bowed forward by 3, 5 and 10 mm
+      // (in the plane of rib end, bend and notch they were 9–38 % thinner than BP3D's across it).
+      constexpr double kAscentBow[3] = {3, 5, 10};
+      const Vec3 q = mid + 0.55 * (m_end - mid) - Vec3(0, 0, s.mm(kAscentBow[n - 5]));
+      ctrl = {e, mid, q, m_end};
+      radii = {r, r * 0.9, r * 0.87, r * 0.85};
+    }
+    Shape cart = curved_tube(ctrl, radii, 5);
     if (n <= 3) {
       // The upper cartilages are flat, broad in the chest wall and thin across it, the first
       // broadest (Gray's); round, cartilages 1–3 were 18–43 % too thick across the wall and
@@ -777,7 +788,10 @@ void add_scapula(const Skeleton& s, Side side) {
                               curved_tube({sup, root, inf}, {s.mm(3.2), s.mm(3.5), s.mm(4.5)}, 4),   // medial border
                               capsule(sup, neck + Vec3(0, s.mm(10), 0), s.mm(3))};                 // superior border
   // Spine of the scapula: a ridge from the root to the acromion, standing off the back.
-  const Vec3 acromion = sh + Vec3(-sx * s.mm(10), rh + s.mm(9), s.mm(12));
+  // The acromion over the back of the humeral head, its angle posterior (Gray's): 18 mm behind
+  // the joint centre (at 12 mm, with the coracoid at 46 mm, the scapula was 13 % thin across
+  // its blade against BP3D).
+  const Vec3 acromion = sh + Vec3(-sx * s.mm(10), rh + s.mm(9), s.mm(18));
   const Vec3 spine_lat = acromion + Vec3(-sx * s.mm(22), -s.mm(6), s.mm(10));
   parts.push_back(curved_tube({root + Vec3(0, 0, s.mm(3)), 0.5 * (root + spine_lat) + Vec3(0, s.mm(4), s.mm(10)), spine_lat},
                               {s.mm(4), s.mm(6), s.mm(6.5)}, 4));
