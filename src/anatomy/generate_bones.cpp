@@ -506,7 +506,9 @@ Vec3 rib_front_end(const Skeleton& s, int n) {
   // Lateral offset (mm) of the costochondral junction and its drop below the costal notch
   // (ribs 2–5 reach further forward and down than in the first version, whose ribs 2–5 were
   // 10–18 % short and cartilages 2–4 28–55 % long against BP3D).
-  constexpr double kX[7] = {40, 40, 43, 54, 70, 88, 97};
+  // Ribs 3–4 end 2 and 6 mm nearer the sternum than that (their cartilages were 14 and 12 %
+  // longer than BP3D's, the ribs 5 and 7 % shorter).
+  constexpr double kX[7] = {40, 40, 41, 48, 70, 88, 97};
   constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 50};
   if (n <= 7) {
     const Vec3& notch = s.sternal_notch[n - 1];
@@ -650,6 +652,9 @@ void add_costal_cartilages(const Skeleton& s, Side side) {
     Vec3 mid = 0.5 * (e + m_end);
     mid.x() = e.x() + 0.45 * (m_end.x() - e.x());
     mid.y() = std::min(e.y(), m_end.y()) - rise * 0.5;
+    // The 4th, the first to rise to the sternum, climbs from its rib end without dipping first
+    // (level with the rib end at its bend it was 14–16 % wider than BP3D's across its curve).
+    if (n == 4) mid.y() = e.y() + 0.2 * (m_end.y() - e.y());
     mid.z() -= s.mm(6);  // bowed forward
     path[n - 1] = {e, mid, m_end};
     const double r = 1.2 * s.mm(n <= 7 ? 5.5 : 4.5);  // 1.2: BodyParts3D's were 15–18 % wider and thicker
