@@ -27,11 +27,9 @@ using Layers = std::array<render::ImageRGBA8, anatomy::kRegionCount>;
 
 constexpr double kZ = 2.5;  // m
 
-/// A vertical left arm on the depth grid: the user's silhouette is `width_px` wide centred on
-/// column `user_u`; its anatomy (the left-arm layer) is `anatomy_width_px` wide centred on
-/// `anatomy_u`, rows v0..v1. The Kinect skeleton lies on the user, the anatomy skeleton on the
-/// anatomy.
-struct ArmScene {
+/// What every scene on the depth grid holds: the region layers, depth, body index and both
+/// skeletons, empty (no anatomy, no user) until a scene draws them.
+struct DepthGridScene {
   core::CameraModel camera = core::kinect_v2_depth();
   Layers layers;
   core::DepthImage16 depth;
@@ -39,14 +37,35 @@ struct ArmScene {
   core::Body kinect;
   core::JointPositions anatomy_joints{};
 
-  ArmScene(double user_u, double anatomy_u, int width_px = 20, int anatomy_width_px = 14, int v0 = 100, int v1 = 300) {
-    const int W = camera.width, H = camera.height;
+  DepthGridScene() {
     for (auto& L : layers) {
-      L.resize(W, H);
+      L.resize(camera.width, camera.height);
       std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
     }
-    depth.resize(W, H);
-    body_index.resize(W, H);
+    depth.resize(camera.width, camera.height);
+    body_index.resize(camera.width, camera.height);
+    kinect.id = 1;
+  }
+
+  CorrectionInput input() const {
+    CorrectionInput in;
+    in.layers = &layers;
+    in.depth = &depth;
+    in.body_index = &body_index;
+    in.slot = 0;
+    in.anatomy_joints = anatomy_joints;
+    in.kinect_body = &kinect;
+    return in;
+  }
+};
+
+/// A vertical left arm on the depth grid: the user's silhouette is `width_px` wide centred on
+/// column `user_u`; its anatomy (the left-arm layer) is `anatomy_width_px` wide centred on
+/// `anatomy_u`, rows v0..v1. The Kinect skeleton lies on the user, the anatomy skeleton on the
+/// anatomy.
+struct ArmScene : DepthGridScene {
+  ArmScene(double user_u, double anatomy_u, int width_px = 20, int anatomy_width_px = 14, int v0 = 100, int v1 = 300) {
+    const int W = camera.width, H = camera.height;
     for (int v = 0; v < H; ++v) {
       for (int u = 0; u < W; ++u) {
         const std::size_t i = static_cast<std::size_t>(v) * W + u;
@@ -75,18 +94,6 @@ struct ArmScene {
       anatomy_joints[core::index(j)] = camera.unproject({anatomy_u, v}, kZ);
       kinect.joints[core::index(j)].p_D = camera.unproject({user_u, v}, kZ);
     }
-    kinect.id = 1;
-  }
-
-  CorrectionInput input() const {
-    CorrectionInput in;
-    in.layers = &layers;
-    in.depth = &depth;
-    in.body_index = &body_index;
-    in.slot = 0;
-    in.anatomy_joints = anatomy_joints;
-    in.kinect_body = &kinect;
-    return in;
   }
 };
 
@@ -142,22 +149,9 @@ TEST(Corrector, AWideAnatomyIsNarrowedToFitNotInflatedWhenNarrow) {
 /// (200, 145), 1.95 m away, above a trunk 2.5 m away (rows 175 on); the arm's anatomy is the same
 /// disc drawn at `anatomy_uv`, its five joints 2 px apart there, 0.1 m apart in depth
 /// from 2.3 m (the shoulder) to 1.9 m (the hand tip), so every link is foreshortened.
-struct EndOnArmScene {
-  core::CameraModel camera = core::kinect_v2_depth();
-  Layers layers;
-  core::DepthImage16 depth;
-  core::BodyIndexImage body_index;
-  core::Body kinect;
-  core::JointPositions anatomy_joints{};
-
+struct EndOnArmScene : DepthGridScene {
   explicit EndOnArmScene(Eigen::Vector2d anatomy_uv, bool with_arm = true) {
     const int W = camera.width, H = camera.height;
-    for (auto& L : layers) {
-      L.resize(W, H);
-      std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
-    }
-    depth.resize(W, H);
-    body_index.resize(W, H);
     const Eigen::Vector2d arm_uv(200, 145);
     for (int v = 0; v < H; ++v) {
       for (int u = 0; u < W; ++u) {
@@ -184,18 +178,6 @@ struct EndOnArmScene {
       anatomy_joints[core::index(arm_joints[k])] = camera.unproject(anatomy_uv + d, 2.3 - 0.1 * k);
       kinect.joints[core::index(arm_joints[k])].p_D = camera.unproject(arm_uv + d, 2.3 - 0.1 * k);
     }
-    kinect.id = 1;
-  }
-
-  CorrectionInput input() const {
-    CorrectionInput in;
-    in.layers = &layers;
-    in.depth = &depth;
-    in.body_index = &body_index;
-    in.slot = 0;
-    in.anatomy_joints = anatomy_joints;
-    in.kinect_body = &kinect;
-    return in;
   }
 };
 
