@@ -65,6 +65,28 @@ const std::vector<RegionLink>& region_links(anatomy::Region region) {
   return links[static_cast<int>(region)];
 }
 
+namespace {
+
+/// The joints of a region's links, each once, in link order.
+const std::vector<JointId>& region_joints(anatomy::Region region) {
+  static const std::array<std::vector<JointId>, anatomy::kRegionCount> joints = [] {
+    std::array<std::vector<JointId>, anatomy::kRegionCount> out;
+    for (int r = 0; r < anatomy::kRegionCount; ++r) {
+      std::array<bool, core::kJointCount> seen{};
+      for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
+        for (JointId j : {l.a, l.b}) {
+          if (!seen[core::index(j)]) out[r].push_back(j);
+          seen[core::index(j)] = true;
+        }
+      }
+    }
+    return out;
+  }();
+  return joints[static_cast<int>(region)];
+}
+
+}  // namespace
+
 std::string_view name(SkipReason r) {
   switch (r) {
     case SkipReason::None: return "warped";
@@ -566,15 +588,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         // Only for a clear gain, as the turns.
         if ((best_du != 0 || best_dv != 0) && best - on0 >= 0.03 * static_cast<double>(pts.size())) {
           const Vec2 shift(best_du, best_dv);
-          std::array<bool, core::kJointCount> done{};
-          for (const RegionLink& l : links) {
-            for (JointId j : {l.a, l.b}) {
-              const int i = core::index(j);
-              if (done[i]) continue;
-              done[i] = true;
-              searched[i] += shift;
-              moved[i] = true;
-            }
+          for (JointId j : region_joints(static_cast<anatomy::Region>(r))) {
+            searched[core::index(j)] += shift;
+            moved[core::index(j)] = true;
           }
           rc.limb_shift_px = shift;
         }
@@ -692,24 +708,19 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     }
     // Landmarks: anatomy → Kinect as soft constraints (gated against outliers and swaps);
     // a landmark without a usable Kinect one anchors the map where it is, weakly.
-    std::array<bool, core::kJointCount> seen{};
-    for (const RegionLink& l : links) {
-      for (JointId j : {l.a, l.b}) {
-        const int i = core::index(j);
-        if (seen[i]) continue;
-        seen[i] = true;
-        const Vec2& a2 = out.anatomy_2d[i];
-        if (moved[i]) continue;  // constrained by the limb search already
-        if (kinect_ok[i] && (out.kinect_2d[i] - a2).norm() <= options_.landmark_gate_px) {
-          src.push_back(a2);
-          dst.push_back(out.kinect_2d[i]);
-          weight.push_back(options_.landmark_weight);
-          ++rc.landmarks;
-        } else {
-          src.push_back(a2);
-          dst.push_back(a2);
-          weight.push_back(0.1 * options_.landmark_weight);
-        }
+    for (JointId j : region_joints(static_cast<anatomy::Region>(r))) {
+      const int i = core::index(j);
+      const Vec2& a2 = out.anatomy_2d[i];
+      if (moved[i]) continue;  // constrained by the limb search already
+      if (kinect_ok[i] && (out.kinect_2d[i] - a2).norm() <= options_.landmark_gate_px) {
+        src.push_back(a2);
+        dst.push_back(out.kinect_2d[i]);
+        weight.push_back(options_.landmark_weight);
+        ++rc.landmarks;
+      } else {
+        src.push_back(a2);
+        dst.push_back(a2);
+        weight.push_back(0.1 * options_.landmark_weight);
       }
     }
     rc.features = feature_points;
@@ -743,15 +754,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     for (auto& s : sum) s.setZero();
     for (int r = 0; r < anatomy::kRegionCount; ++r) {
       if (!maps[r] || out.regions[r].skipped != SkipReason::None) continue;
-      std::array<bool, core::kJointCount> seen{};
-      for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
-        for (JointId j : {l.a, l.b}) {
-          const int i = core::index(j);
-          if (seen[i]) continue;
-          seen[i] = true;
-          sum[i] += (*maps[r])(out.anatomy_2d[i]);
-          ++count[i];
-        }
+      for (JointId j : region_joints(static_cast<anatomy::Region>(r))) {
+        sum[core::index(j)] += (*maps[r])(out.anatomy_2d[core::index(j)]);
+        ++count[core::index(j)];
       }
     }
     for (int i = 0; i < core::kJointCount; ++i) {
@@ -763,11 +768,9 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     RegionCorrection& rc = out.regions[r];
     if (!maps[r] || rc.skipped != SkipReason::None) continue;
-    for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
-      for (JointId j : {l.a, l.b}) {
-        const int i = core::index(j);
-        rc.max_shift_px = std::max(rc.max_shift_px, (out.updated_2d[i] - out.anatomy_2d[i]).norm());
-      }
+    for (JointId j : region_joints(static_cast<anatomy::Region>(r))) {
+      const int i = core::index(j);
+      rc.max_shift_px = std::max(rc.max_shift_px, (out.updated_2d[i] - out.anatomy_2d[i]).norm());
     }
     if (rc.max_shift_px > options_.max_shift_px) {
       rc.skipped = SkipReason::ShiftTooLarge;
