@@ -395,8 +395,10 @@ void add_vertebra(const Skeleton& s, int level) {
     const std::vector<Vec3> back = {at(-17, 4), at(-15, 16), at(-8, 27), at(0, 31), at(8, 27), at(15, 16), at(17, 4)};
     parts.push_back(curved_tube(back, std::vector<double>(back.size(), s.mm(3.5)), 3));
     for (double sx : {-1.0, 1.0}) {
-      parts.push_back(ellipsoid(at(sx * 16, 2), Vec3(s.mm(7), s.mm(10.5), s.mm(10)), v.R));  // lateral mass
-      parts.push_back(round_cone(at(sx * 20, 2), at(sx * 36, 4), s.mm(5), s.mm(4)));      // transverse process
+      // Lateral masses 19 rather than 21 mm tall and transverse processes 4 mm further out: the
+      // first version's atlas was 11 % too tall and 7 % too narrow against BP3D's 19 x 84 mm.
+      parts.push_back(ellipsoid(at(sx * 16, 2), Vec3(s.mm(7), s.mm(9.5), s.mm(10)), v.R));  // lateral mass
+      parts.push_back(round_cone(at(sx * 20, 2), at(sx * 38, 4), s.mm(5), s.mm(4)));       // transverse process
     }
     s.add(kLevels[level].name, Side::None, JointId::Neck, unite(parts, s.mm(2)), kVoxelVertebra * 0.8);
     return;
