@@ -87,7 +87,7 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"third cervical vertebra", 14, 8, 7.5, 5, 11, 8, 21, 20, 28, -3},
     {"fourth cervical vertebra", 14, 8.5, 7.5, 5, 11.5, 8, 21, 20, 29, -4},
     {"fifth cervical vertebra", 13.5, 9, 7.8, 5, 12, 8, 23, 22, 30, -3},
-    {"sixth cervical vertebra", 14, 10, 8, 5, 12, 8, 25, 25, 31, -1},
+    {"sixth cervical vertebra", 14, 10, 8, 5, 12, 8, 29, 25, 31, -1},  // sp 29 (was 25: 11 % short of BP3D 62 mm deep)
     {"seventh cervical vertebra", 15, 11, 8.5, 5, 11.5, 8, 34, 25, 33, 3},
     {"first thoracic vertebra", 16, 13, 9, 4.5, 10, 8, 36, 50, 36, 8},
     {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 55, 35, 15},
