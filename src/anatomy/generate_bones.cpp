@@ -1228,12 +1228,13 @@ void add_foot(const Skeleton& s, Side side) {
   s.add(sided_name(side, "calcaneus"), side, ankle_j, carve(calc, {talus}), kVoxelSmall);
   // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm). The first
   // is the shortest and thickest (Gray's; it was 17 % long against BP3D, the big toe's phalanges
-  // 16–22 %).
+  // 16–22 %). The fourth's base lies 4 mm further forward, on the cuboid's front, as long as
+  // the third's and not 6 mm longer (it was 10 % long against BP3D's 71 mm, both sides).
   struct Ray { const char* toe; double bx, by, bf, hx, hy, hf, rb, rh; double p1, p2, p3; };
   constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 26, 0, 20},
                                          {"second toe", -3, 42, 74, -4, 16, 131, 6.5, 6.5, 24, 11, 9},
                                          {"third toe", 9, 40, 74, 12, 15, 126, 6, 6, 21, 10, 8},
-                                         {"fourth toe", 19, 34, 54, 26, 14, 118, 6, 6, 19, 9, 8},
+                                         {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 6, 19, 9, 8},
                                          {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 16, 7, 7}}};
   std::array<Shape, 5> mts;
   for (std::size_t i = 0; i < kRays.size(); ++i) {
