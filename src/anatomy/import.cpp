@@ -677,29 +677,22 @@ Result<AnatomyModel> import_bodyparts3d(const std::string& dir, const AnatomyMod
     const Eigen::Matrix3d R2 =
         Eigen::Quaterniond::FromTwoVectors(W1 - E1, g[core::index(J(JointId::WristLeft))] - g[core::index(J(JointId::ElbowLeft))])
             .toRotationMatrix();
-    const auto in_arm = [&](JointId seg, bool forearm_on) {
-      if (seg == J(JointId::ShoulderLeft)) return !forearm_on;
+    // The whole arm about the shoulder; the forearm and hand then about the turned elbow.
+    const Eigen::Affine3d arm = Eigen::Translation3d(S) * Eigen::Affine3d(R1) * Eigen::Translation3d(-S);
+    const Eigen::Affine3d forearm = Eigen::Translation3d(E1) * Eigen::Affine3d(R2) * Eigen::Translation3d(-E1) * arm;
+    const auto is_forearm = [&J](JointId seg) {
       for (JointId j : {JointId::ElbowLeft, JointId::WristLeft, JointId::HandLeft, JointId::HandTipLeft, JointId::ThumbLeft}) {
         if (seg == J(j)) return true;
       }
       return false;
     };
     for (Structure& st : model.structures) {
-      if (st.system == System::Skin || !in_arm(st.segment, false)) continue;
-      const bool forearm = in_arm(st.segment, true);
-      for (auto& p : st.mesh.positions) {
-        Vector3d q = S + R1 * (p.cast<double>() - S);
-        if (forearm) q = E1 + R2 * (q - E1);
-        p = q.cast<float>();
-      }
-      for (auto& n : st.mesh.normals) {
-        Vector3d m = R1 * n.cast<double>();
-        if (forearm) m = R2 * m;
-        n = m.cast<float>();
-      }
+      if (st.system == System::Skin) continue;
+      if (is_forearm(st.segment)) transform_mesh(st.mesh, forearm);
+      else if (st.segment == J(JointId::ShoulderLeft)) transform_mesh(st.mesh, arm);
     }
     est[core::index(J(JointId::ElbowLeft))] = E1;
-    est[core::index(J(JointId::WristLeft))] = E1 + R2 * (W1 - E1);
+    est[core::index(J(JointId::WristLeft))] = forearm * W;
     rep.arms_reposed.push_back(J(JointId::ShoulderLeft));
   }
   rep.joint_centres_A = est;

@@ -231,24 +231,13 @@ TEST(Corrector, AnArmPointingAtTheCameraIsNotSlidOntoTheTrunkBehindIt) {
 /// Head and torso on the depth grid: the user's silhouette where `user(u, v)`, the head-and-torso
 /// layer where `anatomy(u, v)`; the `placed` joints (px) for both skeletons, the others off to
 /// the side. Corrected with every region warped whatever its η.
-struct TorsoScene {
-  core::CameraModel camera = core::kinect_v2_depth();
-  Layers layers, warped;
-  core::DepthImage16 depth;
-  core::BodyIndexImage body_index;
-  core::JointPositions joints{};
-  core::Body kinect;
+struct TorsoScene : DepthGridScene {
+  Layers warped;
   CorrectionResult result;
 
   template <class User, class Anatomy>
   TorsoScene(User user, Anatomy anatomy, std::initializer_list<std::pair<JointId, Eigen::Vector2d>> placed) {
     const int W = camera.width, H = camera.height;
-    for (auto& L : layers) {
-      L.resize(W, H);
-      std::fill(L.rgba.begin(), L.rgba.end(), std::uint8_t{0});
-    }
-    depth.resize(W, H);
-    body_index.resize(W, H);
     for (int v = 0; v < H; ++v) {
       for (int u = 0; u < W; ++u) {
         const std::size_t i = static_cast<std::size_t>(v) * W + u;
@@ -260,27 +249,19 @@ struct TorsoScene {
         }
       }
     }
-    kinect.id = 1;
-    for (int j = 0; j < core::kJointCount; ++j) joints[j] = camera.unproject({420, 200}, kZ);
-    for (auto [j, uv] : placed) joints[core::index(j)] = camera.unproject(uv, kZ);
+    for (int j = 0; j < core::kJointCount; ++j) anatomy_joints[j] = camera.unproject({420, 200}, kZ);
+    for (auto [j, uv] : placed) anatomy_joints[core::index(j)] = camera.unproject(uv, kZ);
     for (int j = 0; j < core::kJointCount; ++j) {
-      kinect.joints[j].p_D = joints[j];
+      kinect.joints[j].p_D = anatomy_joints[j];
       kinect.joints[j].state = core::TrackingState::Tracked;
     }
   }
 
   Status correct() {
-    CorrectionInput in;
-    in.layers = &layers;
-    in.depth = &depth;
-    in.body_index = &body_index;
-    in.slot = 0;
-    in.anatomy_joints = joints;
-    in.kinect_body = &kinect;
     CorrectionOptions o;
     o.skip_eta = 2.0;  // warp it whatever its eta
     Corrector corrector(camera, kRadii, o);
-    return corrector.correct(in, result, warped);
+    return corrector.correct(input(), result, warped);
   }
   const RegionCorrection& head() const { return result.regions[static_cast<int>(anatomy::Region::HeadTorso)]; }
 };
