@@ -970,7 +970,7 @@ void add_hand(const Skeleton& s, Side side) {
                                                {"lunate", 1, 0.045, 2, 9.1, 6.0, 8.8, 0},
                                                {"triquetral", -12, 0.062, 2, 8.9, 6.8, 5.0, -20},
                                                {"pisiform", -15, 0.065, -8, 5.5, 6.4, 4.4, 0},
-                                               {"trapezium", 21, 0.140, -3, 11.7, 8.3, 7.4, 55},
+                                               {"trapezium", 21, 0.140, -3, 11.7, 8.3, 6.9, 55},
                                                {"trapezoid", 9, 0.140, 0, 5.8, 7.2, 8.6, 0},
                                                {"capitate", -2, 0.125, 1, 7.0, 12.0, 8.8, 0},
                                                {"hamate", -15, 0.125, 0, 8.1, 11.8, 10.5, 0}}};
@@ -988,10 +988,23 @@ void add_hand(const Skeleton& s, Side side) {
   // Fingers II–V: base lateral offset (mm), fan angle toward the thumb side (deg), length
   // factors relative to ray III for metacarpal and the three phalanges (Buchholz 1992).
   struct Ray { const char* finger; double lat, fan, mc, p1, p2, p3; };
-  constexpr std::array<Ray, 4> kRays = {{{"index finger", 15, 4, 0.97, 0.93, 0.86, 0.94},
-                                         {"middle finger", 2, 0, 1.0, 1.0, 1.0, 1.0},
-                                         {"ring finger", -10, -4, 0.87, 0.95, 0.94, 0.97},
-                                         {"little finger", -21, -9, 0.80, 0.76, 0.70, 0.88}}};
+  // The index's proximal phalanx and the distal phalanges of III–V are shorter, as in BP3D
+  // (proximal II 41 mm; distal III 18.8, IV 16.5, V 16.4 mm, mean of both sides: with Buchholz's
+  // factors they were 7, 10, 17–26 and 10 % long).
+  constexpr std::array<Ray, 4> kRays = {{{"index finger", 15, 4, 0.97, 0.89, 0.86, 0.94},
+                                         {"middle finger", 2, 0, 1.0, 1.0, 1.0, 0.89},
+                                         {"ring finger", -10, -4, 0.87, 0.95, 0.94, 0.75},
+                                         {"little finger", -21, -9, 0.80, 0.76, 0.70, 0.78}}};
+  // Per-ray fit of each bone's section (width, length, depth) on its kind's section::, for the
+  // metacarpal and the three phalanges, toward BP3D's means of both sides (width / depth in mm,
+  // docs/anatomy_comparison.md): metacarpal III 18.2 / 15.9 and IV 14.5 / 14.3 (one section
+  // made III 12 % narrow and IV 12–19 % wide and thick); proximal phalanges II 16.0 / 12.4,
+  // III 15.9 / 12.4, V 13.7 / 10.1; middle V 10.4 / 7.9; distal II 9.9 / 6.2, III 10.0 / 6.6,
+  // IV 8.7 / 5.0, V 8.7 / 4.8 (the depth fit also scales the tuft).
+  constexpr double kFit[4][4][3] = {{{1.04, 1.0, 1.0}, {1.06, 1.0, 1.08}, {1.0, 1.0, 1.0}, {1.06, 1.0, 1.08}},
+                                    {{1.08, 1.0, 1.0}, {1.05, 1.0, 1.10}, {1.03, 1.0, 1.03}, {1.065, 1.0, 1.15}},
+                                    {{0.89, 1.0, 0.88}, {0.94, 1.0, 1.04}, {1.0, 1.0, 1.0}, {0.89, 1.0, 0.83}},
+                                    {{0.96, 1.0, 0.96}, {1.09, 1.0, 1.07}, {1.08, 1.0, 1.04}, {1.08, 1.0, 0.95}}};
   constexpr std::array<const char*, 5> kMcOrdinal = {"first", "second", "third", "fourth", "fifth"};
   const double gap = m(2.5);
   // Ray III fills wrist → fingertip less 5 mm of pulp: carpus 0.18, then the bones.
@@ -1007,9 +1020,10 @@ void add_hand(const Skeleton& s, Side side) {
     for (int k = 0; k < 4; ++k) {
       const Vec3 q = p + dir * (len[k] * HL * fit);
       const double scale_r = i == 3 ? 0.85 : 1.0;
-      Shape bone = small_long_bone(p, q, m(rad[k][0] * scale_r), m(rad[k][1] * scale_r), back,
-                                   k == 0 ? section::kMetacarpal : (k == 3 ? section::kFingerDistal : section::kFingerShaft));
-      if (k == 3) bone = unite(bone, sphere(q - dir * m(2), m(3.3 * scale_r)), m(1));  // tuft
+      const Vec3 fit_k(kFit[i][k][0], kFit[i][k][1], kFit[i][k][2]);
+      const Vec3 kind = k == 0 ? section::kMetacarpal : (k == 3 ? section::kFingerDistal : section::kFingerShaft);
+      Shape bone = small_long_bone(p, q, m(rad[k][0] * scale_r), m(rad[k][1] * scale_r), back, kind.cwiseProduct(fit_k));
+      if (k == 3) bone = unite(bone, sphere(q - dir * m(2), m(3.3 * scale_r * fit_k.z())), m(1));  // tuft
       if (k == 0) {
         s.add(sided_name(side, std::string(kMcOrdinal[i + 1]) + " metacarpal bone"), side, wrist_j, bone, kVoxelSmall);
       } else {
@@ -1022,16 +1036,22 @@ void add_hand(const Skeleton& s, Side side) {
   // phalanges (0.23 : 0.16 : 0.12 of HL, scaled to reach the thumb tip less its pulp).
   const Vec3 base = at(24, 0.16 * HL, -4);
   const Vec3 tdir = (thumb - base).normalized();
-  const double tfit = ((thumb - base).norm() - m(5) - 2 * gap) / ((0.23 + 0.16 + 0.12) * HL);
+  // The distal phalanx a larger share (BP3D thumb 48.1 : 31.8 : 25.5 mm, mean of both sides;
+  // with 0.23 : 0.16 : 0.12 it was 18 % short, the metacarpal 10 %) and 3.5 mm of pulp.
+  const double tlen[3] = {0.23, 0.155, 0.135};
+  const double tfit = ((thumb - base).norm() - m(3.5) - 2 * gap) / ((tlen[0] + tlen[1] + tlen[2]) * HL);
   Vec3 p = base;
-  const double tlen[3] = {0.23, 0.16, 0.12};
+  // Section fits (width, length, depth) as for the fingers: the metacarpal BP3D 15.3 / 14.4 mm
+  // wide / deep (was 8–15 % more) and longer along its knobs, the distal phalanx 7.7 mm deep.
+  constexpr double kThumbFit[3][3] = {{0.91, 1.06, 0.90}, {1.0, 1.05, 1.0}, {1.0, 1.12, 1.13}};
   // Radii (mm) of base and head; the metacarpal's and the proximal phalanx's were 6.5/6.0 and
   // 6.0/5.0 in the first version, 20–25 % thicker than BP3D's.
   const double trad[3][2] = {{5.8, 5.3}, {5.0, 4.2}, {4.8, 3.6}};
   for (int k = 0; k < 3; ++k) {
     const Vec3 q = p + tdir * (tlen[k] * HL * tfit);
+    const Vec3 kind = k == 0 ? section::kMetacarpal : (k == 2 ? section::kFingerDistal : section::kFingerShaft);
     Shape bone = small_long_bone(p, q, m(trad[k][0]), m(trad[k][1]), (back + f.lat).normalized(),
-                                 k == 0 ? section::kMetacarpal : (k == 2 ? section::kFingerDistal : section::kFingerShaft));
+                                 kind.cwiseProduct(Vec3(kThumbFit[k][0], kThumbFit[k][1], kThumbFit[k][2])));
     if (k == 0) {
       s.add(sided_name(side, "first metacarpal bone"), side, wrist_j, bone, kVoxelSmall);
     } else {
@@ -1231,27 +1251,42 @@ void add_foot(const Skeleton& s, Side side) {
   // 16–22 %). The fourth's base lies 4 mm further forward, on the cuboid's front, as long as
   // the third's and not 6 mm longer (it was 10 % long against BP3D's 71 mm, both sides).
   struct Ray { const char* toe; double bx, by, bf, hx, hy, hf, rb, rh; double p1, p2, p3; };
-  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 26, 0, 20},
-                                         {"second toe", -3, 42, 74, -4, 16, 131, 6.5, 6.5, 24, 11, 9},
-                                         {"third toe", 9, 40, 74, 12, 15, 126, 6, 6, 21, 10, 8},
-                                         {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 6, 19, 9, 8},
-                                         {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 16, 7, 7}}};
+  // The second and third metatarsals' heads 4 mm further forward (BP3D 79 and 72 mm long: they
+  // were 7 and 6 % short); phalanx lengths toward BP3D's (mean of both sides): proximal I 34 mm,
+  // II 30, V 26.6; middle II 16.3, III 16.3, V 8.4; distal III 11.5, IV 11.4, V 10.5 mm (the
+  // fifth toe's middle phalanx was 32–50 % long, its proximal one 9–11 % short).
+  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 22, 0, 20},
+                                         {"second toe", -3, 42, 74, -4, 16, 135, 6.5, 6.5, 23, 12, 9},
+                                         {"third toe", 9, 40, 74, 12, 15, 130, 6, 6, 21, 12, 7.2},
+                                         {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 6, 19, 9, 7.1},
+                                         {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 18.7, 3.25, 6.3}}};
+  // Per-ray fit (width, depth) on the kind's section:: of the metatarsal and the three
+  // phalanges, toward BP3D's mean width / depth (mm): metatarsal I 25.8 / 22.1 (was 19–21 %
+  // wide), II 20.1 / 17.4, III 20.1 / 14.2, IV depth 15.7; proximal phalanx IV 11.3 / 10.5,
+  // V 12.8 / 10.4; middle II 10.2 / 7.7, III 10.2 / 7.8, V 7.4 / 6.4 (was 32–42 % wide);
+  // distal II 9.7 / 7.1, III depth 5.5, IV 9.5 / 6.2, V 7.9 / 4.7 (was 30–39 % deep).
+  constexpr double kFit[5][4][2] = {{{0.84, 0.93}, {1.0, 1.045}, {1.0, 1.0}, {1.0, 1.0}},
+                                    {{1.04, 1.11}, {1.0, 1.0}, {1.055, 1.12}, {1.12, 1.25}},
+                                    {{1.11, 0.99}, {1.0, 1.0}, {1.07, 1.10}, {1.0, 0.93}},
+                                    {{1.0, 1.07}, {0.88, 0.97}, {1.0, 1.0}, {1.05, 0.97}},
+                                    {{1.0, 1.0}, {1.03, 0.92}, {0.72, 0.92}, {0.95, 0.72}}};
   std::array<Shape, 5> mts;
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
     const Vec3 b0 = P(r.bx, r.by, r.bf);
-    mts[i] = small_long_bone(b0, P(r.hx, r.hy, r.hf), m(r.rb), m(r.rh), -kUp, section::kMetatarsal);
+    mts[i] = small_long_bone(b0, P(r.hx, r.hy, r.hf), m(r.rb), m(r.rh), -kUp,
+                             section::kMetatarsal.cwiseProduct(Vec3(kFit[i][0][0], 1, kFit[i][0][1])));
     if (i == 4) mts[i] = unite(mts[i], sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
   }
-  const Shape nav = ellipsoid(P(-12, 44, 49), Vec3(m(20), m(13), m(10)), Rf);
+  const Shape nav = ellipsoid(P(-12, 44, 48.8), Vec3(m(20), m(13), m(10.8)), Rf);
   s.add("navicular bone of " + sided_name(side, "foot"), side, ankle_j, subtract(nav, sphere(talar_head, m(14)), m(1)),
         kVoxelSmall * 0.8);
   const Shape cub = ellipsoid(P(20, 26, 32), Vec3(m(15), m(12.3), m(17.5)), Rf);
   s.add(sided_name(side, "cuboid bone"), side, ankle_j, carve(cub, {calc, mts[3], mts[4]}), kVoxelSmall * 0.8);
   struct Cun { const char* name; double x, y, f, rx, ry, rf; };
   constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 11, 19, 19},
-                                        {"intermediate cuneiform bone", -3, 46, 64, 8.6, 10.8, 13.5},
-                                        {"lateral cuneiform bone", 9, 42, 64, 8.4, 13.75, 17}}};
+                                        {"intermediate cuneiform bone", -3, 46.5, 64, 10, 10.8, 13.3},
+                                        {"lateral cuneiform bone", 9, 42, 64.5, 8.4, 13.75, 16}}};
   std::array<Shape, 3> cun;
   for (std::size_t i = 0; i < 3; ++i) {
     const Cun& c = kCun[i];
@@ -1280,8 +1315,9 @@ void add_foot(const Skeleton& s, Side side) {
       if (lens[k] <= 0) continue;  // the big toe has no middle phalanx
       const Vec3 q = p + dir * m(lens[k]);
       std::string toe = sided_name(side, r.toe);
-      s.add(std::string(kinds[k]) + " phalanx of " + toe, side, ankle_j, small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp,
-                            k == 0 ? section::kToeProximal : (k == 1 ? section::kToeMiddle : section::kToeDistal)),
+      const Vec3 kind = k == 0 ? section::kToeProximal : (k == 1 ? section::kToeMiddle : section::kToeDistal);
+      s.add(std::string(kinds[k]) + " phalanx of " + toe, side, ankle_j,
+            small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp, kind.cwiseProduct(Vec3(kFit[i][k + 1][0], 1, kFit[i][k + 1][1]))),
             kVoxelPhalanx);
       p = q + dir * m(2);
     }
