@@ -1259,7 +1259,7 @@ void add_foot(const Skeleton& s, Side side) {
                                          {"second toe", -3, 42, 74, -4, 16, 135, 6.5, 6.5, 23, 12, 9},
                                          {"third toe", 9, 40, 74, 12, 15, 130, 6, 6, 21, 12, 7.2},
                                          {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 6, 19, 9, 7.1},
-                                         {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 18.7, 3.25, 6.3}}};
+                                         {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 18.7, 3.35, 6.3}}};
   // Per-ray fit (width, depth) on the kind's section:: of the metatarsal and the three
   // phalanges, toward BP3D's mean width / depth (mm): metatarsal I 25.8 / 22.1 (was 19–21 %
   // wide), II 20.1 / 17.4, III 20.1 / 14.2, IV depth 15.7; proximal phalanx IV 11.3 / 10.5,
@@ -1269,7 +1269,7 @@ void add_foot(const Skeleton& s, Side side) {
                                     {{1.04, 1.11}, {1.0, 1.0}, {1.055, 1.12}, {1.12, 1.25}},
                                     {{1.11, 0.99}, {1.0, 1.0}, {1.07, 1.10}, {1.0, 0.93}},
                                     {{1.0, 1.07}, {0.88, 0.97}, {1.0, 1.0}, {1.05, 0.97}},
-                                    {{1.0, 1.0}, {1.03, 0.92}, {0.72, 0.92}, {0.95, 0.72}}};
+                                    {{1.0, 1.0}, {1.03, 0.92}, {0.72, 0.915}, {0.95, 0.72}}};
   std::array<Shape, 5> mts;
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
