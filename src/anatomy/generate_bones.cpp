@@ -965,7 +965,8 @@ void add_hand(const Skeleton& s, Side side) {
   // palm plane, lateral toward distal). The semi-axes are half of each carpal's three BP3D
   // extents plus the ~0.3 mm that meshing takes off (the first version's were 10–24 % short on
   // the long axis and up to 30 % too thick: docs/anatomy_comparison.md); the scaphoid,
-  // triquetral and trapezium lie oblique in the carpus (Gray's).
+  // triquetral and trapezium lie oblique in the carpus (Gray's). The trapezium's dorsal
+  // semi-axis 6.9 mm (BP3D 14.2 / 12.8 mm thick, right / left: at 7.4 the left was 14 % thick).
   constexpr std::array<Carpal, 8> kCarpals = {{{"scaphoid", 14, 0.050, 1, 13.2, 7.5, 6.7, 20},
                                                {"lunate", 1, 0.045, 2, 9.1, 6.0, 8.8, 0},
                                                {"triquetral", -12, 0.062, 2, 8.9, 6.8, 5.0, -20},
@@ -1278,11 +1279,17 @@ void add_foot(const Skeleton& s, Side side) {
                              section::kMetatarsal.cwiseProduct(Vec3(kFit[i][0][0], 1, kFit[i][0][1])));
     if (i == 4) mts[i] = unite(mts[i], sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
   }
+  // The navicular 21.6 mm front to back, its back 0.6 mm further into the talar head's socket
+  // (BP3D 19.6 / 21.5 mm, right / left: at 20 mm the left was 13 % thin).
   const Shape nav = ellipsoid(P(-12, 44, 48.8), Vec3(m(20), m(13), m(10.8)), Rf);
   s.add("navicular bone of " + sided_name(side, "foot"), side, ankle_j, subtract(nav, sphere(talar_head, m(14)), m(1)),
         kVoxelSmall * 0.8);
   const Shape cub = ellipsoid(P(20, 26, 32), Vec3(m(15), m(12.3), m(17.5)), Rf);
   s.add(sided_name(side, "cuboid bone"), side, ankle_j, carve(cub, {calc, mts[3], mts[4]}), kVoxelSmall * 0.8);
+  // The intermediate cuneiform 20 mm wide before its neighbours carve it, 0.5 mm higher and
+  // 0.4 mm shorter front to back (BP3D 14.8 / 15.7 mm across and 17.7 / 21.2 mm long, right /
+  // left: it was 11–18 % narrow); the lateral one 32 mm front to back, not 34 (BP3D 28.5 / 28.3
+  // mm: the left was 11 % long).
   struct Cun { const char* name; double x, y, f, rx, ry, rf; };
   constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 11, 19, 19},
                                         {"intermediate cuneiform bone", -3, 46.5, 64, 10, 10.8, 13.3},
