@@ -998,13 +998,14 @@ void add_hand(const Skeleton& s, Side side) {
                                          {"little finger", -21, -9, 0.80, 0.76, 0.70, 0.78}}};
   // Per-ray fit of each bone's section (width, length, depth) on its kind's section::, for the
   // metacarpal and the three phalanges, toward BP3D's means of both sides (width / depth in mm,
-  // docs/anatomy_comparison.md): metacarpal III 18.2 / 15.9 and IV 14.5 / 14.3 (one section
-  // made III 12 % narrow and IV 12–19 % wide and thick); proximal phalanges II 16.0 / 12.4,
-  // III 15.9 / 12.4, V 13.7 / 10.1; middle V 10.4 / 7.9; distal II 9.9 / 6.2, III 10.0 / 6.6,
-  // IV 8.7 / 5.0, V 8.7 / 4.8 (the depth fit also scales the tuft).
-  constexpr double kFit[4][4][3] = {{{1.04, 1.0, 1.0}, {1.06, 1.0, 1.08}, {1.0, 1.0, 1.0}, {1.06, 1.0, 1.08}},
+  // docs/anatomy_comparison.md): metacarpals II 18.1 wide, III 18.2 / 15.9, IV 14.5 / 14.3,
+  // V 13.3 / 12.9 (one section made III 12 % narrow and IV 12–19 % wide and thick); proximal
+  // phalanges II 16.0 / 12.4, III 15.9 / 12.4, IV 13.7 wide, V 13.7 / 10.1; middle II 8.5 deep,
+  // V 10.4 / 7.9; distal II 9.9 / 6.2, III 10.0 / 6.6, IV 8.7 / 5.0, V 8.7 / 4.8 (the depth fit
+  // also scales the tuft).
+  constexpr double kFit[4][4][3] = {{{1.04, 1.0, 1.0}, {1.06, 1.0, 1.08}, {1.0, 1.0, 0.95}, {1.06, 1.0, 1.08}},
                                     {{1.08, 1.0, 1.0}, {1.05, 1.0, 1.10}, {1.03, 1.0, 1.03}, {1.065, 1.0, 1.15}},
-                                    {{0.89, 1.0, 0.88}, {0.94, 1.0, 1.04}, {1.0, 1.0, 1.0}, {0.89, 1.0, 0.83}},
+                                    {{0.89, 1.0, 0.88}, {0.92, 1.0, 1.04}, {1.0, 1.0, 1.0}, {0.89, 1.0, 0.86}},
                                     {{0.96, 1.0, 0.96}, {1.09, 1.0, 1.07}, {1.08, 1.0, 1.04}, {1.08, 1.0, 0.95}}};
   constexpr std::array<const char*, 5> kMcOrdinal = {"first", "second", "third", "fourth", "fifth"};
   const double gap = m(2.5);
