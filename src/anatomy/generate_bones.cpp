@@ -1254,23 +1254,27 @@ void add_foot(const Skeleton& s, Side side) {
   // the third's and not 6 mm longer (it was 10 % long against BP3D's 71 mm, both sides).
   struct Ray { const char* toe; double bx, by, bf, hx, hy, hf, rb, rh; double p1, p2, p3; };
   // The second and third metatarsals' heads 4 mm further forward (BP3D 79 and 72 mm long: they
-  // were 7 and 6 % short); phalanx lengths toward BP3D's (mean of both sides): proximal I 34 mm,
+  // were 7 and 6 % short), their bases 1 and 3 mm, less deep in the cuneiforms; the heads of
+  // II–IV 1 mm smaller in radius than their bases (Gray's: the bases are the bulkier end; the
+  // heads, scaled tall below, keep 7–9 mm of sole under them); phalanx lengths toward BP3D's (mean of both sides): proximal I 34 mm,
   // II 30, V 26.6; middle II 16.3, III 16.3, V 8.4; distal III 11.5, IV 11.4, V 10.5 mm (the
   // fifth toe's middle phalanx was 32–50 % long, its proximal one 9–11 % short).
   constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 22, 0, 20},
-                                         {"second toe", -3, 42, 74, -4, 16, 135, 6.5, 6.5, 23, 12, 9},
-                                         {"third toe", 9, 40, 74, 12, 15, 130, 6, 6, 21, 12, 7.2},
-                                         {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 6, 19, 9, 7.1},
+                                         {"second toe", -3, 42, 75, -4, 16, 135, 6.5, 5.5, 23, 12, 9},
+                                         {"third toe", 9, 40, 77, 12, 15, 130, 6, 5, 21, 12, 7.2},
+                                         {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 5, 19, 9, 7.1},
                                          {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 18.7, 3.35, 6.3}}};
   // Per-ray fit (width, depth) on the kind's section:: of the metatarsal and the three
-  // phalanges, toward BP3D's mean width / depth (mm): metatarsal I 25.8 / 22.1 (was 19–21 %
-  // wide), II 20.1 / 17.4, III 20.1 / 14.2, IV depth 15.7; proximal phalanx IV 11.3 / 10.5,
+  // phalanges, toward BP3D's mean extents (mm): metatarsal I 25.8 wide / 22.1 deep (was 19–21 %
+  // wide); II–IV taller than wide, as their bases are wedged side by side in the tarsometatarsal
+  // row (Gray's), 20.1 / 17.4, 20.1 / 14.2 and 18.6 / 15.7 tall / wide (made wide by the one
+  // section they overlapped their neighbours by 7–8 mm, now 4–5); proximal phalanx IV 11.3 / 10.5,
   // V 12.8 / 10.4; middle II 10.2 / 7.7, III 10.2 / 7.8, V 7.4 / 6.4 (was 32–42 % wide);
   // distal II 9.7 / 7.1, III depth 5.5, IV 9.5 / 6.2, V 7.9 / 4.7 (was 30–39 % deep).
   constexpr double kFit[5][4][2] = {{{0.84, 0.93}, {1.0, 1.045}, {1.0, 1.0}, {1.0, 1.0}},
-                                    {{1.04, 1.11}, {1.0, 1.0}, {1.055, 1.12}, {1.12, 1.25}},
-                                    {{1.11, 0.99}, {1.0, 1.0}, {1.07, 1.10}, {1.0, 0.93}},
-                                    {{1.0, 1.07}, {0.88, 0.97}, {1.0, 1.0}, {1.05, 0.97}},
+                                    {{0.88, 1.31}, {1.0, 1.0}, {1.055, 1.12}, {1.12, 1.25}},
+                                    {{0.82, 1.50}, {1.0, 1.0}, {1.07, 1.10}, {1.0, 0.93}},
+                                    {{0.91, 1.38}, {0.88, 0.97}, {1.0, 1.0}, {1.05, 0.97}},
                                     {{1.0, 1.0}, {1.03, 0.92}, {0.72, 0.915}, {0.95, 0.72}}};
   std::array<Shape, 5> mts;
   for (std::size_t i = 0; i < kRays.size(); ++i) {
@@ -1287,13 +1291,13 @@ void add_foot(const Skeleton& s, Side side) {
         kVoxelSmall * 0.8);
   const Shape cub = ellipsoid(P(20, 26, 32), Vec3(m(15), m(12.3), m(17.5)), Rf);
   s.add(sided_name(side, "cuboid bone"), side, ankle_j, carve(cub, {calc, mts[3], mts[4]}), kVoxelSmall * 0.8);
-  // The intermediate cuneiform 20 mm wide before its neighbours carve it, 0.5 mm higher and
-  // 0.4 mm shorter front to back (BP3D 14.8 / 15.7 mm across and 17.7 / 21.2 mm long, right /
-  // left: it was 11–18 % narrow); the lateral one 32 mm front to back, not 34 (BP3D 28.5 / 28.3
+  // The intermediate cuneiform 20 mm wide and 22.6 mm tall before its neighbours carve it, its
+  // centre 0.5 mm higher, 24.8 mm front to back (BP3D 14.8 / 15.7 mm across, 21.2 / 22.2 mm tall
+  // and 17.7 / 21.2 mm long, right / left: it was 11–18 % narrow); the lateral one 32 mm front to back, not 34 (BP3D 28.5 / 28.3
   // mm: the left was 11 % long).
   struct Cun { const char* name; double x, y, f, rx, ry, rf; };
   constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 11, 19, 19},
-                                        {"intermediate cuneiform bone", -3, 46.5, 64, 10, 10.8, 13.3},
+                                        {"intermediate cuneiform bone", -3, 46.5, 64, 10, 11.3, 12.42},
                                         {"lateral cuneiform bone", 9, 42, 64.5, 8.4, 13.75, 16}}};
   std::array<Shape, 3> cun;
   for (std::size_t i = 0; i < 3; ++i) {
@@ -1302,7 +1306,11 @@ void add_foot(const Skeleton& s, Side side) {
   }
   const std::array<Shape, 3> cun_carved = {carve(cun[0], {nav, mts[0], mts[1]}), carve(cun[1], {nav, mts[1], cun[0], cun[2]}),
                                            carve(cun[2], {nav, mts[2], mts[1], cub})};
-  for (std::size_t i = 0; i < 3; ++i) s.add(sided_name(side, kCun[i].name), side, ankle_j, cun_carved[i], kVoxelSmall * 0.8);
+  // The intermediate, the smallest tarsal, on a finer grid (1.5 mm voxels, not 2.2): on the
+  // coarse one its length front to back came out up to 0.6 mm apart between the sides.
+  for (std::size_t i = 0; i < 3; ++i) {
+    s.add(sided_name(side, kCun[i].name), side, ankle_j, cun_carved[i], kVoxelSmall * (i == 1 ? 0.55 : 0.8));
+  }
   constexpr std::array<const char*, 5> kOrd = {"first", "second", "third", "fourth", "fifth"};
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
