@@ -1035,7 +1035,7 @@ void add_hand(const Skeleton& s, Side side) {
     }
   }
   // Thumb: metacarpal I from the trapezium toward the Thumb joint, proximal and distal
-  // phalanges (0.23 : 0.16 : 0.12 of HL, scaled to reach the thumb tip less its pulp).
+  // phalanges (0.23 : 0.155 : 0.135 of HL, scaled to reach the thumb tip less its pulp).
   const Vec3 base = at(24, 0.16 * HL, -4);
   const Vec3 tdir = (thumb - base).normalized();
   // The distal phalanx a larger share (BP3D thumb 48.1 : 31.8 : 25.5 mm, mean of both sides;
@@ -1250,15 +1250,16 @@ void add_foot(const Skeleton& s, Side side) {
   s.add(sided_name(side, "calcaneus"), side, ankle_j, carve(calc, {talus}), kVoxelSmall);
   // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm). The first
   // is the shortest and thickest (Gray's; it was 17 % long against BP3D, the big toe's phalanges
-  // 16–22 %). The fourth's base lies 4 mm further forward, on the cuboid's front, as long as
-  // the third's and not 6 mm longer (it was 10 % long against BP3D's 71 mm, both sides).
+  // 16–22 %). The fourth's base lies 4 mm further forward, on the cuboid's front (it was 10 %
+  // long against BP3D's 71 mm, both sides).
   struct Ray { const char* toe; double bx, by, bf, hx, hy, hf, rb, rh; double p1, p2, p3; };
   // The second and third metatarsals' heads 4 mm further forward (BP3D 79 and 72 mm long: they
   // were 7 and 6 % short), their bases 1 and 3 mm, less deep in the cuneiforms; the heads of
   // II–IV 1 mm smaller in radius than their bases (Gray's: the bases are the bulkier end; the
-  // heads, scaled tall below, keep 7–9 mm of sole under them); phalanx lengths toward BP3D's (mean of both sides): proximal I 34 mm,
-  // II 30, V 26.6; middle II 16.3, III 16.3, V 8.4; distal III 11.5, IV 11.4, V 10.5 mm (the
-  // fifth toe's middle phalanx was 32–50 % long, its proximal one 9–11 % short).
+  // heads, scaled tall below, keep 7–9 mm of sole under them); phalanx lengths toward BP3D's
+  // (mean of both sides): proximal I 34 mm, II 30, V 26.6; middle II 16.3, III 16.3, V 8.4;
+  // distal III 11.5, IV 11.4, V 10.5 mm (the fifth toe's middle phalanx was 32–50 % long, its
+  // proximal one 9–11 % short).
   constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 22, 0, 20},
                                          {"second toe", -3, 42, 75, -4, 16, 135, 6.5, 5.5, 23, 12, 9},
                                          {"third toe", 9, 40, 77, 12, 15, 130, 6, 5, 21, 12, 7.2},
@@ -1268,9 +1269,10 @@ void add_foot(const Skeleton& s, Side side) {
   // phalanges, toward BP3D's mean extents (mm): metatarsal I 25.8 wide / 22.1 deep (was 19–21 %
   // wide); II–IV taller than wide, as their bases are wedged side by side in the tarsometatarsal
   // row (Gray's), 20.1 / 17.4, 20.1 / 14.2 and 18.6 / 15.7 tall / wide (made wide by the one
-  // section they overlapped their neighbours by 7–8 mm, now 4–5); proximal phalanx IV 11.3 / 10.5,
-  // V 12.8 / 10.4; middle II 10.2 / 7.7, III 10.2 / 7.8, V 7.4 / 6.4 (was 32–42 % wide);
-  // distal II 9.7 / 7.1, III depth 5.5, IV 9.5 / 6.2, V 7.9 / 4.7 (was 30–39 % deep).
+  // section, their bases' half-widths overlapped by 7–8 mm, now by 4–5); proximal phalanx
+  // IV 11.3 / 10.5 wide / deep, V 12.8 / 10.4; middle II 10.2 / 7.7, III 10.2 / 7.8, V 7.4 / 6.4
+  // (was 32–42 % wide); distal II 9.7 / 7.1, III depth 5.5, IV 9.5 / 6.2, V 7.9 / 4.7 (was
+  // 30–39 % deep).
   constexpr double kFit[5][4][2] = {{{0.84, 0.93}, {1.0, 1.045}, {1.0, 1.0}, {1.0, 1.0}},
                                     {{0.88, 1.31}, {1.0, 1.0}, {1.055, 1.12}, {1.12, 1.25}},
                                     {{0.82, 1.50}, {1.0, 1.0}, {1.07, 1.10}, {1.0, 0.93}},
@@ -1293,8 +1295,8 @@ void add_foot(const Skeleton& s, Side side) {
   s.add(sided_name(side, "cuboid bone"), side, ankle_j, carve(cub, {calc, mts[3], mts[4]}), kVoxelSmall * 0.8);
   // The intermediate cuneiform 20 mm wide and 22.6 mm tall before its neighbours carve it, its
   // centre 0.5 mm higher, 24.8 mm front to back (BP3D 14.8 / 15.7 mm across, 21.2 / 22.2 mm tall
-  // and 17.7 / 21.2 mm long, right / left: it was 11–18 % narrow); the lateral one 32 mm front to back, not 34 (BP3D 28.5 / 28.3
-  // mm: the left was 11 % long).
+  // and 17.7 / 21.2 mm long, right / left: it was 11–18 % narrow); the lateral one 32 mm front
+  // to back, not 34 (BP3D 28.5 / 28.3 mm: the left was 11 % long).
   struct Cun { const char* name; double x, y, f, rx, ry, rf; };
   constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 11, 19, 19},
                                         {"intermediate cuneiform bone", -3, 46.5, 64, 10, 11.3, 12.42},
@@ -1332,9 +1334,9 @@ void add_foot(const Skeleton& s, Side side) {
       const Vec3 q = p + dir * m(lens[k]);
       std::string toe = sided_name(side, r.toe);
       const Vec3 kind = k == 0 ? section::kToeProximal : (k == 1 ? section::kToeMiddle : section::kToeDistal);
+      const Vec3 fit_k(kFit[i][k + 1][0], 1, kFit[i][k + 1][1]);
       s.add(std::string(kinds[k]) + " phalanx of " + toe, side, ankle_j,
-            small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp, kind.cwiseProduct(Vec3(kFit[i][k + 1][0], 1, kFit[i][k + 1][1]))),
-            kVoxelPhalanx);
+            small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp, kind.cwiseProduct(fit_k)), kVoxelPhalanx);
       p = q + dir * m(2);
     }
   }
