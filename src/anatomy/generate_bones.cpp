@@ -965,12 +965,13 @@ void add_hand(const Skeleton& s, Side side) {
   // palm plane, lateral toward distal). The semi-axes are half of each carpal's three BP3D
   // extents plus the ~0.3 mm that meshing takes off (the first version's were 10–24 % short on
   // the long axis and up to 30 % too thick: docs/anatomy_comparison.md); the scaphoid,
-  // triquetral and trapezium lie oblique in the carpus (Gray's).
+  // triquetral and trapezium lie oblique in the carpus (Gray's). The trapezium's dorsal
+  // semi-axis 6.9 mm (BP3D 14.2 / 12.8 mm thick, right / left: at 7.4 the left was 14 % thick).
   constexpr std::array<Carpal, 8> kCarpals = {{{"scaphoid", 14, 0.050, 1, 13.2, 7.5, 6.7, 20},
                                                {"lunate", 1, 0.045, 2, 9.1, 6.0, 8.8, 0},
                                                {"triquetral", -12, 0.062, 2, 8.9, 6.8, 5.0, -20},
                                                {"pisiform", -15, 0.065, -8, 5.5, 6.4, 4.4, 0},
-                                               {"trapezium", 21, 0.140, -3, 11.7, 8.3, 7.4, 55},
+                                               {"trapezium", 21, 0.140, -3, 11.7, 8.3, 6.9, 55},
                                                {"trapezoid", 9, 0.140, 0, 5.8, 7.2, 8.6, 0},
                                                {"capitate", -2, 0.125, 1, 7.0, 12.0, 8.8, 0},
                                                {"hamate", -15, 0.125, 0, 8.1, 11.8, 10.5, 0}}};
@@ -988,10 +989,24 @@ void add_hand(const Skeleton& s, Side side) {
   // Fingers II–V: base lateral offset (mm), fan angle toward the thumb side (deg), length
   // factors relative to ray III for metacarpal and the three phalanges (Buchholz 1992).
   struct Ray { const char* finger; double lat, fan, mc, p1, p2, p3; };
-  constexpr std::array<Ray, 4> kRays = {{{"index finger", 15, 4, 0.97, 0.93, 0.86, 0.94},
-                                         {"middle finger", 2, 0, 1.0, 1.0, 1.0, 1.0},
-                                         {"ring finger", -10, -4, 0.87, 0.95, 0.94, 0.97},
-                                         {"little finger", -21, -9, 0.80, 0.76, 0.70, 0.88}}};
+  // The index's proximal phalanx and the distal phalanges of III–V are shorter, as in BP3D
+  // (proximal II 41 mm; distal III 18.8, IV 16.5, V 16.4 mm, mean of both sides: with Buchholz's
+  // factors they were 7, 10, 17–26 and 10 % long).
+  constexpr std::array<Ray, 4> kRays = {{{"index finger", 15, 4, 0.97, 0.89, 0.86, 0.94},
+                                         {"middle finger", 2, 0, 1.0, 1.0, 1.0, 0.89},
+                                         {"ring finger", -10, -4, 0.87, 0.95, 0.94, 0.75},
+                                         {"little finger", -21, -9, 0.80, 0.76, 0.70, 0.78}}};
+  // Per-ray fit of each bone's section (width, length, depth) on its kind's section::, for the
+  // metacarpal and the three phalanges, toward BP3D's means of both sides (width / depth in mm,
+  // docs/anatomy_comparison.md): metacarpals II 18.1 wide, III 18.2 / 15.9, IV 14.5 / 14.3,
+  // V 13.3 / 12.9 (one section made III 12 % narrow and IV 12–19 % wide and thick); proximal
+  // phalanges II 16.0 / 12.4, III 15.9 / 12.4, IV 13.7 wide, V 13.7 / 10.1; middle II 8.5 deep,
+  // V 10.4 / 7.9; distal II 9.9 / 6.2, III 10.0 / 6.6, IV 8.7 / 5.0, V 8.7 / 4.8 (the depth fit
+  // also scales the tuft).
+  constexpr double kFit[4][4][3] = {{{1.04, 1.0, 1.0}, {1.06, 1.0, 1.08}, {1.0, 1.0, 0.95}, {1.06, 1.0, 1.08}},
+                                    {{1.08, 1.0, 1.0}, {1.05, 1.0, 1.10}, {1.03, 1.0, 1.03}, {1.065, 1.0, 1.15}},
+                                    {{0.89, 1.0, 0.88}, {0.92, 1.0, 1.04}, {1.0, 1.0, 1.0}, {0.89, 1.0, 0.86}},
+                                    {{0.96, 1.0, 0.96}, {1.09, 1.0, 1.07}, {1.08, 1.0, 1.04}, {1.08, 1.0, 0.95}}};
   constexpr std::array<const char*, 5> kMcOrdinal = {"first", "second", "third", "fourth", "fifth"};
   const double gap = m(2.5);
   // Ray III fills wrist → fingertip less 5 mm of pulp: carpus 0.18, then the bones.
@@ -1007,9 +1022,10 @@ void add_hand(const Skeleton& s, Side side) {
     for (int k = 0; k < 4; ++k) {
       const Vec3 q = p + dir * (len[k] * HL * fit);
       const double scale_r = i == 3 ? 0.85 : 1.0;
-      Shape bone = small_long_bone(p, q, m(rad[k][0] * scale_r), m(rad[k][1] * scale_r), back,
-                                   k == 0 ? section::kMetacarpal : (k == 3 ? section::kFingerDistal : section::kFingerShaft));
-      if (k == 3) bone = unite(bone, sphere(q - dir * m(2), m(3.3 * scale_r)), m(1));  // tuft
+      const Vec3 fit_k(kFit[i][k][0], kFit[i][k][1], kFit[i][k][2]);
+      const Vec3 kind = k == 0 ? section::kMetacarpal : (k == 3 ? section::kFingerDistal : section::kFingerShaft);
+      Shape bone = small_long_bone(p, q, m(rad[k][0] * scale_r), m(rad[k][1] * scale_r), back, kind.cwiseProduct(fit_k));
+      if (k == 3) bone = unite(bone, sphere(q - dir * m(2), m(3.3 * scale_r * fit_k.z())), m(1));  // tuft
       if (k == 0) {
         s.add(sided_name(side, std::string(kMcOrdinal[i + 1]) + " metacarpal bone"), side, wrist_j, bone, kVoxelSmall);
       } else {
@@ -1019,19 +1035,25 @@ void add_hand(const Skeleton& s, Side side) {
     }
   }
   // Thumb: metacarpal I from the trapezium toward the Thumb joint, proximal and distal
-  // phalanges (0.23 : 0.16 : 0.12 of HL, scaled to reach the thumb tip less its pulp).
+  // phalanges (0.23 : 0.155 : 0.135 of HL, scaled to reach the thumb tip less its pulp).
   const Vec3 base = at(24, 0.16 * HL, -4);
   const Vec3 tdir = (thumb - base).normalized();
-  const double tfit = ((thumb - base).norm() - m(5) - 2 * gap) / ((0.23 + 0.16 + 0.12) * HL);
+  // The distal phalanx a larger share (BP3D thumb 48.1 : 31.8 : 25.5 mm, mean of both sides;
+  // with 0.23 : 0.16 : 0.12 it was 18 % short, the metacarpal 10 %) and 3.5 mm of pulp.
+  const double tlen[3] = {0.23, 0.155, 0.135};
+  const double tfit = ((thumb - base).norm() - m(3.5) - 2 * gap) / ((tlen[0] + tlen[1] + tlen[2]) * HL);
   Vec3 p = base;
-  const double tlen[3] = {0.23, 0.16, 0.12};
+  // Section fits (width, length, depth) as for the fingers: the metacarpal BP3D 15.3 / 14.4 mm
+  // wide / deep (was 8–15 % more) and longer along its knobs, the distal phalanx 7.7 mm deep.
+  constexpr double kThumbFit[3][3] = {{0.91, 1.06, 0.90}, {1.0, 1.05, 1.0}, {1.0, 1.12, 1.13}};
   // Radii (mm) of base and head; the metacarpal's and the proximal phalanx's were 6.5/6.0 and
   // 6.0/5.0 in the first version, 20–25 % thicker than BP3D's.
   const double trad[3][2] = {{5.8, 5.3}, {5.0, 4.2}, {4.8, 3.6}};
   for (int k = 0; k < 3; ++k) {
     const Vec3 q = p + tdir * (tlen[k] * HL * tfit);
+    const Vec3 kind = k == 0 ? section::kMetacarpal : (k == 2 ? section::kFingerDistal : section::kFingerShaft);
     Shape bone = small_long_bone(p, q, m(trad[k][0]), m(trad[k][1]), (back + f.lat).normalized(),
-                                 k == 0 ? section::kMetacarpal : (k == 2 ? section::kFingerDistal : section::kFingerShaft));
+                                 kind.cwiseProduct(Vec3(kThumbFit[k][0], kThumbFit[k][1], kThumbFit[k][2])));
     if (k == 0) {
       s.add(sided_name(side, "first metacarpal bone"), side, wrist_j, bone, kVoxelSmall);
     } else {
@@ -1228,30 +1250,57 @@ void add_foot(const Skeleton& s, Side side) {
   s.add(sided_name(side, "calcaneus"), side, ankle_j, carve(calc, {talus}), kVoxelSmall);
   // Metatarsals: base (x, y, f) → head (x, y, f), radii; toes: phalanx lengths (mm). The first
   // is the shortest and thickest (Gray's; it was 17 % long against BP3D, the big toe's phalanges
-  // 16–22 %). The fourth's base lies 4 mm further forward, on the cuboid's front, as long as
-  // the third's and not 6 mm longer (it was 10 % long against BP3D's 71 mm, both sides).
+  // 16–22 %). The fourth's base lies 4 mm further forward, on the cuboid's front (it was 10 %
+  // long against BP3D's 71 mm, both sides).
   struct Ray { const char* toe; double bx, by, bf, hx, hy, hf, rb, rh; double p1, p2, p3; };
-  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 26, 0, 20},
-                                         {"second toe", -3, 42, 74, -4, 16, 131, 6.5, 6.5, 24, 11, 9},
-                                         {"third toe", 9, 40, 74, 12, 15, 126, 6, 6, 21, 10, 8},
-                                         {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 6, 19, 9, 8},
-                                         {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 16, 7, 7}}};
+  // The second and third metatarsals' heads 4 mm further forward (BP3D 79 and 72 mm long: they
+  // were 7 and 6 % short), their bases 1 and 3 mm, less deep in the cuneiforms; the heads of
+  // II–IV 1 mm smaller in radius than their bases (Gray's: the bases are the bulkier end; the
+  // heads, scaled tall below, keep 7–9 mm of sole under them); phalanx lengths toward BP3D's
+  // (mean of both sides): proximal I 34 mm, II 30, V 26.6; middle II 16.3, III 16.3, V 8.4;
+  // distal III 11.5, IV 11.4, V 10.5 mm (the fifth toe's middle phalanx was 32–50 % long, its
+  // proximal one 9–11 % short).
+  constexpr std::array<Ray, 5> kRays = {{{"big toe", -17, 46, 84, -24, 18, 123, 10.5, 9, 22, 0, 20},
+                                         {"second toe", -3, 42, 75, -4, 16, 135, 6.5, 5.5, 23, 12, 9},
+                                         {"third toe", 9, 40, 77, 12, 15, 130, 6, 5, 21, 12, 7.2},
+                                         {"fourth toe", 19, 34, 58, 26, 14, 118, 6, 5, 19, 9, 7.1},
+                                         {"fifth toe", 29, 26, 48, 39, 13, 108, 6.5, 6, 18.7, 3.35, 6.3}}};
+  // Per-ray fit (width, depth) on the kind's section:: of the metatarsal and the three
+  // phalanges, toward BP3D's mean extents (mm): metatarsal I 25.8 wide / 22.1 deep (was 19–21 %
+  // wide); II–IV taller than wide, as their bases are wedged side by side in the tarsometatarsal
+  // row (Gray's), 20.1 / 17.4, 20.1 / 14.2 and 18.6 / 15.7 tall / wide (made wide by the one
+  // section, their bases' half-widths overlapped by 7–8 mm, now by 4–5); proximal phalanx
+  // IV 11.3 / 10.5 wide / deep, V 12.8 / 10.4; middle II 10.2 / 7.7, III 10.2 / 7.8, V 7.4 / 6.4
+  // (was 32–42 % wide); distal II 9.7 / 7.1, III depth 5.5, IV 9.5 / 6.2, V 7.9 / 4.7 (was
+  // 30–39 % deep).
+  constexpr double kFit[5][4][2] = {{{0.84, 0.93}, {1.0, 1.045}, {1.0, 1.0}, {1.0, 1.0}},
+                                    {{0.88, 1.31}, {1.0, 1.0}, {1.055, 1.12}, {1.12, 1.25}},
+                                    {{0.82, 1.50}, {1.0, 1.0}, {1.07, 1.10}, {1.0, 0.93}},
+                                    {{0.91, 1.38}, {0.88, 0.97}, {1.0, 1.0}, {1.05, 0.97}},
+                                    {{1.0, 1.0}, {1.03, 0.92}, {0.72, 0.915}, {0.95, 0.72}}};
   std::array<Shape, 5> mts;
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
     const Vec3 b0 = P(r.bx, r.by, r.bf);
-    mts[i] = small_long_bone(b0, P(r.hx, r.hy, r.hf), m(r.rb), m(r.rh), -kUp, section::kMetatarsal);
+    mts[i] = small_long_bone(b0, P(r.hx, r.hy, r.hf), m(r.rb), m(r.rh), -kUp,
+                             section::kMetatarsal.cwiseProduct(Vec3(kFit[i][0][0], 1, kFit[i][0][1])));
     if (i == 4) mts[i] = unite(mts[i], sphere(b0 + lat * m(8) - kUp * m(4), m(6)), m(3));  // tuberosity of the fifth
   }
-  const Shape nav = ellipsoid(P(-12, 44, 49), Vec3(m(20), m(13), m(10)), Rf);
+  // The navicular 21.6 mm front to back, its back 0.6 mm further into the talar head's socket
+  // (BP3D 19.6 / 21.5 mm, right / left: at 20 mm the left was 13 % thin).
+  const Shape nav = ellipsoid(P(-12, 44, 48.8), Vec3(m(20), m(13), m(10.8)), Rf);
   s.add("navicular bone of " + sided_name(side, "foot"), side, ankle_j, subtract(nav, sphere(talar_head, m(14)), m(1)),
         kVoxelSmall * 0.8);
   const Shape cub = ellipsoid(P(20, 26, 32), Vec3(m(15), m(12.3), m(17.5)), Rf);
   s.add(sided_name(side, "cuboid bone"), side, ankle_j, carve(cub, {calc, mts[3], mts[4]}), kVoxelSmall * 0.8);
+  // The intermediate cuneiform 20 mm wide and 22.6 mm tall before its neighbours carve it, its
+  // centre 0.5 mm higher, 24.8 mm front to back (BP3D 14.8 / 15.7 mm across, 21.2 / 22.2 mm tall
+  // and 17.7 / 21.2 mm long, right / left: it was 11–18 % narrow); the lateral one 32 mm front
+  // to back, not 34 (BP3D 28.5 / 28.3 mm: the left was 11 % long).
   struct Cun { const char* name; double x, y, f, rx, ry, rf; };
   constexpr std::array<Cun, 3> kCun = {{{"medial cuneiform bone", -17, 36, 66, 11, 19, 19},
-                                        {"intermediate cuneiform bone", -3, 46, 64, 8.6, 10.8, 13.5},
-                                        {"lateral cuneiform bone", 9, 42, 64, 8.4, 13.75, 17}}};
+                                        {"intermediate cuneiform bone", -3, 46.5, 64, 10, 11.3, 12.42},
+                                        {"lateral cuneiform bone", 9, 42, 64.5, 8.4, 13.75, 16}}};
   std::array<Shape, 3> cun;
   for (std::size_t i = 0; i < 3; ++i) {
     const Cun& c = kCun[i];
@@ -1259,7 +1308,11 @@ void add_foot(const Skeleton& s, Side side) {
   }
   const std::array<Shape, 3> cun_carved = {carve(cun[0], {nav, mts[0], mts[1]}), carve(cun[1], {nav, mts[1], cun[0], cun[2]}),
                                            carve(cun[2], {nav, mts[2], mts[1], cub})};
-  for (std::size_t i = 0; i < 3; ++i) s.add(sided_name(side, kCun[i].name), side, ankle_j, cun_carved[i], kVoxelSmall * 0.8);
+  // The intermediate, the smallest tarsal, on a finer grid (1.5 mm voxels, not 2.2): on the
+  // coarse one its length front to back came out up to 0.6 mm apart between the sides.
+  for (std::size_t i = 0; i < 3; ++i) {
+    s.add(sided_name(side, kCun[i].name), side, ankle_j, cun_carved[i], kVoxelSmall * (i == 1 ? 0.55 : 0.8));
+  }
   constexpr std::array<const char*, 5> kOrd = {"first", "second", "third", "fourth", "fifth"};
   for (std::size_t i = 0; i < kRays.size(); ++i) {
     const Ray& r = kRays[i];
@@ -1280,9 +1333,10 @@ void add_foot(const Skeleton& s, Side side) {
       if (lens[k] <= 0) continue;  // the big toe has no middle phalanx
       const Vec3 q = p + dir * m(lens[k]);
       std::string toe = sided_name(side, r.toe);
-      s.add(std::string(kinds[k]) + " phalanx of " + toe, side, ankle_j, small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp,
-                            k == 0 ? section::kToeProximal : (k == 1 ? section::kToeMiddle : section::kToeDistal)),
-            kVoxelPhalanx);
+      const Vec3 kind = k == 0 ? section::kToeProximal : (k == 1 ? section::kToeMiddle : section::kToeDistal);
+      const Vec3 fit_k(kFit[i][k + 1][0], 1, kFit[i][k + 1][1]);
+      s.add(std::string(kinds[k]) + " phalanx of " + toe, side, ankle_j,
+            small_long_bone(p, q, m(rads[k][0]), m(rads[k][1]), -kUp, kind.cwiseProduct(fit_k)), kVoxelPhalanx);
       p = q + dir * m(2);
     }
   }
