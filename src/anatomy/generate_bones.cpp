@@ -90,7 +90,7 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"sixth cervical vertebra", 14, 10, 8, 5, 12, 8, 29, 25, 31, -1},  // sp 29 (was 25: 11 % short of BP3D 62 mm deep)
     {"seventh cervical vertebra", 15, 11, 8.5, 5, 11.5, 8, 34, 25, 33, 3},
     {"first thoracic vertebra", 16, 13, 9, 4.5, 10, 8, 36, 50, 36, 8},
-    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 55, 35, 15},
+    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 62, 35, 15},  // sp slope 62 (was 55: BP3D's T2 tilts 19° in side view, 13 % thicker)
     {"third thoracic vertebra", 17.5, 13.5, 11, 4.5, 8.5, 8.5, 40, 65, 34, 23},
     {"fourth thoracic vertebra", 18, 14, 12, 4.5, 8.5, 8.5, 42, 70, 33, 31},
     {"fifth thoracic vertebra", 19, 14.5, 13, 4.5, 8.5, 8.5, 43, 75, 33, 37},
@@ -99,7 +99,7 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"eighth thoracic vertebra", 21, 17, 14.5, 5, 8.5, 8.5, 46, 73, 32, 43},
     {"ninth thoracic vertebra", 22, 18, 15, 5, 8.5, 8.5, 43, 65, 31, 41},
     {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 43, 55, 30, 36},
-    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 42, 40, 24, 30},
+    {"eleventh thoracic vertebra", 26, 20, 16, 4, 10, 9, 42, 40, 24, 30},  // body 26 (was 24; disc 4, was 6): BP3D T11 body front ~30 mm tall
     {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 38, 30, 20, 23},
     {"first lumbar vertebra", 26, 21, 16, 9, 11, 9, 37, 5, 36, 16},
     {"second lumbar vertebra", 27, 22, 16.5, 10, 11, 9, 31, 3, 40, 11},
@@ -381,6 +381,13 @@ void posterior_arch(const Skeleton& s, int level, const Vertebra& v, std::vector
   }
 }
 
+/// How much deeper (mm) each thoracic body is at the front than its nominal depth (T1–T12):
+/// BP3D's bodies measured along the midline are ~25 mm deep at T2, ~29 at T4, ~32 at T7 and
+/// ~41 at T11 against the nominal 20, 24, 28 and 32, and with the nominal depths the smallest
+/// PCA extent (the sagittal thickness across the body–spinous line) of T2, T4–T7 and T11 was
+/// 11–17 % under BP3D's. T3, T8 and T9, already within 10 % of BP3D, keep theirs.
+constexpr double kBodyFront[12] = {4, 5, 0, 4, 4, 4, 4, 0, 0, 4, 7, 4};
+
 /// One vertebra (level 0 = atlas … 23 = L5): body, arch, processes.
 void add_vertebra(const Skeleton& s, int level) {
   const Vertebra& v = s.spine[level];
@@ -403,7 +410,10 @@ void add_vertebra(const Skeleton& s, int level) {
     s.add(kLevels[level].name, Side::None, JointId::Neck, unite(parts, s.mm(2)), kVoxelVertebra * 0.8);
     return;
   }
-  parts.push_back(elliptic_cylinder(v.c, v.R, v.w, v.d, v.hh, s.mm(2)));
+  // Thoracic bodies reach kBodyFront mm further forward than their nominal depth (back face,
+  // pedicles and arch where they were).
+  const double front = (level >= kT1 && level <= kT12) ? s.mm(kBodyFront[level - kT1]) : 0.0;
+  parts.push_back(elliptic_cylinder(v.c - ez * (0.5 * front), v.R, v.w, v.d + 0.5 * front, v.hh, s.mm(2)));
   if (level == kC2) {  // dens (odontoid process) up into the atlas ring
     parts.push_back(round_cone(v.c + ey * v.hh, s.spine[kC1].c + ey * s.mm(7) - ez * s.mm(1), s.mm(5.5), s.mm(4.5)));
     for (double sx : {-1.0, 1.0}) {  // broad superior articular facets under the lateral masses
