@@ -438,36 +438,60 @@ void add_vertebra(const Skeleton& s, int level) {
 }
 
 /// Sacrum: five fused segments along the sacral curve (concave forward), S1 with the alae
-/// (BP3D 118 mm wide, 145 mm tall, 89 mm deep), tapering to the apex; median sacral crest.
+/// (BP3D 118 mm wide, 145 mm tall, 89 mm deep), tapering to the apex; the sacral canal behind
+/// the bodies, roofed by the dorsal wall with the median sacral crest.
 /// Coccyx: four small segments curling forward.
+///
+/// The sagittal profile follows BP3D's midline (frame A, mm, S1 centre 30 mm behind SpineBase):
+/// the promontory 4 mm in front of the joint line, under the front of L5 (the first version's
+/// S1 body lay 18 mm further back), the S2 body front at ~37, S3–S5 thin (16 mm and less front
+/// to back) at 57–80, the dorsal surface 60 at S1, 82 at S2–S3 and 68 at the apex (the first
+/// version's lower sacrum ran 20–35 mm further back and was twice as thick; its smallest PCA
+/// extent, the thickness across the curve, was 23 % under BP3D's 70 mm). The lateral parts and
+/// alae keep the first version's depth, where the hip bones' auricular surfaces meet them.
 void add_sacrum_coccyx(const Skeleton& s) {
   const double z0 = s.J(JointId::SpineBase).z();
   const double y1 = s.y_s1_top - s.mm(14), z1 = z0 + s.mm(kS1Depth);
-  // (below S1 centre, behind S1 centre, half width, half depth), mm.
-  struct Seg { double dy, dz, w, d; };
-  constexpr std::array<Seg, 5> sac = {{{0, 0, 26, 16}, {34, 13, 21, 12}, {64, 28, 17, 10}, {90, 44, 13, 8}, {112, 58, 10, 6}}};
+  // Per segment, mm: below the S1 centre; body behind the S1 centre (negative: in front);
+  // lateral part behind the S1 centre; body half width, half height, half depth; the median
+  // crest's centreline behind the S1 centre.
+  struct Seg { double dy, dz, pz, w, h, d, crest; };
+  constexpr std::array<Seg, 5> sac = {{{0, -18, 0, 26, 15, 16, 26},
+                                       {34, 17, 15, 21, 15, 10, 48},
+                                       {62, 35, 30, 17, 14, 7, 46},
+                                       {86, 38, 38, 13, 12, 5, 41},
+                                       {108, 31, 34, 10, 10, 5, 35}}};
   std::vector<Shape> parts;
   std::vector<Vec3> crest, centres;
   std::vector<Mat3> frames;
   for (std::size_t i = 0; i < sac.size(); ++i) {
-    const Vec3 c(0, y1 - s.mm(sac[i].dy), z1 + s.mm(sac[i].dz));
+    const Vec3 c(0, y1 - s.mm(sac[i].dy), z1 + s.mm(sac[i].pz));
     const Seg& nxt = sac[std::min(i + 1, sac.size() - 1)];
     const Seg& prv = sac[i == 0 ? 0 : i - 1];
-    const Vec3 tangent(0, s.mm(nxt.dy - prv.dy), -s.mm(nxt.dz - prv.dz));
+    const Vec3 tangent(0, s.mm(nxt.dy - prv.dy), -s.mm(nxt.pz - prv.pz));
     const Mat3 R = basis(i == 0 ? Vec3(0, 1, -0.7) : tangent, kBack);  // S1 plate tilted ~35°
-    parts.push_back(ellipsoid(c, Vec3(s.mm(sac[i].w), s.mm(15), s.mm(sac[i].d)), R));
+    const Vec3 body(0, c.y(), z1 + s.mm(sac[i].dz));
+    parts.push_back(ellipsoid(body, Vec3(s.mm(sac[i].w), s.mm(sac[i].h), s.mm(sac[i].d)), R));
     centres.push_back(c);
     frames.push_back(R);
-    crest.push_back(c + R.col(2) * s.mm(sac[i].d + 6));
+    crest.push_back(Vec3(0, c.y(), z1 + s.mm(sac[i].crest)));
   }
   // Lateral parts (alae on S1, fused transverse processes below): plates between the levels
   // narrowing from the alae (half width 59 mm, BP3D) to the apex, thick at the top.
-  constexpr double kHalfWidth[5] = {57, 47, 36, 24, 13}, kHalfThick[5] = {13, 9, 7, 5.5, 4.5};
+  constexpr double kHalfWidth[5] = {53, 47, 36, 24, 13}, kHalfThick[5] = {13, 9, 7, 5.5, 4.5};
+  // The dorsal wall over the canal: from the median crest to the lateral parts, meeting them
+  // kRoof mm from the midline (the intermediate crests).
+  constexpr double kRoof[5] = {22, 19, 15, 11, 7};
   for (std::size_t i = 0; i + 1 < centres.size(); ++i) {
     const Vec3 ex0 = frames[i].col(0) * s.mm(kHalfWidth[i]), ex1 = frames[i + 1].col(0) * s.mm(kHalfWidth[i + 1]);
     const Vec3 bk0 = frames[i].col(2) * s.mm(4), bk1 = frames[i + 1].col(2) * s.mm(4);
     parts.push_back(plate4(centres[i] - ex0 + bk0, centres[i] + ex0 + bk0, centres[i + 1] + ex1 + bk1, centres[i + 1] - ex1 + bk1,
                            s.mm(kHalfThick[i + 1])));
+    for (double sx : {-1.0, 1.0}) {
+      const Vec3 r0 = centres[i] + frames[i].col(0) * s.mm(sx * kRoof[i]) + bk0;
+      const Vec3 r1 = centres[i + 1] + frames[i + 1].col(0) * s.mm(sx * kRoof[i + 1]) + bk1;
+      parts.push_back(plate4(crest[i], crest[i + 1], r1, r0, s.mm(3.5)));
+    }
   }
   for (double sx : {-1.0, 1.0}) {  // alae: thick wings beside the S1 body
     parts.push_back(ellipsoid(centres[0] + frames[0] * Vec3(sx * s.mm(36), s.mm(2), s.mm(8)), Vec3(s.mm(20), s.mm(16), s.mm(18)), frames[0]));
@@ -476,9 +500,11 @@ void add_sacrum_coccyx(const Skeleton& s) {
   for (double sx : {-1.0, 1.0}) parts.push_back(sphere(Vec3(sx * s.mm(19), y1 + s.mm(14), z1 + s.mm(30)), s.mm(6)));  // sup. articular
   s.add("sacrum", Side::None, JointId::SpineBase, unite(parts, s.mm(5)), kVoxelFlat);
 
+  // Coccyx below the apex, curling forward.
   std::vector<Shape> co;
-  constexpr std::array<Seg, 4> coc = {{{128, 64, 11, 6}, {140, 66, 8, 5}, {150, 65, 6, 4}, {158, 62, 4.5, 3.5}}};
-  for (const Seg& c : coc) co.push_back(ellipsoid(Vec3(0, y1 - s.mm(c.dy), z1 + s.mm(c.dz)), Vec3(s.mm(c.w), s.mm(5.5), s.mm(c.d))));
+  struct CoSeg { double dy, dz, w, d; };
+  constexpr std::array<CoSeg, 4> coc = {{{123, 35, 11, 6}, {135, 35, 8, 5}, {145, 32, 6, 4}, {153, 28, 4.5, 3.5}}};
+  for (const CoSeg& c : coc) co.push_back(ellipsoid(Vec3(0, y1 - s.mm(c.dy), z1 + s.mm(c.dz)), Vec3(s.mm(c.w), s.mm(5.5), s.mm(c.d))));
   s.add("coccyx", Side::None, JointId::SpineBase, unite(co, s.mm(3)), kVoxelPhalanx);
 }
 
