@@ -273,7 +273,9 @@ void add_skull(const Skeleton& s) {
     // The ramus leans back (gonial angle ~122°): condyle behind the gonion.
     const Vec3 gonion(sx * m(45), vy - m(198), zc - m(24));
     const Vec3 condyle(sx * m(47), vy - m(134), zc - m(14));
-    const Vec3 coronoid(sx * m(44), vy - m(140), zc - m(42));
+    // Coronoid tip 14 mm below the condyle's centre (was 6: BP3D's tip lies 12 mm below the
+    // condyle's top, and the mandible was 16 % too thick up-and-forward across the ramus).
+    const Vec3 coronoid(sx * m(44), vy - m(148), zc - m(42));
     const Vec3 notch(sx * m(48), vy - m(152), zc - m(27));
     const Vec3 ramus_front(sx * m(43), vy - m(192), zc - m(50));
     mand.push_back(plate(gonion, condyle, notch, m(3)));
