@@ -548,15 +548,19 @@ Vec3 rib_front_end(const Skeleton& s, int n) {
   // 10–18 % short and cartilages 2–4 28–55 % long against BP3D).
   // Ribs 3–4 end 2 and 6 mm nearer the sternum than that (their cartilages were 14 and 12 %
   // longer than BP3D's, the ribs 5 and 7 % shorter).
-  constexpr double kX[7] = {40, 40, 41, 48, 70, 88, 97};
-  constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 50};
+  // Rib 7 ends 6 mm further out and 16 mm lower (BP3D's seventh cartilage rises 80 mm from
+  // the rib to the xiphisternal junction over 105 mm across; at 97 and 50 mm the cartilage
+  // was 17–19 % short of BP3D's 136 mm), the costal margin of ribs 8–10 where it was.
+  constexpr double kX[7] = {40, 40, 41, 48, 70, 88, 103};
+  constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 66};
+  constexpr double kMarginTop = 50;  // the costal margin (ribs 8–10) starts 50 mm below notch 7
   if (n <= 7) {
     const Vec3& notch = s.sternal_notch[n - 1];
     return Vec3(s.mm(kX[n - 1]), notch.y() - s.mm(kDrop[n - 1]), 0);
   }
   // The landmark is the margin's lower edge: the rib's centreline lies ~12 mm above it.
   const double y10 = s.b.dims().tenth_rib_height + s.mm(12);
-  const double y7 = s.sternal_notch[6].y() - s.mm(kDrop[6]);
+  const double y7 = s.sternal_notch[6].y() - s.mm(kMarginTop);
   if (n <= 10) {
     // On the costal margin, ever more lateral: 0.76 / 0.84 / 0.91 of the rib's half width.
     const double t = (n - 7) / 3.0;
