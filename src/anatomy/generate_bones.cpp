@@ -550,8 +550,10 @@ Vec3 rib_front_end(const Skeleton& s, int n) {
   // longer than BP3D's, the ribs 5 and 7 % shorter).
   // Rib 7 ends 6 mm further out and 16 mm lower (BP3D's seventh cartilage rises 80 mm from
   // the rib to the xiphisternal junction over 105 mm across; at 97 and 50 mm the cartilage
-  // was 17–19 % short of BP3D's 136 mm), the costal margin of ribs 8–10 where it was.
-  constexpr double kX[7] = {40, 40, 41, 48, 70, 88, 103};
+  // was 17–19 % short of BP3D's 136 mm), the costal margin of ribs 8–10 where it was. Rib 1
+  // ends 3 mm further out (BP3D's first cartilage spans 33 mm across; at 40 mm the right
+  // one was 11 % short of BP3D's 42 mm).
+  constexpr double kX[7] = {43, 40, 41, 48, 70, 88, 103};
   constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 66};
   constexpr double kMarginTop = 50;  // the costal margin (ribs 8–10) starts 50 mm below notch 7
   if (n <= 7) {
