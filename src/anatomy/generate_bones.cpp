@@ -515,18 +515,22 @@ void add_sacrum_coccyx(const Skeleton& s) {
 // ---------------------------------------------------------------------------------------------
 
 /// Rib half widths relative to the widest (ribs 7–8), from BP3D's rib extents (the first rib
-/// 0.41: at 0.47 its curve was 25 % too wide across).
-constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
+/// 0.41: at 0.47 its curve was 25 % too wide across; the sixth 1.0, as wide as the seventh:
+/// BP3D's sixth ribs 122 mm across against the seventh's 126, and at 0.98 the left sixth
+/// was 12 % narrow across its curve).
+constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 1.0, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
 
 /// How far each rib's curve departs from a plane (its torsion; 1 = the shape the profile below
 /// gives, 0 = flat in the plane through its head, tubercle and front end): the first rib is
 /// flat, the second nearly so, the typical ribs twisted most at 6–8 and the floating ribs
 /// nearly flat (Gray's). The figures make each rib's smallest extent BP3D's: the first
 /// version's were 24–109 % too thick for ribs 1–4 and 11–12 and 11–19 % too thin for 6–8.
+/// Rib 6 1.4 like rib 7 (at 1.25, with its width, 8 % narrow across its curve against BP3D's
+/// 101 mm).
 /// How far the floating ribs' shafts (11, 12) are drawn from the cage's ellipse toward the
 /// chord from tubercle to tip (0 = on the ellipse).
 constexpr double kFloatingStraighten[2] = {0.2, 0.6};
-constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.25, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
+constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.4, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
 
 /// The clavicle's forward bow (mm) at 35 % and 70 % of its length (medial two thirds convex
 /// forward, the lateral third concave: the S was 18 % too shallow against BP3D at 14 and 4 mm),
@@ -573,6 +577,12 @@ Vec3 rib_front_end(const Skeleton& s, int n) {
   return Vec3(0, v.c.y() - s.mm(n == 11 ? 95 : 72), 0);
 }
 
+/// How much further forward (mm) the cage's front lies at rib 5 than the sternal line gives:
+/// BP3D's fifth rib spans 189 mm front to back against the first version's 174, which was
+/// 9 % short. (At rib 6, 194 against 177, moving the front forward made the rib narrower
+/// still across its curve: rib 6 is widened and twisted instead, kRibWidth and kRibTwist.)
+constexpr double kRibFrontBulge[12] = {0, 0, 0, 0, 12, 0, 0, 0, 0, 0, 0, 0};
+
 /// How far behind the canal the rib's tubercle lies (mm): the upper ribs' necks run laterally
 /// (T1–T2 transverse processes point out), the others back to the rib angle.
 double rib_back_offset(int n) { return n == 1 ? 4.0 : (n == 2 ? 9.0 : 14.0); }
@@ -592,7 +602,8 @@ void add_rib(const Skeleton& s, int n, Side side) {
   Vec3 end = rib_front_end(s, n);
   // Cage front at this rib: the sternum line (interpolated by height), receding below it.
   const double t_st = std::clamp((s.jugular.y() - end.y()) / (s.jugular.y() - s.xiphisternal.y()), 0.0, 1.3);
-  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14);
+  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14) -
+                         s.mm(kRibFrontBulge[n - 1]);
   const double zc = 0.5 * (z_back + z_front), bz = 0.5 * (z_back - z_front);
   const double th_angle = std::asin(std::clamp((std::abs(tubercle.x()) + s.mm(18)) / a, 0.0, 0.95));
   double th_end;
@@ -672,7 +683,8 @@ Vec3 rib_end_point(const Skeleton& s, int n, Side side) {
   const double z_back = v.c.z() + v.d + s.mm(nv.canal_d + rib_back_offset(n)) + s.mm(n <= 2 ? 4.0 * n : 16.0);
   const Vec3 end = rib_front_end(s, n);
   const double t_st = std::clamp((s.jugular.y() - end.y()) / (s.jugular.y() - s.xiphisternal.y()), 0.0, 1.3);
-  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14);
+  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14) -
+                         s.mm(kRibFrontBulge[n - 1]);
   const double zc = 0.5 * (z_back + z_front), bz = 0.5 * (z_back - z_front);
   const double th = std::numbers::pi - std::asin(std::clamp(end.x() / a, 0.0, 1.0));
   return Vec3(sx * a * std::sin(th), end.y(), zc + bz * std::cos(th));
