@@ -577,12 +577,6 @@ Vec3 rib_front_end(const Skeleton& s, int n) {
   return Vec3(0, v.c.y() - s.mm(n == 11 ? 95 : 72), 0);
 }
 
-/// How much further forward (mm) the cage's front lies at rib 5 than the sternal line gives:
-/// BP3D's fifth rib spans 189 mm front to back against the first version's 174, which was
-/// 9 % short. (At rib 6, 194 against 177, moving the front forward made the rib narrower
-/// still across its curve: rib 6 is widened and twisted instead, kRibWidth and kRibTwist.)
-constexpr double kRibFrontBulge[12] = {0, 0, 0, 0, 12, 0, 0, 0, 0, 0, 0, 0};
-
 /// How far behind the canal the rib's tubercle lies (mm): the upper ribs' necks run laterally
 /// (T1–T2 transverse processes point out), the others back to the rib angle.
 double rib_back_offset(int n) { return n == 1 ? 4.0 : (n == 2 ? 9.0 : 14.0); }
@@ -602,8 +596,7 @@ void add_rib(const Skeleton& s, int n, Side side) {
   Vec3 end = rib_front_end(s, n);
   // Cage front at this rib: the sternum line (interpolated by height), receding below it.
   const double t_st = std::clamp((s.jugular.y() - end.y()) / (s.jugular.y() - s.xiphisternal.y()), 0.0, 1.3);
-  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14) -
-                         s.mm(kRibFrontBulge[n - 1]);
+  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14);
   const double zc = 0.5 * (z_back + z_front), bz = 0.5 * (z_back - z_front);
   const double th_angle = std::asin(std::clamp((std::abs(tubercle.x()) + s.mm(18)) / a, 0.0, 0.95));
   double th_end;
@@ -683,8 +676,7 @@ Vec3 rib_end_point(const Skeleton& s, int n, Side side) {
   const double z_back = v.c.z() + v.d + s.mm(nv.canal_d + rib_back_offset(n)) + s.mm(n <= 2 ? 4.0 * n : 16.0);
   const Vec3 end = rib_front_end(s, n);
   const double t_st = std::clamp((s.jugular.y() - end.y()) / (s.jugular.y() - s.xiphisternal.y()), 0.0, 1.3);
-  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14) -
-                         s.mm(kRibFrontBulge[n - 1]);
+  const double z_front = s.jugular.z() + t_st * (s.xiphisternal.z() - s.jugular.z()) + s.mm(8) + s.mm(std::max(0, n - 7) * 14);
   const double zc = 0.5 * (z_back + z_front), bz = 0.5 * (z_back - z_front);
   const double th = std::numbers::pi - std::asin(std::clamp(end.x() / a, 0.0, 1.0));
   return Vec3(sx * a * std::sin(th), end.y(), zc + bz * std::cos(th));
