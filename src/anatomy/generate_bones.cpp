@@ -526,11 +526,11 @@ constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 1.0, 1.0, 1.0, 0
 /// nearly flat (Gray's). The figures make each rib's smallest extent BP3D's: the first
 /// version's were 24–109 % too thick for ribs 1–4 and 11–12 and 11–19 % too thin for 6–8.
 /// Rib 6 1.4 like rib 7 (at 1.25, with its width, 8 % narrow across its curve against BP3D's
-/// 101 mm).
+/// 101 mm); rib 9 1.0 (at 1.15 the left ninth was 11 % thicker than BP3D's 25.5 mm).
 /// How far the floating ribs' shafts (11, 12) are drawn from the cage's ellipse toward the
 /// chord from tubercle to tip (0 = on the ellipse).
 constexpr double kFloatingStraighten[2] = {0.2, 0.6};
-constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.4, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
+constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.4, 1.4, 1.3, 1.0, 1.0, 0.5, 0.3};
 
 /// The clavicle's forward bow (mm) at 35 % and 70 % of its length (medial two thirds convex
 /// forward, the lateral third concave: the S was 18 % too shallow against BP3D at 14 and 4 mm),
