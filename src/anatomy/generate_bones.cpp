@@ -387,8 +387,8 @@ void posterior_arch(const Skeleton& s, int level, const Vertebra& v, std::vector
 /// BP3D's bodies measured along the midline are ~25 mm deep at T2, ~29 at T4, ~32 at T7 and
 /// ~41 at T11 against the nominal 20, 24, 28 and 32, and with the nominal depths the smallest
 /// PCA extent (the sagittal thickness across the body–spinous line) of T2, T4–T7 and T11 was
-/// 11–17 % under BP3D's. T3, T8 and T9, already within 10 % of BP3D, keep theirs.
-constexpr double kBodyFront[12] = {4, 5, 0, 4, 4, 4, 4, 0, 0, 4, 7, 4};
+/// 11–17 % under BP3D's. T3, T8, T9 and T12, already within 10 % of BP3D, keep theirs.
+constexpr double kBodyFront[12] = {4, 5, 0, 4, 4, 4, 4, 0, 0, 4, 7, 0};
 
 /// One vertebra (level 0 = atlas … 23 = L5): body, arch, processes.
 void add_vertebra(const Skeleton& s, int level) {
@@ -479,7 +479,8 @@ void add_sacrum_coccyx(const Skeleton& s) {
     crest.push_back(Vec3(0, c.y(), z1 + s.mm(sac[i].crest)));
   }
   // Lateral parts (alae on S1, fused transverse processes below): plates between the levels
-  // narrowing from the alae (half width 59 mm, BP3D) to the apex, thick at the top.
+  // narrowing from the alae to the apex, thick at the top; the alae's plate 53 mm to each side,
+  // 61 mm with its rounded edge (BP3D 60 mm; at 57 the sacrum was 9 % wider than BP3D's).
   constexpr double kHalfWidth[5] = {53, 47, 36, 24, 13}, kHalfThick[5] = {13, 9, 7, 5.5, 4.5};
   // The dorsal wall over the canal: from the median crest to the lateral parts, meeting them
   // kRoof mm from the midline (the intermediate crests).
