@@ -180,7 +180,9 @@ std::string comparison_markdown(const Comparison& c) {
   const ComparisonSummary& s = c.summary;
   std::ostringstream o;
   char buf[512];
-  o << "# Generated anatomy vs " << c.reference_source << "\n\n";
+  const std::string reference = c.reference_source == "bodyparts3d" ? "BodyParts3D" : c.reference_source;
+  o << "# Generated anatomy vs " << reference << " (measured by `anatomirror model compare --markdown "
+    << "docs/anatomy_comparison.md`)\n\n";
   std::snprintf(buf, sizeof buf,
                 "%d structures in both (%d bones, %d muscles, %d organs); bones within 10 %%: %d/%d on length, "
                 "%d/%d on all three extents; median |length diff| %.1f %% (bones %.1f %%); median centroid offset %.3f m. "

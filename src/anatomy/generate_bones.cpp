@@ -90,7 +90,7 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"sixth cervical vertebra", 14, 10, 8, 5, 12, 8, 29, 25, 31, -1},  // sp 29 (was 25: 11 % short of BP3D 62 mm deep)
     {"seventh cervical vertebra", 15, 11, 8.5, 5, 11.5, 8, 34, 25, 33, 3},
     {"first thoracic vertebra", 16, 13, 9, 4.5, 10, 8, 36, 50, 36, 8},
-    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 55, 35, 15},
+    {"second thoracic vertebra", 17, 13.5, 10, 4.5, 9, 8, 38, 62, 35, 15},  // sp slope 62 (was 55: BP3D's T2 tilts 19° in side view, 13 % thicker)
     {"third thoracic vertebra", 17.5, 13.5, 11, 4.5, 8.5, 8.5, 40, 65, 34, 23},
     {"fourth thoracic vertebra", 18, 14, 12, 4.5, 8.5, 8.5, 42, 70, 33, 31},
     {"fifth thoracic vertebra", 19, 14.5, 13, 4.5, 8.5, 8.5, 43, 75, 33, 37},
@@ -99,7 +99,7 @@ constexpr std::array<Nominal, 24> kLevels = {{
     {"eighth thoracic vertebra", 21, 17, 14.5, 5, 8.5, 8.5, 46, 73, 32, 43},
     {"ninth thoracic vertebra", 22, 18, 15, 5, 8.5, 8.5, 43, 65, 31, 41},
     {"tenth thoracic vertebra", 23, 19, 15.5, 5, 9, 9, 43, 55, 30, 36},
-    {"eleventh thoracic vertebra", 24, 20, 16, 6, 10, 9, 42, 40, 24, 30},
+    {"eleventh thoracic vertebra", 26, 20, 16, 4, 10, 9, 42, 40, 24, 30},  // body 26 (was 24; disc 4, was 6): BP3D T11 body front ~30 mm tall
     {"twelfth thoracic vertebra", 25, 21, 16.5, 6, 10.5, 9, 38, 30, 20, 23},
     {"first lumbar vertebra", 26, 21, 16, 9, 11, 9, 37, 5, 36, 16},
     {"second lumbar vertebra", 27, 22, 16.5, 10, 11, 9, 31, 3, 40, 11},
@@ -273,7 +273,9 @@ void add_skull(const Skeleton& s) {
     // The ramus leans back (gonial angle ~122°): condyle behind the gonion.
     const Vec3 gonion(sx * m(45), vy - m(198), zc - m(24));
     const Vec3 condyle(sx * m(47), vy - m(134), zc - m(14));
-    const Vec3 coronoid(sx * m(44), vy - m(140), zc - m(42));
+    // Coronoid tip 14 mm below the condyle's centre (was 6: BP3D's tip lies 12 mm below the
+    // condyle's top, and the mandible was 16 % too thick up-and-forward across the ramus).
+    const Vec3 coronoid(sx * m(44), vy - m(148), zc - m(42));
     const Vec3 notch(sx * m(48), vy - m(152), zc - m(27));
     const Vec3 ramus_front(sx * m(43), vy - m(192), zc - m(50));
     mand.push_back(plate(gonion, condyle, notch, m(3)));
@@ -381,6 +383,13 @@ void posterior_arch(const Skeleton& s, int level, const Vertebra& v, std::vector
   }
 }
 
+/// How much deeper (mm) each thoracic body is at the front than its nominal depth (T1–T12):
+/// BP3D's bodies measured along the midline are ~25 mm deep at T2, ~29 at T4, ~32 at T7 and
+/// ~41 at T11 against the nominal 20, 24, 28 and 32, and with the nominal depths the smallest
+/// PCA extent (the sagittal thickness across the body–spinous line) of T2, T4–T7 and T11 was
+/// 11–17 % under BP3D's. T3, T8, T9 and T12, already within 10 % of BP3D, keep theirs.
+constexpr double kBodyFront[12] = {4, 5, 0, 4, 4, 4, 4, 0, 0, 4, 7, 0};
+
 /// One vertebra (level 0 = atlas … 23 = L5): body, arch, processes.
 void add_vertebra(const Skeleton& s, int level) {
   const Vertebra& v = s.spine[level];
@@ -403,7 +412,10 @@ void add_vertebra(const Skeleton& s, int level) {
     s.add(kLevels[level].name, Side::None, JointId::Neck, unite(parts, s.mm(2)), kVoxelVertebra * 0.8);
     return;
   }
-  parts.push_back(elliptic_cylinder(v.c, v.R, v.w, v.d, v.hh, s.mm(2)));
+  // Thoracic bodies reach kBodyFront mm further forward than their nominal depth (back face,
+  // pedicles and arch where they were).
+  const double front = (level >= kT1 && level <= kT12) ? s.mm(kBodyFront[level - kT1]) : 0.0;
+  parts.push_back(elliptic_cylinder(v.c - ez * (0.5 * front), v.R, v.w, v.d + 0.5 * front, v.hh, s.mm(2)));
   if (level == kC2) {  // dens (odontoid process) up into the atlas ring
     parts.push_back(round_cone(v.c + ey * v.hh, s.spine[kC1].c + ey * s.mm(7) - ez * s.mm(1), s.mm(5.5), s.mm(4.5)));
     for (double sx : {-1.0, 1.0}) {  // broad superior articular facets under the lateral masses
@@ -428,36 +440,61 @@ void add_vertebra(const Skeleton& s, int level) {
 }
 
 /// Sacrum: five fused segments along the sacral curve (concave forward), S1 with the alae
-/// (BP3D 118 mm wide, 145 mm tall, 89 mm deep), tapering to the apex; median sacral crest.
+/// (BP3D 118 mm wide, 145 mm tall, 89 mm deep), tapering to the apex; the sacral canal behind
+/// the bodies, roofed by the dorsal wall with the median sacral crest.
 /// Coccyx: four small segments curling forward.
+///
+/// The sagittal profile follows BP3D's midline (frame A, mm, S1 centre 30 mm behind SpineBase):
+/// the promontory 4 mm in front of the joint line, under the front of L5 (the first version's
+/// S1 body lay 18 mm further back), the S2 body front at ~37, S3–S5 thin (16 mm and less front
+/// to back) at 57–80, the dorsal surface 60 at S1, 82 at S2–S3 and 68 at the apex (the first
+/// version's lower sacrum ran 20–35 mm further back and was twice as thick; its smallest PCA
+/// extent, the thickness across the curve, was 23 % under BP3D's 70 mm). The lateral parts and
+/// alae keep the first version's depth, where the hip bones' auricular surfaces meet them.
 void add_sacrum_coccyx(const Skeleton& s) {
   const double z0 = s.J(JointId::SpineBase).z();
   const double y1 = s.y_s1_top - s.mm(14), z1 = z0 + s.mm(kS1Depth);
-  // (below S1 centre, behind S1 centre, half width, half depth), mm.
-  struct Seg { double dy, dz, w, d; };
-  constexpr std::array<Seg, 5> sac = {{{0, 0, 26, 16}, {34, 13, 21, 12}, {64, 28, 17, 10}, {90, 44, 13, 8}, {112, 58, 10, 6}}};
+  // Per segment, mm: below the S1 centre; body behind the S1 centre (negative: in front);
+  // lateral part behind the S1 centre; body half width, half height, half depth; the median
+  // crest's centreline behind the S1 centre.
+  struct Seg { double dy, dz, pz, w, h, d, crest; };
+  constexpr std::array<Seg, 5> sac = {{{0, -18, 0, 26, 15, 16, 26},
+                                       {34, 17, 15, 21, 15, 10, 48},
+                                       {62, 35, 30, 17, 14, 7, 46},
+                                       {86, 38, 38, 13, 12, 5, 41},
+                                       {108, 31, 34, 10, 10, 5, 35}}};
   std::vector<Shape> parts;
   std::vector<Vec3> crest, centres;
   std::vector<Mat3> frames;
   for (std::size_t i = 0; i < sac.size(); ++i) {
-    const Vec3 c(0, y1 - s.mm(sac[i].dy), z1 + s.mm(sac[i].dz));
+    const Vec3 c(0, y1 - s.mm(sac[i].dy), z1 + s.mm(sac[i].pz));
     const Seg& nxt = sac[std::min(i + 1, sac.size() - 1)];
     const Seg& prv = sac[i == 0 ? 0 : i - 1];
-    const Vec3 tangent(0, s.mm(nxt.dy - prv.dy), -s.mm(nxt.dz - prv.dz));
+    const Vec3 tangent(0, s.mm(nxt.dy - prv.dy), -s.mm(nxt.pz - prv.pz));
     const Mat3 R = basis(i == 0 ? Vec3(0, 1, -0.7) : tangent, kBack);  // S1 plate tilted ~35°
-    parts.push_back(ellipsoid(c, Vec3(s.mm(sac[i].w), s.mm(15), s.mm(sac[i].d)), R));
+    const Vec3 body(0, c.y(), z1 + s.mm(sac[i].dz));
+    parts.push_back(ellipsoid(body, Vec3(s.mm(sac[i].w), s.mm(sac[i].h), s.mm(sac[i].d)), R));
     centres.push_back(c);
     frames.push_back(R);
-    crest.push_back(c + R.col(2) * s.mm(sac[i].d + 6));
+    crest.push_back(Vec3(0, c.y(), z1 + s.mm(sac[i].crest)));
   }
   // Lateral parts (alae on S1, fused transverse processes below): plates between the levels
-  // narrowing from the alae (half width 59 mm, BP3D) to the apex, thick at the top.
-  constexpr double kHalfWidth[5] = {57, 47, 36, 24, 13}, kHalfThick[5] = {13, 9, 7, 5.5, 4.5};
+  // narrowing from the alae to the apex, thick at the top; the alae's plate 53 mm to each side,
+  // 61 mm with its rounded edge (BP3D 60 mm; at 57 the sacrum was 9 % wider than BP3D's).
+  constexpr double kHalfWidth[5] = {53, 47, 36, 24, 13}, kHalfThick[5] = {13, 9, 7, 5.5, 4.5};
+  // The dorsal wall over the canal: from the median crest to the lateral parts, meeting them
+  // kRoof mm from the midline (the intermediate crests).
+  constexpr double kRoof[5] = {22, 19, 15, 11, 7};
   for (std::size_t i = 0; i + 1 < centres.size(); ++i) {
     const Vec3 ex0 = frames[i].col(0) * s.mm(kHalfWidth[i]), ex1 = frames[i + 1].col(0) * s.mm(kHalfWidth[i + 1]);
     const Vec3 bk0 = frames[i].col(2) * s.mm(4), bk1 = frames[i + 1].col(2) * s.mm(4);
     parts.push_back(plate4(centres[i] - ex0 + bk0, centres[i] + ex0 + bk0, centres[i + 1] + ex1 + bk1, centres[i + 1] - ex1 + bk1,
                            s.mm(kHalfThick[i + 1])));
+    for (double sx : {-1.0, 1.0}) {
+      const Vec3 r0 = centres[i] + frames[i].col(0) * s.mm(sx * kRoof[i]) + bk0;
+      const Vec3 r1 = centres[i + 1] + frames[i + 1].col(0) * s.mm(sx * kRoof[i + 1]) + bk1;
+      parts.push_back(plate4(crest[i], crest[i + 1], r1, r0, s.mm(3.5)));
+    }
   }
   for (double sx : {-1.0, 1.0}) {  // alae: thick wings beside the S1 body
     parts.push_back(ellipsoid(centres[0] + frames[0] * Vec3(sx * s.mm(36), s.mm(2), s.mm(8)), Vec3(s.mm(20), s.mm(16), s.mm(18)), frames[0]));
@@ -466,9 +503,11 @@ void add_sacrum_coccyx(const Skeleton& s) {
   for (double sx : {-1.0, 1.0}) parts.push_back(sphere(Vec3(sx * s.mm(19), y1 + s.mm(14), z1 + s.mm(30)), s.mm(6)));  // sup. articular
   s.add("sacrum", Side::None, JointId::SpineBase, unite(parts, s.mm(5)), kVoxelFlat);
 
+  // Coccyx below the apex, curling forward.
   std::vector<Shape> co;
-  constexpr std::array<Seg, 4> coc = {{{128, 64, 11, 6}, {140, 66, 8, 5}, {150, 65, 6, 4}, {158, 62, 4.5, 3.5}}};
-  for (const Seg& c : coc) co.push_back(ellipsoid(Vec3(0, y1 - s.mm(c.dy), z1 + s.mm(c.dz)), Vec3(s.mm(c.w), s.mm(5.5), s.mm(c.d))));
+  struct CoSeg { double dy, dz, w, d; };
+  constexpr std::array<CoSeg, 4> coc = {{{123, 35, 11, 6}, {135, 35, 8, 5}, {145, 32, 6, 4}, {153, 28, 4.5, 3.5}}};
+  for (const CoSeg& c : coc) co.push_back(ellipsoid(Vec3(0, y1 - s.mm(c.dy), z1 + s.mm(c.dz)), Vec3(s.mm(c.w), s.mm(5.5), s.mm(c.d))));
   s.add("coccyx", Side::None, JointId::SpineBase, unite(co, s.mm(3)), kVoxelPhalanx);
 }
 
@@ -477,18 +516,22 @@ void add_sacrum_coccyx(const Skeleton& s) {
 // ---------------------------------------------------------------------------------------------
 
 /// Rib half widths relative to the widest (ribs 7–8), from BP3D's rib extents (the first rib
-/// 0.41: at 0.47 its curve was 25 % too wide across).
-constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 0.98, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
+/// 0.41: at 0.47 its curve was 25 % too wide across; the sixth 1.0, as wide as the seventh:
+/// BP3D's sixth ribs 122 mm across against the seventh's 126, and at 0.98 the left sixth
+/// was 12 % narrow across its curve).
+constexpr double kRibWidth[12] = {0.41, 0.72, 0.82, 0.88, 0.94, 1.0, 1.0, 1.0, 0.97, 0.93, 0.84, 0.66};
 
 /// How far each rib's curve departs from a plane (its torsion; 1 = the shape the profile below
 /// gives, 0 = flat in the plane through its head, tubercle and front end): the first rib is
 /// flat, the second nearly so, the typical ribs twisted most at 6–8 and the floating ribs
 /// nearly flat (Gray's). The figures make each rib's smallest extent BP3D's: the first
 /// version's were 24–109 % too thick for ribs 1–4 and 11–12 and 11–19 % too thin for 6–8.
+/// Rib 6 1.4 like rib 7 (at 1.25, with its width, 8 % narrow across its curve against BP3D's
+/// 101 mm); rib 9 1.0 (at 1.15 the left ninth was 11 % thicker than BP3D's 25.5 mm).
 /// How far the floating ribs' shafts (11, 12) are drawn from the cage's ellipse toward the
 /// chord from tubercle to tip (0 = on the ellipse).
 constexpr double kFloatingStraighten[2] = {0.2, 0.6};
-constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.25, 1.4, 1.3, 1.15, 1.0, 0.5, 0.3};
+constexpr double kRibTwist[12] = {0.0, 0.15, 0.55, 0.7, 1.0, 1.4, 1.4, 1.3, 1.0, 1.0, 0.5, 0.3};
 
 /// The clavicle's forward bow (mm) at 35 % and 70 % of its length (medial two thirds convex
 /// forward, the lateral third concave: the S was 18 % too shallow against BP3D at 14 and 4 mm),
@@ -510,15 +553,21 @@ Vec3 rib_front_end(const Skeleton& s, int n) {
   // 10–18 % short and cartilages 2–4 28–55 % long against BP3D).
   // Ribs 3–4 end 2 and 6 mm nearer the sternum than that (their cartilages were 14 and 12 %
   // longer than BP3D's, the ribs 5 and 7 % shorter).
-  constexpr double kX[7] = {40, 40, 41, 48, 70, 88, 97};
-  constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 50};
+  // Rib 7 ends 6 mm further out and 16 mm lower (BP3D's seventh cartilage rises 80 mm from
+  // the rib to the xiphisternal junction over 105 mm across; at 97 and 50 mm the cartilage
+  // was 17–19 % short of BP3D's 136 mm), the costal margin of ribs 8–10 where it was. Rib 1
+  // ends 3 mm further out (BP3D's first cartilage spans 33 mm across; at 40 mm the right
+  // one was 11 % short of BP3D's 42 mm).
+  constexpr double kX[7] = {43, 40, 41, 48, 70, 88, 103};
+  constexpr double kDrop[7] = {-4, 12, 16, 22, 25, 34, 66};
+  constexpr double kMarginTop = 50;  // the costal margin (ribs 8–10) starts 50 mm below notch 7
   if (n <= 7) {
     const Vec3& notch = s.sternal_notch[n - 1];
     return Vec3(s.mm(kX[n - 1]), notch.y() - s.mm(kDrop[n - 1]), 0);
   }
   // The landmark is the margin's lower edge: the rib's centreline lies ~12 mm above it.
   const double y10 = s.b.dims().tenth_rib_height + s.mm(12);
-  const double y7 = s.sternal_notch[6].y() - s.mm(kDrop[6]);
+  const double y7 = s.sternal_notch[6].y() - s.mm(kMarginTop);
   if (n <= 10) {
     // On the costal margin, ever more lateral: 0.76 / 0.84 / 0.91 of the rib's half width.
     const double t = (n - 7) / 3.0;
