@@ -30,7 +30,7 @@ json v3(const Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
 }  // namespace
 
-ShapeStats shape_stats(const Mesh& mesh) {
+ShapeStats shape_stats(const Mesh& mesh, const Eigen::Matrix3d* axes) {
   ShapeStats s;
   if (mesh.positions.empty()) return s;
   for (const auto& p : mesh.positions) s.centroid_A += p.cast<double>();
@@ -42,7 +42,11 @@ ShapeStats shape_stats(const Mesh& mesh) {
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
   // Eigen sorts eigenvalues ascending: reverse so the main axis comes first.
-  for (int k = 0; k < 3; ++k) s.axes.col(k) = es.eigenvectors().col(2 - k);
+  for (int k = 0; k < 3; ++k) {
+    s.axes.col(k) = es.eigenvectors().col(2 - k);
+    s.spread_m[k] = std::sqrt(std::max(0.0, es.eigenvalues()[2 - k]) / static_cast<double>(mesh.positions.size()));
+  }
+  if (axes != nullptr) s.axes = *axes;
   Vector3d lo = Vector3d::Constant(1e300), hi = -lo;
   for (const auto& p : mesh.positions) {
     const Vector3d q = s.axes.transpose() * (p.cast<double>() - s.centroid_A);
@@ -142,11 +146,20 @@ Comparison compare_models(const AnatomyModel& generated, const AnatomyModel& ref
     row.segment = g.segment;
     row.generated = shape_stats(g.mesh);
     row.reference = shape_stats(r.mesh);
+    const Eigen::Isometry3d X_JA = bind_frame(generated, g.segment).inverse();
+    const Eigen::Isometry3d X_JA_ref = bind_frame(reference, g.segment).inverse();
+    const Vector3d& sr = row.reference.spread_m;
+    if (g.system == System::Bone && (sr[1] >= kDegenerateSpread * sr[0] || sr[2] >= kDegenerateSpread * sr[1])) {
+      // The generated bone's axes, through the segment frame, into the reference's frame A.
+      const Eigen::Matrix3d axes = X_JA_ref.linear().transpose() * X_JA.linear() * row.generated.axes;
+      const Vector3d spread = sr;
+      row.reference = shape_stats(r.mesh, &axes);
+      row.reference.spread_m = spread;
+      row.shared_axes = true;
+    }
     row.length_diff_pct = pct(row.generated.length_m, row.reference.length_m);
     for (int k = 0; k < 3; ++k) row.extents_diff_pct[k] = pct(row.generated.extents_m[k], row.reference.extents_m[k]);
     // Both in the generated model's segment frame: the reference sits on the same skeleton.
-    const Eigen::Isometry3d X_JA = bind_frame(generated, g.segment).inverse();
-    const Eigen::Isometry3d X_JA_ref = bind_frame(reference, g.segment).inverse();
     row.centroid_J_generated = X_JA * row.generated.centroid_A;
     row.centroid_J_reference = X_JA_ref * row.reference.centroid_A;
     row.centroid_offset_m = (row.centroid_J_generated - row.centroid_J_reference).norm();
@@ -192,7 +205,8 @@ std::string comparison_markdown(const Comparison& c) {
                 s.only_generated.size(), s.only_reference.size());
   o << buf;
   o << "Lengths along the main PCA axis; extents along the PCA axes, sorted; centroid in the segment frame (m); "
-       "differences (generated − reference) / reference.\n\n";
+       "differences (generated − reference) / reference. ‡: a bone whose reference has two principal spreads "
+       "within 3 % of each other (its axes in that plane undefined), measured along the generated bone's axes.\n\n";
   o << "| structure | system | segment | length gen (m) | length ref (m) | Δ length | Δ extents (%) | centroid gen (m) | "
        "centroid ref (m) | offset (m) |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const StructureComparison& r : c.rows) {
@@ -200,7 +214,8 @@ std::string comparison_markdown(const Comparison& c) {
     const Vector3d& b = r.centroid_J_reference;
     std::snprintf(buf, sizeof buf,
                   "| %s | %s | %s | %.3f | %.3f | %+.1f %% | %+.0f / %+.0f / %+.0f | (%.3f, %.3f, %.3f) | (%.3f, %.3f, %.3f) | %.3f |\n",
-                  (r.reference_parts > 1 ? r.name + " (" + std::to_string(r.reference_parts) + " parts)" : r.name).c_str(),
+                  ((r.reference_parts > 1 ? r.name + " (" + std::to_string(r.reference_parts) + " parts)" : r.name) +
+                   (r.shared_axes ? " ‡" : "")).c_str(),
                   std::string(name(r.system)).c_str(), std::string(core::joint_name(r.segment)).c_str(),
                   r.generated.length_m, r.reference.length_m, r.length_diff_pct, r.extents_diff_pct[0], r.extents_diff_pct[1],
                   r.extents_diff_pct[2], a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), r.centroid_offset_m);
@@ -225,7 +240,9 @@ std::string comparison_json(const Comparison& c) {
                     {"centroid_segment_generated_m", v3(r.centroid_J_generated)},
                     {"centroid_segment_reference_m", v3(r.centroid_J_reference)},
                     {"centroid_offset_m", r.centroid_offset_m},
-                    {"reference_parts", r.reference_parts}});
+                    {"reference_parts", r.reference_parts},
+                    {"spread_reference_m", v3(r.reference.spread_m)},
+                    {"shared_axes", r.shared_axes}});
   }
   json doc = {{"generated", c.generated_source},
               {"reference", c.reference_source},

@@ -98,5 +98,38 @@ TEST(Compare, SelfIsZeroAndScaledBoneShows) {
   EXPECT_EQ(j["rows"].size(), 2u);
 }
 
+// A bone whose reference is near-square across (two principal spreads within 3 %): its PCA
+// axes in that plane are arbitrary, here the diagonals, along which a square is 41 % wider.
+// The reference is then measured along the generated bone's axes, and the row says so.
+TEST(Compare, DegenerateReferenceAxesAreTheGeneratedOnes) {
+  AnatomyModel gen = two_bones(1.0f), ref = two_bones(1.0f);
+  Structure v;
+  v.name = "fourth thoracic vertebra";
+  v.segment = JointId::SpineMid;
+  v.mesh = box({-0.0375f, 0.28f, -0.035f}, {0.0375f, 0.31f, 0.035f});  // 75 × 30 × 70 mm
+  gen.structures.push_back(v);
+  // 70 × 30 × 70 mm, stretched 1 % along the diagonal of x and z: PCA picks the diagonals.
+  Structure w = v;
+  w.mesh = box({-0.035f, 0.28f, -0.035f}, {0.035f, 0.31f, 0.035f});
+  const Eigen::Vector3f d = Eigen::Vector3f(1, 0, 1).normalized();
+  const Eigen::Matrix3f S = Eigen::Matrix3f::Identity() + 0.01f * d * d.transpose();
+  for (auto& p : w.mesh.positions) p = S * p;
+  ref.structures.push_back(w);
+  const ShapeStats own = shape_stats(w.mesh);
+  ASSERT_GT(own.spread_m[1], kDegenerateSpread * own.spread_m[0]);
+  EXPECT_NEAR(own.extents_m[0], 0.070 * std::sqrt(2.0) * 1.01, 0.002) << "the diagonal";
+  const Comparison c = compare_models(gen, ref);
+  ASSERT_EQ(c.rows.size(), 4u);
+  const StructureComparison& r = c.rows[3];
+  EXPECT_TRUE(r.shared_axes);
+  EXPECT_FALSE(c.rows[0].shared_axes) << "a femur's axes are well defined";
+  EXPECT_NEAR(r.reference.extents_m[0], 0.0704, 0.001);
+  EXPECT_NEAR(r.extents_diff_pct[0], 6.5, 1.0);
+  EXPECT_NEAR(r.extents_diff_pct[1], -0.6, 1.0);
+  EXPECT_NEAR(r.extents_diff_pct[2], 0.0, 0.5);
+  EXPECT_NE(comparison_markdown(c).find("| fourth thoracic vertebra ‡ |"), std::string::npos);
+  EXPECT_TRUE(nlohmann::json::parse(comparison_json(c))["rows"][3]["shared_axes"].get<bool>());
+}
+
 }  // namespace
 }  // namespace anatomirror::anatomy

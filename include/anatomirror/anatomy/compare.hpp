@@ -24,8 +24,19 @@ struct ShapeStats {
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();    ///< unit columns, frame A
   Eigen::Vector3d extents_m = Eigen::Vector3d::Zero();   ///< along `axes`, sorted descending
   double length_m = 0.0;                                 ///< extents_m[0]
+  /// Standard deviation of the vertices along each principal axis (m, descending; the
+  /// principal axes' spreads, whatever `axes` were used).
+  Eigen::Vector3d spread_m = Eigen::Vector3d::Zero();
 };
-ShapeStats shape_stats(const Mesh& mesh);
+/// PCA axes of the vertices, the extents along them (sorted) and the centroid; with `axes`
+/// (unit columns, frame A), the extents along those instead.
+ShapeStats shape_stats(const Mesh& mesh, const Eigen::Matrix3d* axes = nullptr);
+
+/// Two principal spreads of a reference bone closer than this ratio leave its axes in their
+/// plane undefined (a few vertices turn them by 45°: BodyParts3D's T4 and T6, near-square in
+/// their transverse plane, σ₂/σ₁ = 0.99 and 0.98): its extents are then taken along the
+/// generated bone's axes, so both are measured along the same directions.
+inline constexpr double kDegenerateSpread = 0.97;
 
 struct StructureComparison {
   std::string name;
@@ -40,6 +51,8 @@ struct StructureComparison {
   /// Reference structures merged into this row's reference (1, or the parts of a whole: the
   /// heads of a muscle, the liver's segments, the cranial bones of "skull"; see compare_models).
   int reference_parts = 1;
+  /// The reference's extents were measured along the generated bone's axes (kDegenerateSpread).
+  bool shared_axes = false;
 };
 
 struct ComparisonSummary {
