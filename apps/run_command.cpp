@@ -68,6 +68,7 @@ struct RunArgs {
   double lambda = correct::TpsOptions{}.lambda;
   double margin_px = correct::CorrectionOptions{}.margin_px;
   double landmark_weight = correct::CorrectionOptions{}.landmark_weight;
+  double end_search_px = correct::CorrectionOptions{}.end_search_px;
   bool no_correct = false;
   std::string occlusion = "depth";
   int max_frames = 0;
@@ -208,6 +209,7 @@ int run_pipeline(const RunArgs& a) {
   copt.tps.lambda = a.lambda;
   copt.margin_px = a.margin_px;
   copt.landmark_weight = a.landmark_weight;
+  copt.end_search_px = a.end_search_px;
   if (Status s = copt.validate(); !s) return fail(s.error().message);
   const fs::path out_path(a.out), report_path(a.report);
   if (!a.no_video && out_path.extension() != ".mp4") return fail("--out " + a.out + ": expected a .mp4 file name");
@@ -360,10 +362,10 @@ int run_pipeline(const RunArgs& a) {
         for (int r = 0; r < anatomy::kRegionCount; ++r) {
           const auto& rc = result.regions[r];
           std::fprintf(stderr, "debug frame %d region %s: %s, eta %.4f -> %.4f, px %ld -> %ld, %d features, %d landmarks, "
-                       "residual %.2f px, max shift %.2f px, limb shift (%.0f, %.0f) px\n", a.debug_frame, std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str(),
+                       "residual %.2f px, max shift %.2f px, limb shift (%.0f, %.0f) px, end shift (%.0f, %.0f) px\n", a.debug_frame, std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str(),
                        std::string(correct::name(rc.skipped)).c_str(), rc.eta_before, rc.eta_after, rc.pixels_before,
                        rc.pixels_after, rc.features, rc.landmarks, rc.residual_px, rc.max_shift_px,
-                       rc.limb_shift_px.x(), rc.limb_shift_px.y());
+                       rc.limb_shift_px.x(), rc.limb_shift_px.y(), rc.end_shift_px.x(), rc.end_shift_px.y());
           for (std::size_t l = 0; l < rc.from.size(); ++l) {
             std::fprintf(stderr, "  link %zu: (%.1f %.1f)-(%.1f %.1f) -> (%.1f %.1f)-(%.1f %.1f), lateral %.3f\n", l,
                          rc.from[l].a.x(), rc.from[l].a.y(), rc.from[l].b.x(), rc.from[l].b.y(), rc.to[l].a.x(),
@@ -490,7 +492,8 @@ int run_pipeline(const RunArgs& a) {
                   {"triangles", model.triangle_count()}};
   rep["output_size"] = {width, height};
   rep["options"] = {{"occlusion", a.occlusion}, {"skip_eta", copt.skip_eta}, {"lambda", copt.tps.lambda}, {"subdivisions", copt.subdivisions},
-                    {"margin_px", copt.margin_px}, {"landmark_weight", copt.landmark_weight}};
+                    {"margin_px", copt.margin_px}, {"landmark_weight", copt.landmark_weight},
+                    {"end_search_px", copt.end_search_px}};
   rep["what"] = "eta (paper 5): anatomy pixels inside the user's body index / anatomy pixels, on the depth grid, "
                 "before and after the image-space correction; coverage: user pixels under the anatomy / user pixels; "
                 "area_ratio: anatomy pixels after / before (a correction that shrinks the anatomy shows below 1)";
@@ -690,6 +693,9 @@ void register_run(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--lambda", args->lambda, "thin-plate spline regularisation")->capture_default_str();
   cmd->add_option("--margin", args->margin_px, "how far inside the depth contour the anatomy is kept, depth px")
+      ->capture_default_str();
+  cmd->add_option("--end-search", args->end_search_px,
+                  "limbs' end search: wrist and ankle moved up to this many depth px onto the user (0: off)")
       ->capture_default_str();
   cmd->add_option("--landmark-weight", args->landmark_weight, "weight of the Kinect landmarks against the features (1)")
       ->capture_default_str();

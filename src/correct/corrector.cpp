@@ -124,6 +124,7 @@ Status CorrectionOptions::validate() const {
   if (!(min_area_ratio >= 0 && min_area_ratio <= 1)) return bad("min_area_ratio", min_area_ratio, "[0, 1]");
   if (!(limb_search_deg >= 0 && limb_search_deg <= 90)) return bad("limb_search_deg", limb_search_deg, "[0, 90]");
   if (!(limb_shift_px >= 0 && limb_shift_px <= 64)) return bad("limb_shift_px", limb_shift_px, "[0, 64]");
+  if (!(end_search_px >= 0 && end_search_px <= 64)) return bad("end_search_px", end_search_px, "[0, 64]");
   if (!(limb_shift_depth_m > 0)) return bad("limb_shift_depth_m", limb_shift_depth_m, "> 0");
   if (!(lateral_min > 0 && lateral_min <= 1 && lateral_max >= 1)) {
     return bad("lateral_min", lateral_min, "0 < lateral_min <= 1 <= lateral_max");
@@ -176,6 +177,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     rc.features = rc.landmarks = 0;
     rc.residual_px = rc.max_shift_px = 0.0;
     rc.limb_shift_px.setZero();
+    rc.end_shift_px.setZero();
     rc.from.clear();
     rc.to.clear();
     rc.source_link.clear();
@@ -536,6 +538,68 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           link_turn[lj] += R.angle();
         }
         total = R * total;
+      }
+      // The end search (CorrectionOptions::end_search_px): the second link's distal joint moved.
+      const int max_end = static_cast<int>(options_.end_search_px);
+      if (max_end > 0 && links.size() >= 2) {
+        const int ia = core::index(links[1].a), ib = core::index(links[1].b);
+        const Vec2 A = searched[ia], B = searched[ib];
+        std::vector<Vec2>& pts = shift_px_;
+        std::vector<double>& on_link1 = shift_z_max_mm_;  // 1: the second link's, 0: beyond it
+        pts.clear();
+        on_link1.clear();
+        for (std::size_t k = 0; k < limb_px_.size(); ++k) {
+          const int lk = limb_link_[k];
+          if (lk < 1) continue;
+          const int ja = core::index(links[static_cast<std::size_t>(lk)].a);
+          const Eigen::Rotation2Dd R(link_turn[static_cast<std::size_t>(lk)]);
+          pts.push_back(searched[ja] + R * (limb_px_[k] - out.anatomy_2d[ja]));
+          on_link1.push_back(lk == 1 ? 1.0 : 0.0);
+        }
+        const Vec2 AB = B - A;
+        if (pts.size() >= 8 && AB.norm() >= 4.0) {
+          auto score = [&](const Vec2& d) {
+            // The similarity about A taking B to B + d, for the second link's pixels.
+            const Vec2 AB2 = AB + d;
+            const double s = AB2.norm() / AB.norm();
+            const Eigen::Rotation2Dd R(std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x()));
+            long on = 0;
+            for (std::size_t k = 0; k < pts.size(); ++k) {
+              on += user_at(on_link1[k] > 0 ? Vec2(A + s * (R * (pts[k] - A))) : Vec2(pts[k] + d));
+            }
+            return on;
+          };
+          const long on0 = score(Vec2::Zero());
+          long best = on0;
+          Vec2 best_d = Vec2::Zero();
+          auto consider = [&](const Vec2& d) {
+            // Within the disc, not shorter than the cage allows (min_shrink), not folded back.
+            if (d.squaredNorm() > double(max_end) * max_end || d == Vec2::Zero()) return;
+            if ((AB + d).norm() < options_.min_shrink * AB.norm() || (AB + d).dot(AB) <= 0) return;
+            const long on = score(d);
+            if (on > best || (on == best && d.squaredNorm() < best_d.squaredNorm())) {
+              best = on;
+              best_d = d;
+            }
+          };
+          // Coarse to fine: 3 px steps over the disc, then 1 px about the best.
+          for (int dv = -max_end; dv <= max_end; dv += 3) {
+            for (int du = -max_end; du <= max_end; du += 3) consider(Vec2(du, dv));
+          }
+          const Vec2 coarse = best_d;
+          for (int dv = -2; dv <= 2; ++dv) {
+            for (int du = -2; du <= 2; ++du) consider(coarse + Vec2(du, dv));
+          }
+          if (best_d != Vec2::Zero() && best - on0 >= 0.03 * static_cast<double>(pts.size())) {
+            const Vec2 AB2 = AB + best_d;
+            link_turn[1] += std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x());
+            for (std::size_t lj = 1; lj < links.size(); ++lj) {
+              searched[core::index(links[lj].b)] += best_d;
+              moved[core::index(links[lj].b)] = true;
+            }
+            rc.end_shift_px = best_d;
+          }
+        }
       }
       // The limb shift (see CorrectionOptions::limb_shift_px): the pixels as the turns placed
       // them, each with the depth of its link's axis where it lies nearest.

@@ -228,6 +228,65 @@ TEST(Corrector, AnArmPointingAtTheCameraIsNotSlidOntoTheTrunkBehindIt) {
   EXPECT_GT(r.regions[kArm].limb_shift_px.y(), 3.0);
 }
 
+/// A vertical left arm whose anatomy reaches 15 px below the user's: the user's arm ends at row
+/// 285, the anatomy's forearm and hand run on to row 300 (the tracker put the wrist low). Its
+/// sides are on the user's, so no normal and no turn can shorten it.
+struct LongArmScene : DepthGridScene {
+  LongArmScene() {
+    const int W = camera.width, H = camera.height;
+    for (int v = 0; v < H; ++v) {
+      for (int u = 0; u < W; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * W + u;
+        const bool user = v >= 100 && v < 285 && std::abs(u - 200) < 10;
+        body_index.index[i] = user ? 0 : core::BodyIndexImage::kNoBody;
+        depth.mm[i] = user ? 2500 : 4000;
+        if (v >= 105 && v < 300 && std::abs(u - 200) < 7) {
+          std::uint8_t* p = layers[kArmRegion].at(u, v);
+          p[0] = 200, p[1] = 40, p[2] = 40, p[3] = 255;
+        }
+      }
+    }
+    for (int j = 0; j < core::kJointCount; ++j) {
+      anatomy_joints[j] = camera.unproject({260, 200}, kZ);
+      kinect.joints[j].p_D = anatomy_joints[j];
+      kinect.joints[j].state = core::TrackingState::Tracked;
+    }
+    const std::pair<JointId, double> arm[] = {{JointId::ShoulderLeft, 100}, {JointId::ElbowLeft, 170},
+                                              {JointId::WristLeft, 240}, {JointId::HandLeft, 270},
+                                              {JointId::HandTipLeft, 300}};
+    for (auto [j, v] : arm) {
+      anatomy_joints[core::index(j)] = camera.unproject({200, v}, kZ);
+      kinect.joints[core::index(j)].p_D = anatomy_joints[core::index(j)];
+    }
+  }
+  static constexpr int kArmRegion = static_cast<int>(anatomy::Region::LeftArm);
+};
+
+TEST(Corrector, AnArmDrawnTooLongIsShortenedOntoTheUser) {
+  LongArmScene scene;
+  CorrectionOptions o;
+  o.skip_eta = 2.0;
+  Corrector c(scene.camera, kRadii, o);
+  CorrectionResult r;
+  Layers warped;
+  ASSERT_TRUE(c.correct(scene.input(), r, warped));
+  const RegionCorrection& arm = r.regions[kArm];
+  ASSERT_EQ(arm.skipped, SkipReason::None) << name(arm.skipped);
+  EXPECT_LT(arm.eta_before, 0.93);
+  EXPECT_GT(arm.eta_after, 0.98);
+  // The wrist moved up by what hangs below (15 px), not sideways; the arm kept what lies on
+  // the user.
+  EXPECT_NEAR(arm.end_shift_px.y(), -15.0, 3.0);
+  EXPECT_GT(static_cast<double>(arm.pixels_after) / arm.pixels_before, 0.88);
+  EXPECT_LT(std::abs(arm.end_shift_px.x()), 2.0);
+  // Off: the same arm keeps what hangs below the user.
+  o.end_search_px = 0;
+  Corrector off(scene.camera, kRadii, o);
+  ASSERT_TRUE(off.correct(scene.input(), r, warped));
+  EXPECT_EQ(r.regions[kArm].end_shift_px, Eigen::Vector2d::Zero());
+  EXPECT_LT(r.regions[kArm].eta_after, 0.95);
+}
+
 /// Head and torso on the depth grid: the user's silhouette where `user(u, v)`, the head-and-torso
 /// layer where `anatomy(u, v)`; the `placed` joints (px) for both skeletons, the others off to
 /// the side. Corrected with every region warped whatever its η.
