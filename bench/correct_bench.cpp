@@ -1,7 +1,8 @@
 // The image-space correction (paper §5) and the whole per-frame pipeline, on a virtual-Kinect
 // squat frame (standard-detail generic anatomy fitted to the tracked skeleton):
-//   BM_Correct           Corrector::correct alone (contours, features, splines, cages, warps
-//                        and η at 512 × 424), one core. The bar: ≤ 5 ms.
+//   BM_Correct/t/e       Corrector::correct alone (contours, features, splines, cages, warps
+//                        and η at 512 × 424), one core, OpenCV threads off (t = 1), the end
+//                        search on (e = 1) or off. The bar: ≤ 5 ms.
 //   BM_PipelineFrame/c/d track + skin/render + correct + composite at 1920 × 1080 (c = 1) or
 //                        without correction (c = 0), standard (d = 1) or light (d = 0) anatomy;
 //                        counters give each stage's ms. Bar: ≥ 30 fps.
@@ -115,6 +116,7 @@ void BM_Correct(benchmark::State& state) {
   settings.camera = s->info.colour_camera;
   correct::CorrectionOptions o;
   o.skip_eta = 2.0;  // warp every region: the worst case
+  if (state.range(1) == 0) o.end_search_px = 0;
   auto p = correct::OverlayPipeline::create(s->model, settings, s->info.depth_camera, o);
   if (!p) return state.SkipWithError(p.error().message.c_str());
   // The depth-grid layers of each kept frame, rendered once.
@@ -153,8 +155,8 @@ void BM_Correct(benchmark::State& state) {
   }
   state.counters["regions_warped"] = static_cast<double>(warped_regions) / std::max(1L, frames);
 }
-// Arg: OpenCV's threads, 1 (off) or 0 (its default).
-BENCHMARK(BM_Correct)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+// Args: OpenCV's threads, 1 (off) or 0 (its default); the end search on (1, the default) or off.
+BENCHMARK(BM_Correct)->Args({1, 1})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond);
 
 void BM_PipelineFrame(benchmark::State& state) {
   Scene* s = scene();

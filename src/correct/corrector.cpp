@@ -572,6 +572,8 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           const long on0 = score(Vec2::Zero());
           long best = on0;
           Vec2 best_d = Vec2::Zero();
+          // Too few pixels off the user for the gain a move needs: nothing to search.
+          const double needed = 0.03 * static_cast<double>(pts.size());
           auto consider = [&](const Vec2& d) {
             // Within the disc, not shorter than the cage allows (min_shrink), not folded back.
             if (d.squaredNorm() > double(max_end) * max_end || d == Vec2::Zero()) return;
@@ -583,14 +585,15 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
             }
           };
           // Coarse to fine: 3 px steps over the disc, then 1 px about the best.
-          for (int dv = -max_end; dv <= max_end; dv += 3) {
+          const bool worth = static_cast<double>(pts.size()) - static_cast<double>(on0) >= needed;
+          for (int dv = -max_end; worth && dv <= max_end; dv += 3) {
             for (int du = -max_end; du <= max_end; du += 3) consider(Vec2(du, dv));
           }
           const Vec2 coarse = best_d;
-          for (int dv = -2; dv <= 2; ++dv) {
+          for (int dv = -2; worth && dv <= 2; ++dv) {
             for (int du = -2; du <= 2; ++du) consider(coarse + Vec2(du, dv));
           }
-          if (best_d != Vec2::Zero() && best - on0 >= 0.03 * static_cast<double>(pts.size())) {
+          if (best_d != Vec2::Zero() && best - on0 >= needed) {
             const Vec2 AB2 = AB + best_d;
             link_turn[1] += std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x());
             for (std::size_t lj = 1; lj < links.size(); ++lj) {
