@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <optional>
 
@@ -539,68 +540,72 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         }
         total = R * total;
       }
-      // The end search (CorrectionOptions::end_search_px): the second link's distal joint moved.
+      // The end search (CorrectionOptions::end_search_px): the second and third links' distal
+      // joints moved.
       const int max_end = static_cast<int>(options_.end_search_px);
-      if (max_end > 0 && links.size() >= 2) {
-        const int ia = core::index(links[1].a), ib = core::index(links[1].b);
-        const Vec2 A = searched[ia], B = searched[ib];
-        std::vector<Vec2>& pts = shift_px_;
-        std::vector<double>& on_link1 = shift_z_max_mm_;  // 1: the second link's, 0: beyond it
-        pts.clear();
-        on_link1.clear();
-        for (std::size_t k = 0; k < limb_px_.size(); ++k) {
-          const int lk = limb_link_[k];
-          if (lk < 1) continue;
-          const int ja = core::index(links[static_cast<std::size_t>(lk)].a);
-          const Eigen::Rotation2Dd R(link_turn[static_cast<std::size_t>(lk)]);
-          pts.push_back(searched[ja] + R * (limb_px_[k] - out.anatomy_2d[ja]));
-          on_link1.push_back(lk == 1 ? 1.0 : 0.0);
-        }
-        const Vec2 AB = B - A;
-        if (pts.size() >= 8 && AB.norm() >= 4.0) {
-          auto score = [&](const Vec2& d) {
-            // The similarity about A taking B to B + d, for the second link's pixels.
-            const Vec2 AB2 = AB + d;
-            const double s = AB2.norm() / AB.norm();
-            const Eigen::Rotation2Dd R(std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x()));
-            long on = 0;
-            for (std::size_t k = 0; k < pts.size(); ++k) {
-              on += user_at(on_link1[k] > 0 ? Vec2(A + s * (R * (pts[k] - A))) : Vec2(pts[k] + d));
-            }
-            return on;
-          };
-          const long on0 = score(Vec2::Zero());
-          long best = on0;
-          Vec2 best_d = Vec2::Zero();
-          // Too few pixels off the user for the gain a move needs: nothing to search.
-          const double needed = 0.03 * static_cast<double>(pts.size());
-          auto consider = [&](const Vec2& d) {
-            // Within the disc, not shorter than the cage allows (min_shrink), not folded back.
-            if (d.squaredNorm() > double(max_end) * max_end || d == Vec2::Zero()) return;
-            if ((AB + d).norm() < options_.min_shrink * AB.norm() || (AB + d).dot(AB) <= 0) return;
-            const long on = score(d);
-            if (on > best || (on == best && d.squaredNorm() < best_d.squaredNorm())) {
-              best = on;
-              best_d = d;
-            }
-          };
-          // Coarse to fine: 3 px steps over the disc, then 1 px about the best.
-          const bool worth = static_cast<double>(pts.size()) - static_cast<double>(on0) >= needed;
-          for (int dv = -max_end; worth && dv <= max_end; dv += 3) {
-            for (int du = -max_end; du <= max_end; du += 3) consider(Vec2(du, dv));
+      // The second link's end first (wrist, ankle), then the third's (hand, foot).
+      for (std::size_t li = 1; li <= 2 && li < links.size(); ++li) {
+        if (max_end > 0) {
+          const int ia = core::index(links[li].a), ib = core::index(links[li].b);
+          const Vec2 A = searched[ia], B = searched[ib];
+          std::vector<Vec2>& pts = shift_px_;
+          std::vector<double>& on_link = shift_z_max_mm_;  // 1: the searched link's, 0: beyond it
+          pts.clear();
+          on_link.clear();
+          for (std::size_t k = 0; k < limb_px_.size(); ++k) {
+            const int lk = limb_link_[k];
+            if (lk < static_cast<int>(li)) continue;
+            const int ja = core::index(links[static_cast<std::size_t>(lk)].a);
+            const Eigen::Rotation2Dd R(link_turn[static_cast<std::size_t>(lk)]);
+            pts.push_back(searched[ja] + R * (limb_px_[k] - out.anatomy_2d[ja]));
+            on_link.push_back(lk == static_cast<int>(li) ? 1.0 : 0.0);
           }
-          const Vec2 coarse = best_d;
-          for (int dv = -2; worth && dv <= 2; ++dv) {
-            for (int du = -2; du <= 2; ++du) consider(coarse + Vec2(du, dv));
-          }
-          if (best_d != Vec2::Zero() && best - on0 >= needed) {
-            const Vec2 AB2 = AB + best_d;
-            link_turn[1] += std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x());
-            for (std::size_t lj = 1; lj < links.size(); ++lj) {
-              searched[core::index(links[lj].b)] += best_d;
-              moved[core::index(links[lj].b)] = true;
+          const Vec2 AB = B - A;
+          if (pts.size() >= 8 && AB.norm() >= 4.0) {
+            auto score = [&](const Vec2& d) {
+              // The similarity about A taking B to B + d, for the searched link's pixels.
+              const Vec2 AB2 = AB + d;
+              const double s = AB2.norm() / AB.norm();
+              const Eigen::Rotation2Dd R(std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x()));
+              long on = 0;
+              for (std::size_t k = 0; k < pts.size(); ++k) {
+                on += user_at(on_link[k] > 0 ? Vec2(A + s * (R * (pts[k] - A))) : Vec2(pts[k] + d));
+              }
+              return on;
+            };
+            const long on0 = score(Vec2::Zero());
+            long best = on0;
+            Vec2 best_d = Vec2::Zero();
+            // Too few pixels off the user for the gain a move needs: nothing to search.
+            const double needed = 0.03 * static_cast<double>(pts.size());
+            auto consider = [&](const Vec2& d) {
+              // Within the disc, not shorter than the cage allows (min_shrink), not folded back.
+              if (d.squaredNorm() > double(max_end) * max_end || d == Vec2::Zero()) return;
+              if ((AB + d).norm() < options_.min_shrink * AB.norm() || (AB + d).dot(AB) <= 0) return;
+              const long on = score(d);
+              if (on > best || (on == best && d.squaredNorm() < best_d.squaredNorm())) {
+                best = on;
+                best_d = d;
+              }
+            };
+            // Coarse to fine: 3 px steps over the disc, then 1 px about the best.
+            const bool worth = static_cast<double>(pts.size()) - static_cast<double>(on0) >= needed;
+            for (int dv = -max_end; worth && dv <= max_end; dv += 3) {
+              for (int du = -max_end; du <= max_end; du += 3) consider(Vec2(du, dv));
             }
-            rc.end_shift_px = best_d;
+            const Vec2 coarse = best_d;
+            for (int dv = -2; worth && dv <= 2; ++dv) {
+              for (int du = -2; du <= 2; ++du) consider(coarse + Vec2(du, dv));
+            }
+            if (best_d != Vec2::Zero() && best - on0 >= needed) {
+              const Vec2 AB2 = AB + best_d;
+              link_turn[li] += std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x());
+              for (std::size_t lj = li; lj < links.size(); ++lj) {
+                searched[core::index(links[lj].b)] += best_d;
+                moved[core::index(links[lj].b)] = true;
+              }
+              if (li == 1) rc.end_shift_px = best_d;
+            }
           }
         }
       }

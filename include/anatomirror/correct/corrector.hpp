@@ -104,11 +104,11 @@ struct CorrectionOptions {
   /// its own plus `limb_shift_depth_m` (so it is not slid onto the trunk behind it). 0: off.
   double limb_shift_px = 8.0;
   double limb_shift_depth_m = 0.10;
-  /// End search: after the turns, the distal joint of each limb's second link (wrist, ankle)
-  /// is moved by the 2D step of up to this many px that puts most of that link's and the
-  /// next one's pixels on the user: the link turned and stretched or shortened with it, the
-  /// hand or foot carried along (a squat's shank drawn too long below the knee, a foot the
-  /// tracker put low). 0: off.
+  /// End search: after the turns, the distal joint of each limb's second link (wrist, ankle),
+  /// then of its third (hand, foot), is moved by the 2D step of up to this many px that puts
+  /// most of that link's and the following ones' pixels on the user: the link turned and
+  /// stretched or shortened with it (not below min_shrink), what lies beyond carried along (a
+  /// squat's shank drawn too long below the knee, a foot the tracker put low). 0: off.
   double end_search_px = 18.0;
   double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
   int canny_low = 20, canny_high = 40;  ///< Canny thresholds on the 8-bit user depth (8 mm per level)
