@@ -695,7 +695,7 @@ void register_run(CLI::App& app, int* exit_code) {
   cmd->add_option("--margin", args->margin_px, "how far inside the depth contour the anatomy is kept, depth px")
       ->capture_default_str();
   cmd->add_option("--end-search", args->end_search_px,
-                  "limbs' end search: wrist and ankle moved up to this many depth px onto the user (0: off)")
+                  "limbs' end search: wrists and ankles, then hands and feet, moved up to this many depth px onto the user (0: off)")
       ->capture_default_str();
   cmd->add_option("--landmark-weight", args->landmark_weight, "weight of the Kinect landmarks against the features (1)")
       ->capture_default_str();

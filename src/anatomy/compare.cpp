@@ -151,10 +151,9 @@ Comparison compare_models(const AnatomyModel& generated, const AnatomyModel& ref
     const Vector3d& sr = row.reference.spread_m;
     if (g.system == System::Bone && (sr[1] >= kDegenerateSpread * sr[0] || sr[2] >= kDegenerateSpread * sr[1])) {
       // The generated bone's axes, through the segment frame, into the reference's frame A.
+      // (shape_stats keeps the principal spreads whatever axes it measures along.)
       const Eigen::Matrix3d axes = X_JA_ref.linear().transpose() * X_JA.linear() * row.generated.axes;
-      const Vector3d spread = sr;
       row.reference = shape_stats(r.mesh, &axes);
-      row.reference.spread_m = spread;
       row.shared_axes = true;
     }
     row.length_diff_pct = pct(row.generated.length_m, row.reference.length_m);

@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <optional>
 
@@ -540,74 +539,73 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
         }
         total = R * total;
       }
-      // The end search (CorrectionOptions::end_search_px): the second and third links' distal
-      // joints moved.
+      // Anatomy pixel k as the turns (and end moves) so far have placed it.
+      auto placed = [&](std::size_t k) {
+        const auto lk = static_cast<std::size_t>(limb_link_[k]);
+        const int ia = core::index(links[lk].a);
+        return Vec2(searched[ia] + Eigen::Rotation2Dd(link_turn[lk]) * (limb_px_[k] - out.anatomy_2d[ia]));
+      };
+      // The end search (CorrectionOptions::end_search_px): the second link's end first (wrist,
+      // ankle), then the third's (hand, foot).
       const int max_end = static_cast<int>(options_.end_search_px);
-      // The second link's end first (wrist, ankle), then the third's (hand, foot).
-      for (std::size_t li = 1; li <= 2 && li < links.size(); ++li) {
-        if (max_end > 0) {
-          const int ia = core::index(links[li].a), ib = core::index(links[li].b);
-          const Vec2 A = searched[ia], B = searched[ib];
-          std::vector<Vec2>& pts = shift_px_;
-          std::vector<double>& on_link = shift_z_max_mm_;  // 1: the searched link's, 0: beyond it
-          pts.clear();
-          on_link.clear();
-          for (std::size_t k = 0; k < limb_px_.size(); ++k) {
-            const int lk = limb_link_[k];
-            if (lk < static_cast<int>(li)) continue;
-            const int ja = core::index(links[static_cast<std::size_t>(lk)].a);
-            const Eigen::Rotation2Dd R(link_turn[static_cast<std::size_t>(lk)]);
-            pts.push_back(searched[ja] + R * (limb_px_[k] - out.anatomy_2d[ja]));
-            on_link.push_back(lk == static_cast<int>(li) ? 1.0 : 0.0);
-          }
-          const Vec2 AB = B - A;
-          if (pts.size() >= 8 && AB.norm() >= 4.0) {
-            auto score = [&](const Vec2& d) {
-              // The similarity about A taking B to B + d, for the searched link's pixels.
-              const Vec2 AB2 = AB + d;
-              const double s = AB2.norm() / AB.norm();
-              const Eigen::Rotation2Dd R(std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x()));
-              long on = 0;
-              for (std::size_t k = 0; k < pts.size(); ++k) {
-                on += user_at(on_link[k] > 0 ? Vec2(A + s * (R * (pts[k] - A))) : Vec2(pts[k] + d));
-              }
-              return on;
-            };
-            const long on0 = score(Vec2::Zero());
-            long best = on0;
-            Vec2 best_d = Vec2::Zero();
-            // Too few pixels off the user for the gain a move needs: nothing to search.
-            const double needed = 0.03 * static_cast<double>(pts.size());
-            auto consider = [&](const Vec2& d) {
-              // Within the disc, not shorter than the cage allows (min_shrink), not folded back.
-              if (d.squaredNorm() > double(max_end) * max_end || d == Vec2::Zero()) return;
-              if ((AB + d).norm() < options_.min_shrink * AB.norm() || (AB + d).dot(AB) <= 0) return;
-              const long on = score(d);
-              if (on > best || (on == best && d.squaredNorm() < best_d.squaredNorm())) {
-                best = on;
-                best_d = d;
-              }
-            };
-            // Coarse to fine: 3 px steps over the disc, then 1 px about the best.
-            const bool worth = static_cast<double>(pts.size()) - static_cast<double>(on0) >= needed;
-            for (int dv = -max_end; worth && dv <= max_end; dv += 3) {
-              for (int du = -max_end; du <= max_end; du += 3) consider(Vec2(du, dv));
-            }
-            const Vec2 coarse = best_d;
-            for (int dv = -2; worth && dv <= 2; ++dv) {
-              for (int du = -2; du <= 2; ++du) consider(coarse + Vec2(du, dv));
-            }
-            if (best_d != Vec2::Zero() && best - on0 >= needed) {
-              const Vec2 AB2 = AB + best_d;
-              link_turn[li] += std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x());
-              for (std::size_t lj = li; lj < links.size(); ++lj) {
-                searched[core::index(links[lj].b)] += best_d;
-                moved[core::index(links[lj].b)] = true;
-              }
-              if (li == 1) rc.end_shift_px = best_d;
-            }
-          }
+      for (std::size_t li = 1; max_end > 0 && li <= 2 && li < links.size(); ++li) {
+        const Vec2 A = searched[core::index(links[li].a)];
+        const Vec2 AB = searched[core::index(links[li].b)] - A;
+        // The searched link's pixels first (n_link of them), then those of the links beyond it.
+        std::vector<Vec2>& pts = shift_px_;
+        pts.clear();
+        for (std::size_t k = 0; k < limb_px_.size(); ++k) {
+          if (static_cast<std::size_t>(limb_link_[k]) == li) pts.push_back(placed(k));
         }
+        const std::size_t n_link = pts.size();
+        for (std::size_t k = 0; k < limb_px_.size(); ++k) {
+          if (static_cast<std::size_t>(limb_link_[k]) > li) pts.push_back(placed(k));
+        }
+        if (pts.size() < 8 || AB.norm() < 4.0) continue;
+        auto score = [&](const Vec2& d) {
+          // The similarity about A taking the link's end B to B + d, for the link's own pixels.
+          const Vec2 AB2 = AB + d;
+          const double scale = AB2.norm() / AB.norm();
+          const Eigen::Rotation2Dd R(std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x()));
+          long on = 0;
+          for (std::size_t k = 0; k < pts.size(); ++k) {
+            on += user_at(k < n_link ? Vec2(A + scale * (R * (pts[k] - A))) : Vec2(pts[k] + d));
+          }
+          return on;
+        };
+        const long on0 = score(Vec2::Zero());
+        // Kept only for a clear gain, as the turns; too few pixels off the user to reach it:
+        // nothing to search.
+        const double needed = 0.03 * static_cast<double>(pts.size());
+        if (static_cast<double>(pts.size() - static_cast<std::size_t>(on0)) < needed) continue;
+        long best = on0;
+        Vec2 best_d = Vec2::Zero();
+        auto consider = [&](const Vec2& d) {
+          // Within the disc, not shorter than the cage allows (min_shrink), not folded back.
+          if (d.squaredNorm() > double(max_end) * max_end || d == Vec2::Zero()) return;
+          if ((AB + d).norm() < options_.min_shrink * AB.norm() || (AB + d).dot(AB) <= 0) return;
+          const long on = score(d);
+          if (on > best || (on == best && d.squaredNorm() < best_d.squaredNorm())) {
+            best = on;
+            best_d = d;
+          }
+        };
+        // Coarse to fine: 3 px steps over the disc, then 1 px about the best.
+        for (int dv = -max_end; dv <= max_end; dv += 3) {
+          for (int du = -max_end; du <= max_end; du += 3) consider(Vec2(du, dv));
+        }
+        const Vec2 coarse = best_d;
+        for (int dv = -2; dv <= 2; ++dv) {
+          for (int du = -2; du <= 2; ++du) consider(coarse + Vec2(du, dv));
+        }
+        if (best_d == Vec2::Zero() || best - on0 < needed) continue;
+        const Vec2 AB2 = AB + best_d;
+        link_turn[li] += std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x());
+        for (std::size_t lj = li; lj < links.size(); ++lj) {
+          searched[core::index(links[lj].b)] += best_d;
+          moved[core::index(links[lj].b)] = true;
+        }
+        if (li == 1) rc.end_shift_px = best_d;
       }
       // The limb shift (see CorrectionOptions::limb_shift_px): the pixels as the turns placed
       // them, each with the depth of its link's axis where it lies nearest.
@@ -627,8 +625,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           segment_distance(limb_px_[k], out.anatomy_2d[ia], out.anatomy_2d[ib], &t);
           const double z = (1 - t) * in.anatomy_joints[ia].z() + t * in.anatomy_joints[ib].z();
           z_max_mm.push_back(1000.0 * (z + options_.limb_shift_depth_m));
-          const Eigen::Rotation2Dd R(link_turn[static_cast<std::size_t>(limb_link_[k])]);
-          pts.push_back(searched[ia] + R * (limb_px_[k] - out.anatomy_2d[ia]));
+          pts.push_back(placed(k));
         }
         // On the user, and not behind the limb (a reading of 0 is a hole: it counts).
         auto score = [&](int du, int dv) {

@@ -26,6 +26,8 @@ using core::JointId;
 using Layers = std::array<render::ImageRGBA8, anatomy::kRegionCount>;
 
 constexpr double kZ = 2.5;  // m
+const std::array<double, anatomy::kRegionCount> kRadii{0.15, 0.05, 0.05, 0.07, 0.07};
+constexpr int kArm = static_cast<int>(anatomy::Region::LeftArm);
 
 /// What every scene on the depth grid holds: the region layers, depth, body index and both
 /// skeletons, empty (no anatomy, no user) until a scene draws them.
@@ -56,6 +58,16 @@ struct DepthGridScene {
     in.anatomy_joints = anatomy_joints;
     in.kinect_body = &kinect;
     return in;
+  }
+
+  /// The scene corrected by `o` with every region warped whatever its η (skip_eta overridden).
+  CorrectionResult correct_all(CorrectionOptions o = {}) const {
+    o.skip_eta = 2.0;
+    Corrector c(camera, kRadii, o);
+    CorrectionResult r;
+    Layers warped;
+    EXPECT_TRUE(c.correct(input(), r, warped));
+    return r;
   }
 };
 
@@ -96,9 +108,6 @@ struct ArmScene : DepthGridScene {
     }
   }
 };
-
-const std::array<double, anatomy::kRegionCount> kRadii{0.15, 0.05, 0.05, 0.07, 0.07};
-constexpr int kArm = static_cast<int>(anatomy::Region::LeftArm);
 
 TEST(Corrector, MovesAnArmDrawnBesideTheUserOntoIt) {
   ArmScene scene(200, 207);
@@ -185,12 +194,7 @@ TEST(Corrector, AnArmPointingAtTheCameraIsMovedOntoItsOutline) {
   // Drawn 4 px right and 6 px below the user's arm: its normals find nothing (every link is
   // foreshortened), so only the limb shift can move it.
   EndOnArmScene scene({204, 151});
-  CorrectionOptions o;
-  o.skip_eta = 2.0;
-  Corrector c(scene.camera, kRadii, o);
-  CorrectionResult r;
-  Layers warped;
-  ASSERT_TRUE(c.correct(scene.input(), r, warped));
+  CorrectionResult r = scene.correct_all();
   const RegionCorrection& arm = r.regions[kArm];
   ASSERT_EQ(arm.skipped, SkipReason::None) << name(arm.skipped) << " shift " << arm.limb_shift_px.transpose()
                                            << " eta " << arm.eta_before;
@@ -203,9 +207,9 @@ TEST(Corrector, AnArmPointingAtTheCameraIsMovedOntoItsOutline) {
   EXPECT_NEAR(static_cast<double>(arm.pixels_after) / arm.pixels_before, 1.0, 0.05);
 
   // Off: the same arm stays where it was drawn (nothing else can move it).
+  CorrectionOptions o;
   o.limb_shift_px = 0;
-  Corrector off(scene.camera, kRadii, o);
-  ASSERT_TRUE(off.correct(scene.input(), r, warped));
+  r = scene.correct_all(o);
   EXPECT_EQ(r.regions[kArm].limb_shift_px, Eigen::Vector2d::Zero());
   EXPECT_LT(r.regions[kArm].eta_after, 0.6);
 }
@@ -214,17 +218,12 @@ TEST(Corrector, AnArmPointingAtTheCameraIsNotSlidOntoTheTrunkBehindIt) {
   // The user's arm is not seen (out of the body index); its anatomy is drawn just above the
   // trunk, which lies 0.5 m behind the arm. Moving it down would put it "inside" the silhouette.
   EndOnArmScene scene({200, 170}, /*with_arm=*/false);
-  CorrectionOptions o;
-  o.skip_eta = 2.0;
-  Corrector c(scene.camera, kRadii, o);
-  CorrectionResult r;
-  Layers warped;
-  ASSERT_TRUE(c.correct(scene.input(), r, warped));
+  CorrectionResult r = scene.correct_all();
   EXPECT_EQ(r.regions[kArm].limb_shift_px, Eigen::Vector2d::Zero());
   // Without the depth test it would be slid onto the trunk: the test above is what stops it.
+  CorrectionOptions o;
   o.limb_shift_depth_m = 10.0;
-  Corrector no_depth(scene.camera, kRadii, o);
-  ASSERT_TRUE(no_depth.correct(scene.input(), r, warped));
+  r = scene.correct_all(o);
   EXPECT_GT(r.regions[kArm].limb_shift_px.y(), 3.0);
 }
 
@@ -241,7 +240,7 @@ struct LongArmScene : DepthGridScene {
         body_index.index[i] = user ? 0 : core::BodyIndexImage::kNoBody;
         depth.mm[i] = user ? 2500 : 4000;
         if (v >= 105 && v < 300 && std::abs(u - 200) < 7) {
-          std::uint8_t* p = layers[kArmRegion].at(u, v);
+          std::uint8_t* p = layers[kArm].at(u, v);
           p[0] = 200, p[1] = 40, p[2] = 40, p[3] = 255;
         }
       }
@@ -259,17 +258,11 @@ struct LongArmScene : DepthGridScene {
       kinect.joints[core::index(j)].p_D = anatomy_joints[core::index(j)];
     }
   }
-  static constexpr int kArmRegion = static_cast<int>(anatomy::Region::LeftArm);
 };
 
 TEST(Corrector, AnArmDrawnTooLongIsShortenedOntoTheUser) {
   LongArmScene scene;
-  CorrectionOptions o;
-  o.skip_eta = 2.0;
-  Corrector c(scene.camera, kRadii, o);
-  CorrectionResult r;
-  Layers warped;
-  ASSERT_TRUE(c.correct(scene.input(), r, warped));
+  CorrectionResult r = scene.correct_all();
   const RegionCorrection& arm = r.regions[kArm];
   ASSERT_EQ(arm.skipped, SkipReason::None) << name(arm.skipped);
   EXPECT_LT(arm.eta_before, 0.93);
@@ -280,9 +273,9 @@ TEST(Corrector, AnArmDrawnTooLongIsShortenedOntoTheUser) {
   EXPECT_GT(static_cast<double>(arm.pixels_after) / arm.pixels_before, 0.88);
   EXPECT_LT(std::abs(arm.end_shift_px.x()), 2.0);
   // Off: the same arm keeps what hangs below the user.
+  CorrectionOptions o;
   o.end_search_px = 0;
-  Corrector off(scene.camera, kRadii, o);
-  ASSERT_TRUE(off.correct(scene.input(), r, warped));
+  r = scene.correct_all(o);
   EXPECT_EQ(r.regions[kArm].end_shift_px, Eigen::Vector2d::Zero());
   EXPECT_LT(r.regions[kArm].eta_after, 0.95);
 }
