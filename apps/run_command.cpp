@@ -26,6 +26,7 @@
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
 #include "anatomirror/correct/overlay_pipeline.hpp"
+#include "anatomirror/kinect/session.hpp"
 #include "anatomirror/render/composite.hpp"
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
@@ -239,6 +240,18 @@ int run_pipeline(const RunArgs& a) {
   auto stream_r = bodies_of(source);
   if (!stream_r) return fail(stream_r.error().message);
   core::BodyStream stream = std::move(*stream_r);
+  // A virtual-Kinect recording's true joints: how far the anatomy's 2D skeleton is from them,
+  // before and after the correction (the alignment measured against the truth, not the silhouette).
+  std::optional<kinect::GroundTruth> truth;
+  if (!source.ground_truth_file().empty()) {
+    auto gt = kinect::read_ground_truth(source.ground_truth_file());
+    if (!gt) return fail(gt.error().message);
+    if (gt->joints.frames.size() != stream.frames.size()) {
+      return fail(source.ground_truth_file().string() + ": " + std::to_string(gt->joints.frames.size()) +
+                  " frames, the recording " + std::to_string(stream.frames.size()));
+    }
+    truth = std::move(*gt);
+  }
   if (a.max_frames > 0 && stream.frames.size() > static_cast<std::size_t>(a.max_frames)) {
     stream.frames.resize(static_cast<std::size_t>(a.max_frames));
   }
@@ -306,6 +319,8 @@ int run_pipeline(const RunArgs& a) {
   correct::StageTimes times;
   MeanSd t_track, t_skin, t_correct, t_composite, t_read, t_write, t_pipeline;
   MeanSd eta_before, eta_after, cov_before, cov_after;
+  std::array<MeanSd, anatomy::kRegionCount> truth_err_before, truth_err_after;  // px, per region's joints
+  MeanSd truth_all_before, truth_all_after;
   std::array<MeanSd, anatomy::kRegionCount> reg_before, reg_after;
   std::array<long, anatomy::kRegionCount> reg_frames{}, reg_warped{};
   std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
@@ -427,6 +442,44 @@ int run_pipeline(const RunArgs& a) {
         wr.push_back(rc.warped());
         why.push_back(correct::name(rc.skipped));
       }
+      if (truth && correct) {
+        // The true joints of the main body (the recording's ids), projected to the depth grid.
+        const core::Body* tj = nullptr;
+        for (const core::Body& b : truth->joints.frames[i].bodies) {
+          if (b.id == *main_id) tj = &b;
+        }
+        if (tj != nullptr) {
+          double sb = 0, sa = 0;
+          int count = 0;
+          for (int r = 0; r < anatomy::kRegionCount; ++r) {
+            double rb = 0, ra = 0;
+            int rn = 0;
+            std::array<bool, core::kJointCount> seen{};
+            for (const correct::RegionLink& l : correct::region_links(static_cast<anatomy::Region>(r))) {
+              for (core::JointId j : {l.a, l.b}) {
+                const int k = core::index(j);
+                if (seen[k]) continue;
+                seen[k] = true;
+                const auto uv = tj->joints[k].p_D.allFinite() ? info.depth_camera.project(tj->joints[k].p_D) : std::nullopt;
+                if (!uv || !result.anatomy_2d[k].allFinite() || !result.updated_2d[k].allFinite()) continue;
+                rb += (result.anatomy_2d[k] - *uv).norm();
+                ra += (result.updated_2d[k] - *uv).norm();
+                ++rn;
+              }
+            }
+            if (rn == 0) continue;
+            truth_err_before[r].add(rb / rn);
+            truth_err_after[r].add(ra / rn);
+            sb += rb, sa += ra, count += rn;
+          }
+          if (count > 0) {
+            truth_all_before.add(sb / count);
+            truth_all_after.add(sa / count);
+            fr["truth_joint_error_px_before"] = sb / count;
+            fr["truth_joint_error_px_after"] = sa / count;
+          }
+        }
+      }
       fr["eta_before"] = eb;
       fr["eta_after"] = ea;
       fr["eta_all_before"] = finite_or_null(result.eta_before.eta_all);
@@ -520,6 +573,19 @@ int run_pipeline(const RunArgs& a) {
         {"area_ratio", reg_px_before[r] > 0 ? json(reg_px_after[r] / reg_px_before[r]) : json()},
         {"outside_px_before_mean", reg_frames[r] ? json(reg_out_before[r] / reg_frames[r]) : json()},
         {"outside_px_after_mean", reg_frames[r] ? json(reg_out_after[r] / reg_frames[r]) : json()}};
+    if (truth_err_before[r].n > 0) {
+      regions[std::string(anatomy::name(static_cast<anatomy::Region>(r)))]["truth_joint_error_px"] = {
+          {"before_mean", truth_err_before[r].mean()}, {"after_mean", truth_err_after[r].mean()}};
+    }
+  }
+  if (truth_all_before.n > 0) {
+    rep["truth_joint_error_px"] = {
+        {"what", "mean distance, depth px, of the regions' joints in the anatomy's 2D skeleton (before) and the "
+                 "updated 2D skeleton (after the correction) from the virtual Kinect's true joints, projected"},
+        {"before_mean", truth_all_before.mean()},
+        {"before_std", finite_or_null(truth_all_before.sd())},
+        {"after_mean", truth_all_after.mean()},
+        {"after_std", finite_or_null(truth_all_after.sd())}};
   }
   rep["area_ratio"] = px_b > 0 ? json(px_a / px_b) : json();
   rep["regions"] = regions;

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """The image-space correction (paper 5) on virtual-Kinect subjects: synthesises squat and
 hand-crossing sessions for several subjects (both sexes, tight to loose clothing), runs
-`anatomirror run` on each (no video) and prints eta before / after, coverage and the area ratio as
-Markdown (docs/BENCHMARKS.md, "Image-space correction").
+`anatomirror run` on each (no video) and prints eta before / after, coverage, the area ratio and
+the joints' distance from the true ones (before / after) as Markdown (docs/BENCHMARKS.md,
+"Image-space correction").
 
 usage: scripts/correction_table.py BINARY [SEEDS] [--calibrate] [RUN ARGS...]
 
@@ -17,6 +18,12 @@ import json, os, statistics, subprocess, sys, tempfile
 
 CLOTHING = ["loose", "tight", "normal"]
 MOTIONS = ["squat", "hand_crossing"]
+
+
+def truth(r):
+    """The joints' mean distance from the true ones, before → after, depth px ('–' without truth)."""
+    t = r.get("truth_joint_error_px")
+    return f"{t['before_mean']:.2f} → {t['after_mean']:.2f}" if t else "–"
 
 
 def main():
@@ -57,20 +64,25 @@ def main():
                                stdout=subprocess.DEVNULL)
                 r = json.load(open(rep))
                 rows[motion].append((seed, subject.split(";")[0].replace("subject: ", ""), r))
-    print("| motion | seed | subject | eta before | eta after | coverage before → after | area after/before | regions warped |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| motion | seed | subject | eta before | eta after | coverage before → after | area after/before | "
+          "regions warped | joints from the truth, px |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for motion in MOTIONS:
         for seed, subject, r in rows[motion]:
             print(f"| {motion} | {seed} | {subject} | {r['eta_before_mean']:.4f} ± {r['eta_before_std']:.4f} | "
                   f"{r['eta_after_mean']:.4f} ± {r['eta_after_std']:.4f} | {100 * r['coverage_before_mean']:.1f} → "
                   f"{100 * r['coverage_after_mean']:.1f} % | {r['area_ratio']:.3f} | "
-                  f"{100 * r['regions_warped_fraction']:.0f} % |")
+                  f"{100 * r['regions_warped_fraction']:.0f} % | {truth(r)} |")
     for motion in MOTIONS:
         b = [r["eta_before_mean"] for _, _, r in rows[motion]]
         a = [r["eta_after_mean"] for _, _, r in rows[motion]]
         sa = [r["eta_after_std"] for _, _, r in rows[motion]]
         print(f"\n{motion}: eta before {statistics.mean(b):.4f}, after {statistics.mean(a):.4f} "
               f"(mean over {len(a)} subjects; worst after {min(a):.4f}, largest SD after {max(sa):.4f})")
+        t = [r["truth_joint_error_px"] for _, _, r in rows[motion] if "truth_joint_error_px" in r]
+        if t:
+            print(f"{motion}: joints from the truth {statistics.mean(x['before_mean'] for x in t):.2f} → "
+                  f"{statistics.mean(x['after_mean'] for x in t):.2f} depth px (mean over {len(t)} subjects)")
     return 0
 
 

@@ -338,13 +338,21 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   struct LabelLink {
     Vec2 a, b;
     std::uint8_t region;
+    double inv_radius2;  // 1 / (the region's cross-section radius, radius_m_, in px at the link's depth)²
+    Vec2 ab;             // b − a
+    double inv_len2;     // 1 / |b − a|² (0 for a point)
   };
   std::vector<LabelLink> label_links;
   for (int r = 0; r < anatomy::kRegionCount; ++r) {
     for (const RegionLink& l : region_links(static_cast<anatomy::Region>(r))) {
       const int ia = core::index(l.a), ib = core::index(l.b);
       if (!anatomy_ok[ia] || !anatomy_ok[ib]) continue;
-      label_links.push_back({out.kinect_2d[ia], out.kinect_2d[ib], static_cast<std::uint8_t>(r)});
+      const double z = 0.5 * (in.anatomy_joints[ia].z() + in.anatomy_joints[ib].z());
+      const double radius_px = z > 0 ? radius_m_[r] * camera_.fx / z : 1.0;
+      const double rp = std::max(1.0, radius_px);
+      const Vec2 ab = out.kinect_2d[ib] - out.kinect_2d[ia];
+      label_links.push_back({out.kinect_2d[ia], out.kinect_2d[ib], static_cast<std::uint8_t>(r), 1.0 / (rp * rp), ab,
+                             ab.squaredNorm() > 1e-12 ? 1.0 / ab.squaredNorm() : 0.0});
     }
   }
   auto region_at = [&label_links](const Vec2& p) -> int {
@@ -359,6 +367,30 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
     }
     return region;
   };
+  // Which part of the user each user pixel is, a bit per region: within the region's
+  // cross-section radius of one of its Kinect links, or nearest to its links in radii (a pixel
+  // 35 px from the spine and 15 px from a hanging arm is the trunk's). 0 off the user.
+  user_region_.assign(n, 0);
+  for (int v = roi_.v0; v <= roi_.v1; ++v) {
+    for (int u = roi_.u0; u <= roi_.u1; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * W + u;
+      if (bi[i] != in.slot) continue;
+      const Vec2 p(u, v);
+      std::uint8_t bits = 0;
+      double best = std::numeric_limits<double>::infinity();
+      int nearest = -1;
+      for (const LabelLink& l : label_links) {
+        const Vec2 ap = p - l.a;
+        const double t = std::clamp(ap.dot(l.ab) * l.inv_len2, 0.0, 1.0);
+        const double d2 = (ap - t * l.ab).squaredNorm() * l.inv_radius2;  // (distance / radius)²
+        if (d2 <= 1.0) bits |= static_cast<std::uint8_t>(1u << l.region);
+        if (d2 < best) best = d2, nearest = l.region;
+      }
+      if (nearest >= 0) bits |= static_cast<std::uint8_t>(1u << nearest);
+      user_region_[i] = bits;
+    }
+  }
+  auto own_user = [&](std::size_t i, int r) { return ((user_region_[i] >> r) & 1u) != 0; };
   edge_region_.assign(n, 0);
   for (const auto& c : contours) {
     for (const cv::Point& p : c) {
@@ -497,9 +529,11 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           limb_link_.push_back(bl);
         }
       }
+      // On the user, and on the part of the user nearest this limb's Kinect links: an arm
+      // hanging beside the torso is not turned onto the torso to be "on the user".
       auto user_at = [&](const Vec2& q) {
         const int u = static_cast<int>(std::lround(q.x())), v = static_cast<int>(std::lround(q.y()));
-        return u >= 0 && v >= 0 && u < W && v < H && bi[static_cast<std::size_t>(v) * W + u] == in.slot;
+        return u >= 0 && v >= 0 && u < W && v < H && own_user(static_cast<std::size_t>(v) * W + u, r);
       };
       Eigen::Rotation2Dd total(0.0);
       std::array<double, kMaxLinks> link_turn{};  // rad, each link's turn so far
@@ -513,6 +547,8 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           pts.push_back(total * (limb_px_[k] - a0) + a);
         }
         if (pts.size() < 8) break;
+        // A link seen nearly end-on has no direction to turn (as in the cage, min_link_px).
+        if ((out.anatomy_2d[core::index(links[li].b)] - a0).norm() < options_.min_link_px) continue;
         const double step_deg = 2.0;
         const int n_steps = static_cast<int>(options_.limb_search_deg / step_deg);
         long best_inside = -1, inside0 = 0;
@@ -562,14 +598,21 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           if (static_cast<std::size_t>(limb_link_[k]) > li) pts.push_back(placed(k));
         }
         if (pts.size() < 8 || AB.norm() < 4.0) continue;
+        const Vec2 along = AB.normalized(), across = perp(along);
         auto score = [&](const Vec2& d) {
-          // The similarity about A taking the link's end B to B + d, for the link's own pixels.
+          // The link's own pixels turned about A and stretched along it so that its end B goes
+          // to B + d (not across it: the cage keeps the width, which the features set).
           const Vec2 AB2 = AB + d;
-          const double scale = AB2.norm() / AB.norm();
+          const double stretch = AB2.norm() / AB.norm();
           const Eigen::Rotation2Dd R(std::atan2(AB2.y(), AB2.x()) - std::atan2(AB.y(), AB.x()));
           long on = 0;
           for (std::size_t k = 0; k < pts.size(); ++k) {
-            on += user_at(k < n_link ? Vec2(A + scale * (R * (pts[k] - A))) : Vec2(pts[k] + d));
+            if (k >= n_link) {
+              on += user_at(pts[k] + d);
+              continue;
+            }
+            const Vec2 q = pts[k] - A;
+            on += user_at(A + R * Vec2(stretch * q.dot(along) * along + q.dot(across) * across));
           }
           return on;
         };
@@ -635,7 +678,7 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
             const int v = static_cast<int>(std::lround(pts[k].y())) + dv;
             if (u < 0 || v < 0 || u >= W || v >= H) continue;
             const std::size_t i = static_cast<std::size_t>(v) * W + u;
-            on += bi[i] == in.slot && (mm[i] == 0 || mm[i] <= z_max_mm[k]);
+            on += own_user(i, r) && (mm[i] == 0 || mm[i] <= z_max_mm[k]);
           }
           return on;
         };

@@ -78,6 +78,40 @@ TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
   EXPECT_LT(m["bone_length_max_change_mm"].get<double>(), 1e-6);
 }
 
+TEST(RunCli, AVirtualKinectRecordingIsMeasuredAgainstItsTrueJoints) {
+  // A recording of the virtual Kinect brings its true joints: the report says how far the
+  // anatomy's 2D skeleton is from them before and after the correction. A ground truth that
+  // does not match the recording is an error naming the file.
+  const fs::path dir = scratch_dir("run_truth");
+  const std::string rec = (dir / "squat").string();
+  const CommandResult s = run("synth --out " + rec + " --seed 5 --motion squat --detail light --clothing tight "
+                              "--no-anatomy --no-silhouettes -q");
+  if (s.output.find("EGL") != std::string::npos && s.exit_code != 0) GTEST_SKIP() << "no GL here: " << s.output;
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  const std::string args = " --max-frames 40 --detail light -q --no-video --report ";
+  CommandResult r = run("run " + rec + args + (dir / "run.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json j = read_json(dir / "run.json");
+  ASSERT_TRUE(j.contains("truth_joint_error_px")) << j.dump().substr(0, 400);
+  const json& t = j["truth_joint_error_px"];
+  for (const char* k : {"before_mean", "after_mean"}) {
+    ASSERT_TRUE(t[k].is_number()) << k;
+    EXPECT_GT(t[k].get<double>(), 0.0) << k;  // the tracker is not the truth
+    EXPECT_LT(t[k].get<double>(), 20.0) << k;  // nor 14 cm from it at 2.5 m
+  }
+  EXPECT_TRUE(j["regions"]["left_arm"]["truth_joint_error_px"]["after_mean"].is_number());
+  EXPECT_TRUE(j["per_frame"][20]["truth_joint_error_px_after"].is_number());
+
+  // The ground truth cut short: the run stops, naming it.
+  json gt = read_json(fs::path(rec) / "ground_truth.json");
+  gt["frames"].erase(gt["frames"].size() - 1);
+  std::ofstream(fs::path(rec) / "ground_truth.json") << gt.dump();
+  r = run("run " + rec + args + (dir / "bad.json").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("ground_truth.json"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad.json"));
+}
+
 TEST(RunCli, NoCorrectMeasuresEtaAndWarpsNothing) {
   const fs::path dir = scratch_dir("run_nocorrect");
   const CommandResult r = run(std::string("run ") + kInput + " --max-frames 30 --scale 0.25 --detail light -q --no-video --no-correct --report " +

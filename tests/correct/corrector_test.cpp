@@ -10,6 +10,7 @@
 #include <initializer_list>
 #include <limits>
 #include <memory>
+#include <optional>
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/correct/corrector.hpp"
@@ -157,9 +158,11 @@ TEST(Corrector, AWideAnatomyIsNarrowedToFitNotInflatedWhenNarrow) {
 /// A left arm pointing at the camera, seen end-on: the user's arm is a disc of radius 9 px at
 /// (200, 145), 1.95 m away, above a trunk 2.5 m away (rows 175 on); the arm's anatomy is the same
 /// disc drawn at `anatomy_uv`, its five joints 2 px apart there, 0.1 m apart in depth
-/// from 2.3 m (the shoulder) to 1.9 m (the hand tip), so every link is foreshortened.
+/// from 2.3 m (the shoulder) to 1.9 m (the hand tip), so every link is foreshortened. The
+/// Kinect arm is on the user's (or at `kinect_uv`).
 struct EndOnArmScene : DepthGridScene {
-  explicit EndOnArmScene(Eigen::Vector2d anatomy_uv, bool with_arm = true) {
+  explicit EndOnArmScene(Eigen::Vector2d anatomy_uv, bool with_arm = true,
+                         std::optional<Eigen::Vector2d> kinect_uv = std::nullopt) {
     const int W = camera.width, H = camera.height;
     const Eigen::Vector2d arm_uv(200, 145);
     for (int v = 0; v < H; ++v) {
@@ -185,7 +188,7 @@ struct EndOnArmScene : DepthGridScene {
     for (int k = 0; k < 5; ++k) {
       const Eigen::Vector2d d(1.5 * k, -1.5 * k);
       anatomy_joints[core::index(arm_joints[k])] = camera.unproject(anatomy_uv + d, 2.3 - 0.1 * k);
-      kinect.joints[core::index(arm_joints[k])].p_D = camera.unproject(arm_uv + d, 2.3 - 0.1 * k);
+      kinect.joints[core::index(arm_joints[k])].p_D = camera.unproject(kinect_uv.value_or(arm_uv) + d, 2.3 - 0.1 * k);
     }
   }
 };
@@ -215,9 +218,11 @@ TEST(Corrector, AnArmPointingAtTheCameraIsMovedOntoItsOutline) {
 }
 
 TEST(Corrector, AnArmPointingAtTheCameraIsNotSlidOntoTheTrunkBehindIt) {
-  // The user's arm is not seen (out of the body index); its anatomy is drawn just above the
-  // trunk, which lies 0.5 m behind the arm. Moving it down would put it "inside" the silhouette.
-  EndOnArmScene scene({200, 170}, /*with_arm=*/false);
+  // The user's arm is not seen (out of the body index), and the Kinect puts it over the top of
+  // the trunk, which lies 0.5 m behind the arm; its anatomy is drawn just above the trunk.
+  // Moving it down would put it "inside" the silhouette, on the part of the user nearest the
+  // arm's Kinect links.
+  EndOnArmScene scene({200, 170}, /*with_arm=*/false, Eigen::Vector2d(200, 183));
   CorrectionResult r = scene.correct_all();
   EXPECT_EQ(r.regions[kArm].limb_shift_px, Eigen::Vector2d::Zero());
   // Without the depth test it would be slid onto the trunk: the test above is what stops it.
@@ -278,6 +283,70 @@ TEST(Corrector, AnArmDrawnTooLongIsShortenedOntoTheUser) {
   r = scene.correct_all(o);
   EXPECT_EQ(r.regions[kArm].end_shift_px, Eigen::Vector2d::Zero());
   EXPECT_LT(r.regions[kArm].eta_after, 0.95);
+}
+
+/// A left arm hanging beside the torso at the same depth, so the two are one silhouette
+/// (columns 150–229 the torso, 230–245 the arm, rows 100–319). The anatomy's arm is wider than
+/// the user's (24 px), hangs from the shoulder at (238, 105) and is turned 10° outward, so its
+/// lower part lies off the user. The Kinect skeleton is on the user: its spine down column 190.
+struct ArmBesideTorsoScene : DepthGridScene {
+  static constexpr double kTurn = 10.0 * M_PI / 180.0;  // outward, about the shoulder
+  Eigen::Vector2d shoulder{238, 105};
+  Eigen::Vector2d down{std::sin(kTurn), std::cos(kTurn)};  // the anatomy arm's direction
+
+  ArmBesideTorsoScene() {
+    const int W = camera.width, H = camera.height;
+    for (int v = 0; v < H; ++v) {
+      for (int u = 0; u < W; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * W + u;
+        const bool user = v >= 100 && v < 320 && u >= 150 && u < 246;
+        body_index.index[i] = user ? 0 : core::BodyIndexImage::kNoBody;
+        depth.mm[i] = user ? 2500 : 4000;
+        const Eigen::Vector2d d = Eigen::Vector2d(u, v) - shoulder;
+        const double along = d.dot(down), across = d.x() * down.y() - d.y() * down.x();
+        if (along >= 0 && along < 190 && std::abs(across) < 12) {
+          std::uint8_t* p = layers[kArm].at(u, v);
+          p[0] = 200, p[1] = 40, p[2] = 40, p[3] = 255;
+        }
+      }
+    }
+    for (int j = 0; j < core::kJointCount; ++j) {  // the joints not placed below: far off
+      anatomy_joints[j] = camera.unproject({420, 400}, kZ);
+      kinect.joints[j].p_D = anatomy_joints[j];
+      kinect.joints[j].state = core::TrackingState::Tracked;
+    }
+    const std::pair<JointId, Eigen::Vector2d> trunk[] = {
+        {JointId::SpineBase, {190, 305}}, {JointId::SpineMid, {190, 210}}, {JointId::SpineShoulder, {190, 110}},
+        {JointId::Neck, {190, 95}},       {JointId::Head, {190, 70}},      {JointId::ShoulderRight, {150, 105}},
+        {JointId::HipLeft, {210, 310}},   {JointId::HipRight, {170, 310}}};
+    for (auto [j, uv] : trunk) {
+      anatomy_joints[core::index(j)] = camera.unproject(uv, kZ);
+      kinect.joints[core::index(j)].p_D = anatomy_joints[core::index(j)];
+    }
+    const std::pair<JointId, double> arm[] = {{JointId::ShoulderLeft, 0},  {JointId::ElbowLeft, 70},
+                                              {JointId::WristLeft, 140}, {JointId::HandLeft, 165},
+                                              {JointId::HandTipLeft, 190}};
+    for (auto [j, along] : arm) {
+      anatomy_joints[core::index(j)] = camera.unproject(shoulder + along * down, kZ);
+      kinect.joints[core::index(j)].p_D = camera.unproject(shoulder + Eigen::Vector2d(0, along), kZ);
+    }
+  }
+};
+
+TEST(Corrector, AnArmBesideTheTorsoIsNotTurnedOntoTheTorso) {
+  // Turned inward far enough, the whole arm would lie on the user's torso: every pixel "on the
+  // user". The limb search counts only the part of the user nearest the arm's Kinect links, so
+  // the arm comes back onto the user's arm, the wrist near its Kinect landmark.
+  ArmBesideTorsoScene scene;
+  const CorrectionResult r = scene.correct_all();
+  const RegionCorrection& arm = r.regions[kArm];
+  ASSERT_EQ(arm.skipped, SkipReason::None) << name(arm.skipped);
+  const Eigen::Vector2d wrist = r.updated_2d[core::index(JointId::WristLeft)];
+  const Eigen::Vector2d kinect_wrist = r.kinect_2d[core::index(JointId::WristLeft)];
+  EXPECT_LT((r.anatomy_2d[core::index(JointId::WristLeft)] - kinect_wrist).norm(), 30.0);  // drawn 24 px out
+  EXPECT_LT((wrist - kinect_wrist).norm(), 8.0) << "wrist at " << wrist.transpose();
+  EXPECT_GT(wrist.x(), 230.0);  // not on the torso
+  EXPECT_GT(arm.eta_after, arm.eta_before);
 }
 
 /// Head and torso on the depth grid: the user's silhouette where `user(u, v)`, the head-and-torso

@@ -97,6 +97,10 @@ struct CorrectionOptions {
   double min_area_ratio = 0.7;
   /// Limb search: each limb's first three links turned by up to this much (2° steps)
   /// to lie on the user's silhouette before the features are sought (0: off; beyond the paper).
+  /// A link under min_link_px long is not turned. The turns, the limb shift and the end search
+  /// count only the limb's part of the user: its pixels within the region's cross-section radius
+  /// of the limb's Kinect links, or nearer to them than to any other region's links measured in
+  /// each region's radii. An arm hanging beside the torso is not turned onto the torso.
   double limb_search_deg = 40.0;
   /// Limb shift: a limb with a link foreshortened (pointing at the camera: a squat's arms
   /// reaching forward), as the limb search placed it, is moved by the 2D shift of up to this
@@ -107,7 +111,8 @@ struct CorrectionOptions {
   /// End search: after the turns, the distal joint of each limb's second link (wrist, ankle),
   /// then of its third (hand, foot), is moved by the 2D step of up to this many px that puts
   /// most of that link's and the following ones' pixels on the user: the link turned and
-  /// stretched or shortened with it (not below min_shrink), what lies beyond carried along (a
+  /// stretched or shortened along its length with it (not below min_shrink; its width is the
+  /// features' to set), what lies beyond carried along (a
   /// squat's shank drawn too long below the knee, a foot the tracker put low). 0: off.
   double end_search_px = 18.0;
   double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
@@ -222,6 +227,7 @@ class Corrector {
   std::vector<Filter> filters_;
   // Reused buffers.
   std::vector<std::uint8_t> depth8_, blurred_, edges_, edge_region_;
+  std::vector<std::uint8_t> user_region_;  // per user pixel, 1 + its nearest Kinect link's region (0: not yet asked)
   std::vector<std::uint8_t> mask_;
   PixelBox roi_;  // this frame's user and anatomy pixels, with a margin
   std::vector<Eigen::Vector2d> limb_px_;
