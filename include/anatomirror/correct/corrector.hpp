@@ -227,7 +227,9 @@ class Corrector {
   std::vector<Filter> filters_;
   // Reused buffers.
   std::vector<std::uint8_t> depth8_, blurred_, edges_, edge_region_;
-  std::vector<std::uint8_t> user_region_;  // per user pixel, 1 + its nearest Kinect link's region (0: not yet asked)
+  std::vector<std::uint8_t> user_region_;  // per user pixel, a bit per region it is part of (0 off the user)
+  std::vector<float> label_best_;  // one row's nearest (distance / radius)² so far
+  std::vector<std::uint32_t> label_bits_, label_nearest_;  // its regions (a bit each), its nearest + 1
   std::vector<std::uint8_t> mask_;
   PixelBox roi_;  // this frame's user and anatomy pixels, with a margin
   std::vector<Eigen::Vector2d> limb_px_;
