@@ -370,7 +370,8 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   // Which part of the user each user pixel is, a bit per region: within the region's
   // cross-section radius of one of its Kinect links, or nearest to its links in radii (a pixel
   // 35 px from the spine and 15 px from a hanging arm is the trunk's). 0 off the user.
-  // Row by row over the user's span, link by link (a loop the compiler vectorises).
+  // Row by row over the user's span, link by link, in float (a loop without branches, for the
+  // compiler to vectorise).
   user_region_.assign(n, 0);
   for (int v = roi_.v0; v <= roi_.v1; ++v) {
     const std::uint8_t* row = bi.data() + static_cast<std::size_t>(v) * W;
@@ -548,8 +549,8 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
           limb_link_.push_back(bl);
         }
       }
-      // On the user, and on the part of the user nearest this limb's Kinect links: an arm
-      // hanging beside the torso is not turned onto the torso to be "on the user".
+      // On the user, and on the limb's part of the user (user_region_): an arm hanging beside
+      // the torso is not turned onto the torso to be "on the user".
       auto user_at = [&](const Vec2& q) {
         const int u = static_cast<int>(std::lround(q.x())), v = static_cast<int>(std::lround(q.y()));
         return u >= 0 && v >= 0 && u < W && v < H && own_user(static_cast<std::size_t>(v) * W + u, r);
