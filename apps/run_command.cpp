@@ -240,17 +240,19 @@ int run_pipeline(const RunArgs& a) {
   auto stream_r = bodies_of(source);
   if (!stream_r) return fail(stream_r.error().message);
   core::BodyStream stream = std::move(*stream_r);
-  // A virtual-Kinect recording's true joints: how far the anatomy's 2D skeleton is from them,
-  // before and after the correction (the alignment measured against the truth, not the silhouette).
-  std::optional<kinect::GroundTruth> truth;
+  // The virtual Kinect's true joints (a recording's ground_truth.json, or the live session's):
+  // how far the anatomy's 2D skeleton is from them, before and after the correction (the
+  // alignment measured against the truth, not the silhouette).
+  std::optional<core::BodyStream> truth = source.true_joints();
   if (!source.ground_truth_file().empty()) {
     auto gt = kinect::read_ground_truth(source.ground_truth_file());
     if (!gt) return fail(gt.error().message);
-    if (gt->joints.frames.size() != stream.frames.size()) {
-      return fail(source.ground_truth_file().string() + ": " + std::to_string(gt->joints.frames.size()) +
-                  " frames, the recording " + std::to_string(stream.frames.size()));
-    }
-    truth = std::move(*gt);
+    truth = std::move(gt->joints);
+  }
+  if (truth && truth->frames.size() != stream.frames.size()) {
+    return fail((source.ground_truth_file().empty() ? info.source : source.ground_truth_file().string()) + ": " +
+                std::to_string(truth->frames.size()) + " frames of true joints, the recording " +
+                std::to_string(stream.frames.size()));
   }
   if (a.max_frames > 0 && stream.frames.size() > static_cast<std::size_t>(a.max_frames)) {
     stream.frames.resize(static_cast<std::size_t>(a.max_frames));
@@ -445,7 +447,7 @@ int run_pipeline(const RunArgs& a) {
       if (truth && correct) {
         // The true joints of the main body (the recording's ids), projected to the depth grid.
         const core::Body* tj = nullptr;
-        for (const core::Body& b : truth->joints.frames[i].bodies) {
+        for (const core::Body& b : truth->frames[i].bodies) {
           if (b.id == *main_id) tj = &b;
         }
         if (tj != nullptr) {

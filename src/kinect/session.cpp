@@ -484,6 +484,7 @@ class SessionSource final : public io::FrameSource {
     return {};
   }
   std::optional<core::BodyStream> body_stream() const override { return session_.measured; }
+  std::optional<core::BodyStream> true_joints() const override { return session_.truth; }
 
  private:
   Session session_;

@@ -46,6 +46,9 @@ TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
   EXPECT_GT(j["eta_after_mean"].get<double>(), j["eta_before_mean"].get<double>());
   EXPECT_GT(j["area_ratio"].get<double>(), 0.9) << "the correction shrank the anatomy";
   EXPECT_GT(j["coverage_after_mean"].get<double>(), 0.95 * j["coverage_before_mean"].get<double>());
+  // The live virtual Kinect knows its true joints too.
+  ASSERT_TRUE(j["truth_joint_error_px"]["after_mean"].is_number());
+  EXPECT_LT(j["truth_joint_error_px"]["after_mean"].get<double>(), 20.0);
   for (const char* region : {"head_torso", "left_arm", "right_arm", "left_leg", "right_leg"}) {
     ASSERT_TRUE(j["regions"].contains(region)) << region;
     const json& rg = j["regions"][region];
@@ -53,7 +56,9 @@ TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
     // The pixels off the user, consistent with η: none when η is 1, some when below.
     ASSERT_TRUE(rg["outside_px_after_mean"].is_number()) << region;
     EXPECT_GE(rg["outside_px_after_mean"].get<double>(), 0.0) << region;
-    if (rg["eta_before_mean"].get<double>() < 0.999) EXPECT_GT(rg["outside_px_before_mean"].get<double>(), 0.0) << region;
+    if (rg["eta_before_mean"].get<double>() < 0.999) {
+      EXPECT_GT(rg["outside_px_before_mean"].get<double>(), 0.0) << region;
+    }
   }
   for (const char* stage : {"track", "skin_render", "correct", "composite", "pipeline"}) {
     ASSERT_TRUE(j["ms_per_frame"][stage].is_number()) << stage;
