@@ -184,7 +184,15 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
     truth = gt->joints;
     ground_truth = std::move(*gt);
   }
-  const bool has_truth = a.add_noise || ground_truth.has_value();
+  // The virtual Kinect played live ("builtin…") holds its true joints (not its bone lengths).
+  bool live_truth = false;
+  if (!a.add_noise && !ground_truth) {
+    if (auto tj = (*source)->true_joints(); tj && tj->frames.size() == input.frames.size()) {
+      truth = std::move(*tj);
+      live_truth = true;
+    }
+  }
+  const bool has_truth = a.add_noise || ground_truth.has_value() || live_truth;
   synth::NoiseLog noise_log;
   if (a.add_noise) {
     auto no = noise_options(a);

@@ -140,6 +140,19 @@ TEST_F(Cli, FailureLeavesExistingOutputsAlone) {
   EXPECT_EQ(read(out_), "previous result\n");
 }
 
+TEST_F(Cli, TheLiveVirtualKinectIsComparedWithItsTrueJoints) {
+  // "builtin…" holds its true joints: the report compares the tracked skeleton with them.
+  const CommandResult r = track("'builtin:seed=3;motion=squat;detail=light'");
+  if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto report = nlohmann::json::parse(read(report_));
+  ASSERT_TRUE(report.contains("truth")) << r.output;
+  const double raw_mm = report["truth"]["raw"]["position_error_mm_mean"].get<double>();
+  const double filtered_mm = report["truth"]["filtered"]["position_error_mm_mean"].get<double>();
+  EXPECT_GT(raw_mm, 5.0);        // the Kinect's noise is there
+  EXPECT_LT(filtered_mm, raw_mm);  // and the tracker lowers it
+}
+
 TEST_F(Cli, ReportHasTheDocumentedFields) {
   const CommandResult r = track("scripted", "--add-noise");
   ASSERT_EQ(r.exit_code, 0) << r.output;
