@@ -456,18 +456,13 @@ int run_pipeline(const RunArgs& a) {
           for (int r = 0; r < anatomy::kRegionCount; ++r) {
             double rb = 0, ra = 0;
             int rn = 0;
-            std::array<bool, core::kJointCount> seen{};
-            for (const correct::RegionLink& l : correct::region_links(static_cast<anatomy::Region>(r))) {
-              for (core::JointId j : {l.a, l.b}) {
-                const int k = core::index(j);
-                if (seen[k]) continue;
-                seen[k] = true;
-                const auto uv = tj->joints[k].p_D.allFinite() ? info.depth_camera.project(tj->joints[k].p_D) : std::nullopt;
-                if (!uv || !result.anatomy_2d[k].allFinite() || !result.updated_2d[k].allFinite()) continue;
-                rb += (result.anatomy_2d[k] - *uv).norm();
-                ra += (result.updated_2d[k] - *uv).norm();
-                ++rn;
-              }
+            for (core::JointId j : correct::region_joints(static_cast<anatomy::Region>(r))) {
+              const int k = core::index(j);
+              const auto uv = tj->joints[k].p_D.allFinite() ? info.depth_camera.project(tj->joints[k].p_D) : std::nullopt;
+              if (!uv || !result.anatomy_2d[k].allFinite() || !result.updated_2d[k].allFinite()) continue;
+              rb += (result.anatomy_2d[k] - *uv).norm();
+              ra += (result.updated_2d[k] - *uv).norm();
+              ++rn;
             }
             if (rn == 0) continue;
             truth_err_before[r].add(rb / rn);

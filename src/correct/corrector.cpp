@@ -65,9 +65,6 @@ const std::vector<RegionLink>& region_links(anatomy::Region region) {
   return links[static_cast<int>(region)];
 }
 
-namespace {
-
-/// The joints of a region's links, each once, in link order.
 const std::vector<JointId>& region_joints(anatomy::Region region) {
   static const std::array<std::vector<JointId>, anatomy::kRegionCount> joints = [] {
     std::array<std::vector<JointId>, anatomy::kRegionCount> out;
@@ -84,8 +81,6 @@ const std::vector<JointId>& region_joints(anatomy::Region region) {
   }();
   return joints[static_cast<int>(region)];
 }
-
-}  // namespace
 
 std::string_view name(SkipReason r) {
   switch (r) {
@@ -372,42 +367,49 @@ Status Corrector::correct(const CorrectionInput& in, CorrectionResult& out,
   // 35 px from the spine and 15 px from a hanging arm is the trunk's). 0 off the user.
   // Row by row over the user's span, link by link, in float (a loop without branches, for the
   // compiler to vectorise).
-  user_region_.assign(n, 0);
-  for (int v = roi_.v0; v <= roi_.v1; ++v) {
-    const std::uint8_t* row = bi.data() + static_cast<std::size_t>(v) * W;
-    int u0 = roi_.u0, u1 = roi_.u1;
-    while (u0 <= u1 && row[u0] != in.slot) ++u0;
-    while (u1 >= u0 && row[u1] != in.slot) --u1;
-    if (u0 > u1) continue;
-    const int m = u1 - u0 + 1;
-    label_best_.assign(static_cast<std::size_t>(m), std::numeric_limits<float>::infinity());
-    label_bits_.assign(static_cast<std::size_t>(m), 0);
-    label_nearest_.assign(static_cast<std::size_t>(m), 0);
-    float* __restrict best = label_best_.data();
-    std::uint32_t* __restrict bits = label_bits_.data();
-    std::uint32_t* __restrict nearest = label_nearest_.data();
-    for (const LabelLink& l : label_links) {
-      const float ax = static_cast<float>(l.a.x()), abx = static_cast<float>(l.ab.x()), aby = static_cast<float>(l.ab.y());
-      const float dy = static_cast<float>(v - l.a.y()), il2 = static_cast<float>(l.inv_len2);
-      const float ir2 = static_cast<float>(l.inv_radius2);
-      const std::uint32_t bit = 1u << l.region, one_plus = l.region + 1u;
-      const float fu0 = static_cast<float>(u0) - ax;
-      for (int k = 0; k < m; ++k) {
-        const float dx = fu0 + static_cast<float>(k);
-        const float t = std::min(1.0f, std::max(0.0f, (dx * abx + dy * aby) * il2));
-        const float ex = dx - t * abx, ey = dy - t * aby;
-        const float d2 = (ex * ex + ey * ey) * ir2;  // (distance / radius)²
-        bits[k] |= d2 <= 1.0f ? bit : 0u;
-        const bool nearer = d2 < best[k];
-        best[k] = nearer ? d2 : best[k];
-        nearest[k] = nearer ? one_plus : nearest[k];
+  // Only the limb search (with its limb shift and end search) asks, and only for a limb to warp
+  // (the regions after the head and torso).
+  const auto to_warp = [](const RegionCorrection& rc) { return rc.skipped == SkipReason::None; };
+  const bool limbs_searched =
+      options_.limb_search_deg > 0 && std::any_of(out.regions.begin() + 1, out.regions.end(), to_warp);
+  if (limbs_searched) {
+    user_region_.assign(n, 0);
+    for (int v = roi_.v0; v <= roi_.v1; ++v) {
+      const std::uint8_t* row = bi.data() + static_cast<std::size_t>(v) * W;
+      int u0 = roi_.u0, u1 = roi_.u1;
+      while (u0 <= u1 && row[u0] != in.slot) ++u0;
+      while (u1 >= u0 && row[u1] != in.slot) --u1;
+      if (u0 > u1) continue;
+      const int m = u1 - u0 + 1;
+      label_best_.assign(static_cast<std::size_t>(m), std::numeric_limits<float>::infinity());
+      label_bits_.assign(static_cast<std::size_t>(m), 0);
+      label_nearest_.assign(static_cast<std::size_t>(m), 0);
+      float* __restrict best = label_best_.data();
+      std::uint32_t* __restrict bits = label_bits_.data();
+      std::uint32_t* __restrict nearest = label_nearest_.data();
+      for (const LabelLink& l : label_links) {
+        const float ax = static_cast<float>(l.a.x()), abx = static_cast<float>(l.ab.x()), aby = static_cast<float>(l.ab.y());
+        const float dy = static_cast<float>(v - l.a.y()), il2 = static_cast<float>(l.inv_len2);
+        const float ir2 = static_cast<float>(l.inv_radius2);
+        const std::uint32_t bit = 1u << l.region, one_plus = l.region + 1u;
+        const float fu0 = static_cast<float>(u0) - ax;
+        for (int k = 0; k < m; ++k) {
+          const float dx = fu0 + static_cast<float>(k);
+          const float t = std::min(1.0f, std::max(0.0f, (dx * abx + dy * aby) * il2));
+          const float ex = dx - t * abx, ey = dy - t * aby;
+          const float d2 = (ex * ex + ey * ey) * ir2;  // (distance / radius)²
+          bits[k] |= d2 <= 1.0f ? bit : 0u;
+          const bool nearer = d2 < best[k];
+          best[k] = nearer ? d2 : best[k];
+          nearest[k] = nearer ? one_plus : nearest[k];
+        }
       }
-    }
-    std::uint8_t* out_row = user_region_.data() + static_cast<std::size_t>(v) * W;
-    for (int k = 0; k < m; ++k) {
-      const int u = u0 + k;
-      if (row[u] != in.slot) continue;
-      out_row[u] = static_cast<std::uint8_t>(bits[k] | (nearest[k] > 0 ? 1u << (nearest[k] - 1) : 0u));
+      std::uint8_t* out_row = user_region_.data() + static_cast<std::size_t>(v) * W;
+      for (int k = 0; k < m; ++k) {
+        const int u = u0 + k;
+        if (row[u] != in.slot) continue;
+        out_row[u] = static_cast<std::uint8_t>(bits[k] | (nearest[k] > 0 ? 1u << (nearest[k] - 1) : 0u));
+      }
     }
   }
   auto own_user = [&](std::size_t i, int r) { return ((user_region_[i] >> r) & 1u) != 0; };

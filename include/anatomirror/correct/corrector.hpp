@@ -72,6 +72,8 @@ struct RegionLink {
 /// The links of each region (head and torso: spine, neck, head, clavicles and hips; arms:
 /// upper arm, forearm, hand; legs: thigh, shank, foot).
 const std::vector<RegionLink>& region_links(anatomy::Region region);
+/// The joints of a region's links, each once, in link order.
+const std::vector<core::JointId>& region_joints(anatomy::Region region);
 
 struct CorrectionOptions {
   int subdivisions = 6;        ///< sub-landmarks per feature link (≥ 1)
