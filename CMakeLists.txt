@@ -75,7 +75,7 @@ anatomirror_module(calibrate PUBLIC anatomirror_anatomy anatomirror_track anatom
 # The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
 anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
                    anatomirror_track anatomirror_metrics
-                   PRIVATE nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs Threads::Threads)
+                   PRIVATE anatomirror_correct nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs Threads::Threads)
 
 add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp
                apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp apps/synth_command.cpp

@@ -244,11 +244,17 @@ int run_pipeline(const RunArgs& a) {
   // how far the anatomy's 2D skeleton is from them, before and after the correction (the
   // alignment measured against the truth, not the silhouette).
   std::optional<core::BodyStream> truth = source.true_joints();
+  // And the η of the subject's true anatomy at its true pose (the virtual Kinect measures it
+  // while recording): what a perfect tracker and calibration would have, beside η before.
+  std::vector<kinect::TrueAnatomyEta> true_anatomy_eta;
   if (!source.ground_truth_file().empty()) {
     auto gt = kinect::read_ground_truth(source.ground_truth_file());
     if (!gt) return fail(gt.error().message);
     truth = std::move(gt->joints);
+    true_anatomy_eta = std::move(gt->true_anatomy_eta);
   }
+  // Comparable only when the same systems are drawn as the virtual Kinect measured.
+  const bool true_eta_comparable = *systems == render::RenderSettings{}.systems;
   if (truth && truth->frames.size() != stream.frames.size()) {
     return fail((source.ground_truth_file().empty() ? info.source : source.ground_truth_file().string()) + ": " +
                 std::to_string(truth->frames.size()) + " frames of true joints, the recording " +
@@ -323,6 +329,8 @@ int run_pipeline(const RunArgs& a) {
   MeanSd eta_before, eta_after, cov_before, cov_after;
   std::array<MeanSd, anatomy::kRegionCount> truth_err_before, truth_err_after;  // px, per region's joints
   MeanSd truth_all_before, truth_all_after;
+  MeanSd true_eta, true_eta_silhouette;  // the true anatomy at the true pose (kinect::TrueAnatomyEta)
+  std::array<MeanSd, anatomy::kRegionCount> true_eta_region;
   std::array<MeanSd, anatomy::kRegionCount> reg_before, reg_after;
   std::array<long, anatomy::kRegionCount> reg_frames{}, reg_warped{};
   std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
@@ -417,6 +425,13 @@ int run_pipeline(const RunArgs& a) {
       have_first_bones = true;
       eta_before.add(result.eta_before.eta_all);
       eta_after.add(result.eta_after.eta_all);
+      if (true_eta_comparable && i < true_anatomy_eta.size() && true_anatomy_eta[i].measured()) {
+        const kinect::TrueAnatomyEta& te = true_anatomy_eta[i];
+        true_eta.add(te.body_index);
+        true_eta_silhouette.add(te.silhouette);
+        for (int r = 0; r < anatomy::kRegionCount; ++r) true_eta_region[r].add(te.region[r]);
+        fr["true_anatomy_eta"] = te.body_index;
+      }
       cov_before.add(result.eta_before.coverage);
       cov_after.add(result.eta_after.coverage);
       json eb = json::array(), ea = json::array(), wr = json::array(), why = json::array();
@@ -570,6 +585,10 @@ int run_pipeline(const RunArgs& a) {
         {"area_ratio", reg_px_before[r] > 0 ? json(reg_px_after[r] / reg_px_before[r]) : json()},
         {"outside_px_before_mean", reg_frames[r] ? json(reg_out_before[r] / reg_frames[r]) : json()},
         {"outside_px_after_mean", reg_frames[r] ? json(reg_out_after[r] / reg_frames[r]) : json()}};
+    if (true_eta_region[r].n > 0) {
+      regions[std::string(anatomy::name(static_cast<anatomy::Region>(r)))]["true_anatomy_eta_mean"] =
+          finite_or_null(true_eta_region[r].mean());
+    }
     if (truth_err_before[r].n > 0) {
       regions[std::string(anatomy::name(static_cast<anatomy::Region>(r)))]["truth_joint_error_px"] = {
           {"before_mean", truth_err_before[r].mean()}, {"after_mean", truth_err_after[r].mean()}};
@@ -583,6 +602,16 @@ int run_pipeline(const RunArgs& a) {
         {"before_std", finite_or_null(truth_all_before.sd())},
         {"after_mean", truth_all_after.mean()},
         {"after_std", finite_or_null(truth_all_after.sd())}};
+  }
+  if (true_eta.n > 0) {
+    rep["true_anatomy_eta"] = {
+        {"what", "eta of the virtual Kinect subject's true anatomy (bone, muscle, organ) drawn at its true pose, "
+                 "against the body index (mean, std) and the noiseless silhouette: what a perfect tracker and "
+                 "calibration would have before any correction"},
+        {"mean", finite_or_null(true_eta.mean())},
+        {"std", finite_or_null(true_eta.sd())},
+        {"silhouette_mean", finite_or_null(true_eta_silhouette.mean())},
+        {"frames", true_eta.n}};
   }
   rep["area_ratio"] = px_b > 0 ? json(px_a / px_b) : json();
   rep["regions"] = regions;
@@ -633,6 +662,11 @@ int run_pipeline(const RunArgs& a) {
   std::printf("eta before %.4f +- %.4f, after %.4f +- %.4f; coverage %.1f %% -> %.1f %%; regions warped %.1f %%\n",
               eta_before.mean(), eta_before.sd(), eta_after.mean(), eta_after.sd(), 100 * cov_before.mean(),
               100 * cov_after.mean(), frames_all ? 100.0 * warped_all / frames_all : 0.0);
+  if (true_eta.n > 0) {
+    std::printf("the true anatomy at the true pose (a perfect tracker and calibration): eta %.4f +- %.4f "
+                "(%.4f against the noiseless silhouette)\n",
+                true_eta.mean(), true_eta.sd(), true_eta_silhouette.mean());
+  }
   std::printf("ms per frame: track %.2f, skin+render %.2f, correct %.2f (beside the render), composite %.2f; "
               "frame %.1f ms (%.1f fps); input %.1f, video %.1f\n",
               t_track.mean(), t_skin.mean(), t_correct.mean(), t_composite.mean(), t_pipeline.mean() + t_track.mean(),

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "anatomirror/anatomy/model.hpp"
+#include "anatomirror/correct/eta.hpp"
 #include "anatomirror/render/anatomy_renderer.hpp"
 #include "anatomirror/render/composite.hpp"
 #include "kinect/random.hpp"
@@ -24,6 +25,7 @@ constexpr double kMinRange_m = 0.5;
 constexpr double kMaxRange_m = 4.5;
 constexpr double kFlyingJump_m = 0.10;  ///< depth step that makes an edge (m)
 constexpr int kNormalTable = 4096;
+constexpr std::uint8_t kCoveredAlpha = 128;  ///< an anatomy pixel at least half covered, as run counts it
 
 /// Half the body's depth over each joint for a 1.75 m person (m): the surface over a joint is
 /// about this much nearer the sensor than the joint centre when nothing is in front of it.
@@ -92,6 +94,9 @@ struct VirtualKinect::Impl {
   anatomy::AnatomyModel observed;  // a copy: the renderer's model must outlive nothing else
   std::optional<render::AnatomyRenderer> depth_renderer;
   std::optional<render::AnatomyRenderer> colour_renderer;
+  std::optional<render::AnatomyRenderer> anatomy_renderer;  // the true anatomy, depth grid (TrueAnatomyEta)
+  render::RenderSettings anatomy_settings;
+  std::array<render::ImageRGBA8, anatomy::kRegionCount> anatomy_layers;
   render::RenderSettings depth_settings;
   render::RenderSettings colour_settings;
   std::vector<float> room_depth_m;    // depth grid, m along the axis
@@ -158,9 +163,28 @@ struct VirtualKinect::Impl {
     return depth_renderer->read_combined(depth_rgba, &body_depth);
   }
 
+  Status measure_true_anatomy(const track::Pose& pose, const core::BodyIndexImage& body_index, FrameTruth& truth) {
+    const anatomy::AnatomyModel& A = subject->anatomy;
+    anatomy_renderer->set_pose(anatomy::skinning_transforms(A, pose));
+    if (Status s = anatomy_renderer->render(anatomy_settings); !s) return s;
+    for (int r = 0; r < anatomy::kRegionCount; ++r) {
+      if (Status s = anatomy_renderer->read_layer(static_cast<anatomy::Region>(r), anatomy_layers[r]); !s) return s;
+    }
+    auto seen = correct::measure_eta(anatomy_layers, body_index, 0, kCoveredAlpha);
+    if (!seen) return seen.error();
+    auto clean = correct::measure_eta(anatomy_layers, truth.silhouette, 0, kCoveredAlpha);
+    if (!clean) return clean.error();
+    TrueAnatomyEta& e = truth.true_anatomy_eta;
+    e.body_index = seen->eta_all;
+    e.silhouette = clean->eta_all;
+    e.region = seen->eta;
+    return {};
+  }
+
   void fill_truth(const track::Pose& pose, FrameTruth& truth) {
     const core::CameraModel& D = options.depth_camera;
     truth.p_D = track::forward_kinematics(pose, observed.skeleton);
+    truth.true_anatomy_eta = TrueAnatomyEta{};
     truth.silhouette.resize(D.width, D.height);
     for (std::size_t i = 0; i < body_depth.depth_m.size(); ++i) {
       truth.silhouette.index[i] = std::isfinite(body_depth.depth_m[i]) ? 0 : core::BodyIndexImage::kNoBody;
@@ -188,6 +212,23 @@ VirtualKinect& VirtualKinect::operator=(VirtualKinect&&) noexcept = default;
 VirtualKinect::~VirtualKinect() = default;
 
 const SensorOptions& VirtualKinect::options() const { return impl_->options; }
+
+Status VirtualKinect::enable_true_anatomy_eta() {
+  Impl& r = *impl_;
+  if (r.anatomy_renderer) return {};
+  const core::CameraModel& D = r.options.depth_camera;
+  auto renderer = render::AnatomyRenderer::create(r.subject->anatomy, D.width, D.height);
+  if (!renderer) return make_error("virtual Kinect: true anatomy renderer: ", renderer.error().message);
+  r.anatomy_renderer.emplace(std::move(renderer.value()));
+  // As `run` draws the user's on the depth grid (correct/overlay_pipeline.cpp): the default
+  // systems and colours, the sensor's own (mirrored) grid, the five region layers only.
+  r.anatomy_settings = render::RenderSettings{};
+  r.anatomy_settings.camera = D;
+  r.anatomy_settings.mirror = true;
+  r.anatomy_settings.draw_layers = true;
+  r.anatomy_settings.draw_combined = false;
+  return {};
+}
 
 Result<VirtualKinect> VirtualKinect::create(const Subject& subject, const SensorOptions& options) {
   if (Status s = options.validate(); !s) return s.error();
@@ -288,6 +329,10 @@ Status VirtualKinect::capture(const track::Pose& pose, std::int64_t index, core:
   } else {
     frame.depth = {};
     frame.body_index = {};
+  }
+
+  if (truth != nullptr && o.depth && r.anatomy_renderer) {  // else left unmeasured by fill_truth
+    if (Status s = r.measure_true_anatomy(pose, frame.body_index, t); !s) return s;
   }
 
   if (o.colour && r.colour_renderer) {

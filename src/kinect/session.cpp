@@ -153,7 +153,7 @@ Result<Session> plan_session(const SessionOptions& options_in) {
   return session;
 }
 
-std::string ground_truth_json(const Session& session) {
+std::string ground_truth_json(const Session& session, const std::vector<TrueAnatomyEta>* true_anatomy_eta) {
   const Subject& s = session.subject;
   const anatomy::AnatomyModel& A = s.anatomy;
   json j;
@@ -234,13 +234,22 @@ std::string ground_truth_json(const Session& session) {
     }
     const bool swapped = k >= static_cast<std::size_t>(o.latency_frames) &&
                          session.noise_log.swapped[k - static_cast<std::size_t>(o.latency_frames)];
-    frames.push_back({{"index", k},
-                      {"timestamp_us", session.truth.frames[k].timestamp_us},
-                      {"motion", session.poses.motion[k]},
-                      {"held", static_cast<bool>(session.poses.held[k])},
-                      {"joints_m", joints},
-                      {"hidden", hidden},
-                      {"skeleton_swapped", swapped}});
+    json fr = {{"index", k},
+               {"timestamp_us", session.truth.frames[k].timestamp_us},
+               {"motion", session.poses.motion[k]},
+               {"held", static_cast<bool>(session.poses.held[k])},
+               {"joints_m", joints},
+               {"hidden", hidden},
+               {"skeleton_swapped", swapped}};
+    if (true_anatomy_eta != nullptr && k < true_anatomy_eta->size() && (*true_anatomy_eta)[k].measured()) {
+      const TrueAnatomyEta& e = (*true_anatomy_eta)[k];
+      auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+      json regions = json::array();
+      for (double v : e.region) regions.push_back(number(v));
+      fr["true_anatomy_eta"] = {{"body_index", number(e.body_index)}, {"silhouette", number(e.silhouette)},
+                                {"regions", regions}};
+    }
+    frames.push_back(std::move(fr));
   }
   j["frames"] = frames;
   return j.dump(1);
@@ -327,6 +336,36 @@ Result<GroundTruth> read_ground_truth(const fs::path& file) {
       gt.joints.frames.push_back(std::move(frame));
       gt.motion.push_back(fr.value("motion", std::string()));
       gt.held.push_back(fr.value("held", false));
+      TrueAnatomyEta e;
+      if (const auto it = fr.find("true_anatomy_eta"); it != fr.end()) {
+        const json& te = *it;
+        if (!te.is_object()) return make_error(where, "frame ", k, ": true_anatomy_eta is ", te.type_name(), " (expected an object)");
+        // A fraction in [0, 1], or null where nothing was drawn.
+        auto fraction = [&](const json& v, const std::string& key, double& out) -> Status {
+          if (v.is_null()) return {};
+          if (!v.is_number() || !(v.get<double>() >= 0.0 && v.get<double>() <= 1.0)) {
+            return make_error(where, "frame ", k, ": true_anatomy_eta.", key, " = ", scalar_text(v), " (expected a fraction in [0, 1])");
+          }
+          out = v.get<double>();
+          return {};
+        };
+        for (const char* key : {"body_index", "silhouette"}) {
+          if (!te.contains(key)) return make_error(where, "frame ", k, ": true_anatomy_eta has no \"", key, "\"");
+          if (Status s = fraction(te.at(key), key, std::string(key) == "body_index" ? e.body_index : e.silhouette); !s) {
+            return s.error();
+          }
+        }
+        const json& regions = te.value("regions", json::array());
+        if (!regions.is_array() || regions.size() != static_cast<std::size_t>(anatomy::kRegionCount)) {
+          return make_error(where, "frame ", k, ": true_anatomy_eta.regions must hold ", anatomy::kRegionCount, " values");
+        }
+        for (int r = 0; r < anatomy::kRegionCount; ++r) {
+          if (Status s = fraction(regions[static_cast<std::size_t>(r)], "regions[" + std::to_string(r) + "]", e.region[r]); !s) {
+            return s.error();
+          }
+        }
+      }
+      gt.true_anatomy_eta.push_back(e);
     }
     return gt;
   } catch (const json::exception& e) {
@@ -347,6 +386,10 @@ Status write_session(const Session& session, const fs::path& folder, const Write
   if (options.skeleton_only) sensor_options.depth = sensor_options.colour = false;
   auto sensor = VirtualKinect::create(session.subject, sensor_options);
   if (!sensor) return sensor.error();
+  if (sensor_options.depth) {
+    if (Status s = sensor.value().enable_true_anatomy_eta(); !s) return s;
+  }
+  std::vector<TrueAnatomyEta> true_anatomy_eta(static_cast<std::size_t>(session.poses.poses.size()));
   const fs::path partial = writer.value().partial_folder();
   std::error_code ec;
   if (options.write_silhouettes) {
@@ -412,6 +455,7 @@ Status write_session(const Session& session, const fs::path& folder, const Write
     }
     slot.frame.bodies = session.measured.frames[static_cast<std::size_t>(k)];
     slot.frame.body_slot.assign(slot.frame.bodies.bodies.size(), 0);
+    true_anatomy_eta[static_cast<std::size_t>(k)] = slot.truth.true_anatomy_eta;
     {
       std::lock_guard lock(mutex);
       slot.full = true;
@@ -432,7 +476,7 @@ Status write_session(const Session& session, const fs::path& folder, const Write
     const fs::path gt = partial / "ground_truth.json";
     std::FILE* f = std::fopen(gt.string().c_str(), "wb");
     if (!f) return make_error(gt.string(), ": cannot write");
-    const std::string text = ground_truth_json(session);
+    const std::string text = ground_truth_json(session, &true_anatomy_eta);
     const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
     if (std::fclose(f) != 0 || !ok) return make_error(gt.string(), ": write failed (disk full?)");
   }

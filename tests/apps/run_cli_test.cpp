@@ -106,9 +106,33 @@ TEST(RunCli, AVirtualKinectRecordingIsMeasuredAgainstItsTrueJoints) {
   }
   EXPECT_TRUE(j["regions"]["left_arm"]["truth_joint_error_px"]["after_mean"].is_number());
   EXPECT_TRUE(j["per_frame"][20]["truth_joint_error_px_after"].is_number());
+  // The η of the true anatomy at the true pose, from the ground truth, beside η before: a
+  // perfect tracker and calibration, above what the tracked, generic anatomy gets.
+  ASSERT_TRUE(j.contains("true_anatomy_eta")) << j.dump().substr(0, 400);
+  const json& te = j["true_anatomy_eta"];
+  EXPECT_EQ(te["frames"].get<long>(), j["frames_with_body"].get<long>());
+  EXPECT_GT(te["mean"].get<double>(), j["eta_before_mean"].get<double>());
+  EXPECT_LE(te["mean"].get<double>(), 1.0);
+  EXPECT_GE(te["silhouette_mean"].get<double>(), te["mean"].get<double>() - 0.005);
+  EXPECT_TRUE(j["regions"]["head_torso"]["true_anatomy_eta_mean"].is_number());
+  EXPECT_TRUE(j["per_frame"][20]["true_anatomy_eta"].is_number());
+  // Other systems than the virtual Kinect measured: not reported (not comparable).
+  r = run("run " + rec + args + (dir / "bones.json").string() + " --systems bone");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(read_json(dir / "bones.json").contains("true_anatomy_eta"));
+
+  // A true η that is not a fraction: the run stops, naming the file and the frame.
+  json gt = read_json(fs::path(rec) / "ground_truth.json");
+  const json good = gt;
+  gt["frames"][7]["true_anatomy_eta"]["body_index"] = 1.5;
+  std::ofstream(fs::path(rec) / "ground_truth.json") << gt.dump();
+  r = run("run " + rec + args + (dir / "bad.json").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("ground_truth.json: frame 7: true_anatomy_eta.body_index"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad.json"));
 
   // The ground truth cut short: the run stops, naming it.
-  json gt = read_json(fs::path(rec) / "ground_truth.json");
+  gt = good;
   gt["frames"].erase(gt["frames"].size() - 1);
   std::ofstream(fs::path(rec) / "ground_truth.json") << gt.dump();
   r = run("run " + rec + args + (dir / "bad.json").string());

@@ -391,6 +391,45 @@ TEST(Session, WritesARecordingThatPlaysBackWithItsGroundTruth) {
   EXPECT_EQ(f.colour.width, 1920);
 }
 
+TEST(Session, TheGroundTruthHasTheTrueAnatomysEtaPerFrame) {
+  // The subject's own anatomy at its true pose lies inside its silhouette (the skin and the
+  // clothes are outside it): its η is near 1 against the noiseless silhouette, and a little
+  // lower against the jittered body index.
+  REQUIRE_GL();
+  auto s = plan_session(short_session(2));
+  ASSERT_TRUE(s) << s.error().message;
+  const fs::path dir = scratch("true_eta");
+  WriteOptions w;
+  w.write_anatomy = false;
+  w.write_silhouettes = false;
+  ASSERT_TRUE(write_session(*s, dir, w));
+  auto gt = read_ground_truth(dir / "ground_truth.json");
+  ASSERT_TRUE(gt) << gt.error().message;
+  ASSERT_EQ(gt->true_anatomy_eta.size(), s->poses.poses.size());
+  for (std::size_t k = 0; k < gt->true_anatomy_eta.size(); ++k) {
+    const TrueAnatomyEta& e = gt->true_anatomy_eta[k];
+    ASSERT_TRUE(e.measured()) << "frame " << k;
+    EXPECT_GT(e.silhouette, 0.99) << "frame " << k;
+    EXPECT_GT(e.body_index, 0.98) << "frame " << k;
+    EXPECT_LE(e.body_index, 1.0);
+    for (int r = 0; r < anatomy::kRegionCount; ++r) EXPECT_GT(e.region[r], 0.95) << "frame " << k << " region " << r;
+  }
+  // Not measured unless enabled, and not by a skeleton-only recording.
+  auto sensor = VirtualKinect::create(s->subject, s->options.sensor);
+  ASSERT_TRUE(sensor);
+  core::SensorFrame f;
+  FrameTruth t;
+  ASSERT_TRUE(sensor->capture(s->poses.poses[0], 0, f, &t));
+  EXPECT_FALSE(t.true_anatomy_eta.measured());
+  ASSERT_TRUE(sensor->enable_true_anatomy_eta());
+  ASSERT_TRUE(sensor->capture(s->poses.poses[0], 0, f, &t));
+  EXPECT_TRUE(t.true_anatomy_eta.measured());
+  EXPECT_DOUBLE_EQ(t.true_anatomy_eta.body_index, gt->true_anatomy_eta[0].body_index);
+  // A truth-only render measures nothing (and leaves no stale value behind).
+  ASSERT_TRUE(sensor->truth_only(s->poses.poses[0], t));
+  EXPECT_FALSE(t.true_anatomy_eta.measured());
+}
+
 TEST(Session, LiveSourceAndRecordingGiveTheSameFrames) {
   REQUIRE_GL();
   SessionOptions o = short_session(3);

@@ -17,9 +17,12 @@
 /// Needs a current OpenGL context (render/gl_context.hpp) for its whole life.
 
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 
+#include "anatomirror/anatomy/model.hpp"
 #include "anatomirror/core/camera.hpp"
 #include "anatomirror/core/result.hpp"
 #include "anatomirror/core/sensor_frame.hpp"
@@ -53,11 +56,28 @@ struct SensorOptions {
   Status validate() const;
 };
 
+/// The subject's true anatomy (bones, muscles and organs, the systems `run` shows by default)
+/// drawn at the true pose on the depth grid and measured as `run` measures the user's
+/// (correct/eta.hpp: pixels at least half covered, inside the body index / all): the η a
+/// perfect tracker and a perfect calibration would have before any correction. It is below 1
+/// because the anatomy reaches the edge of the body where the skin is thin and the sensor's
+/// body index jitters there. NaN: not measured (VirtualKinect::enable_true_anatomy_eta).
+struct TrueAnatomyEta {
+  static constexpr double kNotMeasured = std::numeric_limits<double>::quiet_NaN();
+  double body_index = kNotMeasured;  ///< all regions, against the sensor's (noisy) body index
+  double silhouette = kNotMeasured;  ///< all regions, against the noiseless silhouette
+  /// Per region (anatomy::Region order), against the body index; NaN where it drew nothing.
+  std::array<double, anatomy::kRegionCount> region{kNotMeasured, kNotMeasured, kNotMeasured, kNotMeasured,
+                                                   kNotMeasured};
+  bool measured() const { return !std::isnan(body_index); }
+};
+
 /// The truth of one frame.
 struct FrameTruth {
   core::JointPositions p_D{};                   ///< true joint centres, m, camera space
   core::BodyIndexImage silhouette;              ///< noiseless body index on the depth grid (0 or kNoBody)
   std::array<bool, core::kJointCount> hidden{};  ///< joint hidden by another part of the body
+  TrueAnatomyEta true_anatomy_eta;              ///< when enabled, and the frame has depth
 };
 
 class VirtualKinect {
@@ -72,6 +92,10 @@ class VirtualKinect {
   /// `frame` (depth, colour, body index as enabled; frame.index set; bodies untouched) and, if
   /// given, its truth. Storage in `frame` and `truth` is reused.
   Status capture(const track::Pose& pose, std::int64_t index, core::SensorFrame& frame, FrameTruth* truth);
+
+  /// From the next capture() with a truth on, also measures the true anatomy's η
+  /// (TrueAnatomyEta): one more render of the subject's anatomy on the depth grid per frame.
+  Status enable_true_anatomy_eta();
 
   /// Only the truth (joints, silhouette, hidden joints): a cheaper depth-only render.
   Status truth_only(const track::Pose& pose, FrameTruth& truth);

@@ -92,8 +92,9 @@ struct WriteOptions {
 Status write_session(const Session& session, const std::filesystem::path& folder, const WriteOptions& options,
                      const Progress& progress = {});
 
-/// The ground truth document (docs/formats.md, "ground_truth.json").
-std::string ground_truth_json(const Session& session);
+/// The ground truth document (docs/formats.md, "ground_truth.json"); `true_anatomy_eta`, when
+/// given, one per frame (the frames where it was measured get a "true_anatomy_eta" object).
+std::string ground_truth_json(const Session& session, const std::vector<TrueAnatomyEta>* true_anatomy_eta = nullptr);
 
 /// What a consumer reads back from ground_truth.json.
 struct GroundTruth {
@@ -105,6 +106,8 @@ struct GroundTruth {
   core::BodyStream joints;        ///< true joints per frame (body id as in the recording)
   std::vector<std::string> motion;  ///< per frame
   std::vector<bool> held;           ///< per frame: a calibration pose is held
+  /// Per frame, the true anatomy's η (unmeasured where the file has none: older recordings).
+  std::vector<TrueAnatomyEta> true_anatomy_eta;
 };
 
 /// Reads `file` (ground_truth.json); errors name the file and the key or frame.
