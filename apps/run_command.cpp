@@ -253,8 +253,12 @@ int run_pipeline(const RunArgs& a) {
     truth = std::move(gt->joints);
     true_anatomy_eta = std::move(gt->true_anatomy_eta);
   }
-  // Comparable only when the same systems are drawn as the virtual Kinect measured.
+  // Comparable only when the same systems are drawn as the virtual Kinect measured. Played
+  // live, the virtual Kinect measures it frame by frame.
   const bool true_eta_comparable = *systems == render::RenderSettings{}.systems;
+  if (true_eta_comparable && true_anatomy_eta.empty()) {
+    if (auto on = kinect::enable_true_anatomy_eta(source); !on) return fail(on.error().message);
+  }
   if (truth && truth->frames.size() != stream.frames.size()) {
     return fail((source.ground_truth_file().empty() ? info.source : source.ground_truth_file().string()) + ": " +
                 std::to_string(truth->frames.size()) + " frames of true joints, the recording " +
@@ -425,8 +429,10 @@ int run_pipeline(const RunArgs& a) {
       have_first_bones = true;
       eta_before.add(result.eta_before.eta_all);
       eta_after.add(result.eta_after.eta_all);
-      if (true_eta_comparable && i < true_anatomy_eta.size() && true_anatomy_eta[i].measured()) {
-        const kinect::TrueAnatomyEta& te = true_anatomy_eta[i];
+      const kinect::TrueAnatomyEta* te_now =
+          i < true_anatomy_eta.size() ? &true_anatomy_eta[i] : kinect::last_true_anatomy_eta(source);
+      if (true_eta_comparable && te_now != nullptr && te_now->measured()) {
+        const kinect::TrueAnatomyEta& te = *te_now;
         true_eta.add(te.body_index);
         true_eta_silhouette.add(te.silhouette);
         for (int r = 0; r < anatomy::kRegionCount; ++r) true_eta_region[r].add(te.region[r]);

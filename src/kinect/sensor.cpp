@@ -90,11 +90,11 @@ Status SensorOptions::validate() const {
 
 struct VirtualKinect::Impl {
   SensorOptions options;
-  const Subject* subject = nullptr;
   anatomy::AnatomyModel observed;  // a copy: the renderer's model must outlive nothing else
   std::optional<render::AnatomyRenderer> depth_renderer;
   std::optional<render::AnatomyRenderer> colour_renderer;
-  std::optional<render::AnatomyRenderer> anatomy_renderer;  // the true anatomy, depth grid (TrueAnatomyEta)
+  anatomy::AnatomyModel true_anatomy;  // a copy, for its renderer (TrueAnatomyEta)
+  std::optional<render::AnatomyRenderer> anatomy_renderer;  // the true anatomy, depth grid
   render::RenderSettings anatomy_settings;
   std::array<render::ImageRGBA8, anatomy::kRegionCount> anatomy_layers;
   render::RenderSettings depth_settings;
@@ -164,8 +164,7 @@ struct VirtualKinect::Impl {
   }
 
   Status measure_true_anatomy(const track::Pose& pose, const core::BodyIndexImage& body_index, FrameTruth& truth) {
-    const anatomy::AnatomyModel& A = subject->anatomy;
-    anatomy_renderer->set_pose(anatomy::skinning_transforms(A, pose));
+    anatomy_renderer->set_pose(anatomy::skinning_transforms(true_anatomy, pose));
     if (Status s = anatomy_renderer->render(anatomy_settings); !s) return s;
     for (int r = 0; r < anatomy::kRegionCount; ++r) {
       if (Status s = anatomy_renderer->read_layer(static_cast<anatomy::Region>(r), anatomy_layers[r]); !s) return s;
@@ -213,11 +212,12 @@ VirtualKinect::~VirtualKinect() = default;
 
 const SensorOptions& VirtualKinect::options() const { return impl_->options; }
 
-Status VirtualKinect::enable_true_anatomy_eta() {
+Status VirtualKinect::enable_true_anatomy_eta(const anatomy::AnatomyModel& true_anatomy) {
   Impl& r = *impl_;
-  if (r.anatomy_renderer) return {};
   const core::CameraModel& D = r.options.depth_camera;
-  auto renderer = render::AnatomyRenderer::create(r.subject->anatomy, D.width, D.height);
+  r.anatomy_renderer.reset();
+  r.true_anatomy = true_anatomy;
+  auto renderer = render::AnatomyRenderer::create(r.true_anatomy, D.width, D.height);
   if (!renderer) return make_error("virtual Kinect: true anatomy renderer: ", renderer.error().message);
   r.anatomy_renderer.emplace(std::move(renderer.value()));
   // As `run` draws the user's on the depth grid (correct/overlay_pipeline.cpp): the default
@@ -234,7 +234,6 @@ Result<VirtualKinect> VirtualKinect::create(const Subject& subject, const Sensor
   if (Status s = options.validate(); !s) return s.error();
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  impl->subject = &subject;
   impl->observed = subject.observed;
   impl->stature_scale = subject.stature_m() / 1.75;
   render::RenderSettings base;

@@ -387,7 +387,7 @@ Status write_session(const Session& session, const fs::path& folder, const Write
   auto sensor = VirtualKinect::create(session.subject, sensor_options);
   if (!sensor) return sensor.error();
   if (sensor_options.depth) {
-    if (Status s = sensor.value().enable_true_anatomy_eta(); !s) return s;
+    if (Status s = sensor.value().enable_true_anatomy_eta(session.subject.anatomy); !s) return s;
   }
   std::vector<TrueAnatomyEta> true_anatomy_eta(static_cast<std::size_t>(session.poses.poses.size()));
   const fs::path partial = writer.value().partial_folder();
@@ -515,7 +515,7 @@ class SessionSource final : public io::FrameSource {
       if (Status s = context_->make_current(); !s) return s.error();
     }
     const auto k = static_cast<std::size_t>(next_);
-    if (Status s = sensor_->capture(session_.poses.poses[k], next_, frame, nullptr); !s) {
+    if (Status s = sensor_->capture(session_.poses.poses[k], next_, frame, measure_truth_ ? &truth_ : nullptr); !s) {
       return make_error(info_.source, ": frame ", next_, ": ", s.error().message);
     }
     frame.bodies = session_.measured.frames[k];
@@ -529,6 +529,17 @@ class SessionSource final : public io::FrameSource {
   }
   std::optional<core::BodyStream> body_stream() const override { return session_.measured; }
   std::optional<core::BodyStream> true_joints() const override { return session_.truth; }
+  Status enable_true_anatomy_eta() {
+    if (context_) {
+      if (Status s = context_->make_current(); !s) return s;
+    }
+    if (Status s = sensor_->enable_true_anatomy_eta(session_.subject.anatomy); !s) return s;
+    measure_truth_ = true;
+    return {};
+  }
+  const TrueAnatomyEta* last_true_anatomy_eta() const {
+    return measure_truth_ && next_ > 0 && truth_.true_anatomy_eta.measured() ? &truth_.true_anatomy_eta : nullptr;
+  }
 
  private:
   Session session_;
@@ -536,6 +547,8 @@ class SessionSource final : public io::FrameSource {
   std::unique_ptr<render::GlContext> context_;
   io::SourceInfo info_;
   std::int64_t next_ = 0;
+  bool measure_truth_ = false;
+  FrameTruth truth_;  // the last frame's, when measured
 };
 
 
@@ -554,6 +567,18 @@ Result<std::unique_ptr<io::FrameSource>> open_session_source(const SessionOption
   if (!sensor) return sensor.error();
   return std::unique_ptr<io::FrameSource>(
       new SessionSource(std::move(session.value()), std::move(sensor.value()), std::move(context)));
+}
+
+Result<bool> enable_true_anatomy_eta(io::FrameSource& source) {
+  auto* live = dynamic_cast<SessionSource*>(&source);
+  if (live == nullptr) return false;
+  if (Status s = live->enable_true_anatomy_eta(); !s) return s.error();
+  return true;
+}
+
+const TrueAnatomyEta* last_true_anatomy_eta(const io::FrameSource& source) {
+  const auto* live = dynamic_cast<const SessionSource*>(&source);
+  return live == nullptr ? nullptr : live->last_true_anatomy_eta();
 }
 
 Result<SessionOptions> parse_builtin(const std::string& spec) {

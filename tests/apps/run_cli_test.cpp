@@ -49,6 +49,11 @@ TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
   // The live virtual Kinect knows its true joints too.
   ASSERT_TRUE(j["truth_joint_error_px"]["after_mean"].is_number());
   EXPECT_LT(j["truth_joint_error_px"]["after_mean"].get<double>(), 20.0);
+  // And measures, frame by frame, what its true anatomy at its true pose would score.
+  ASSERT_TRUE(j.contains("true_anatomy_eta"));
+  EXPECT_EQ(j["true_anatomy_eta"]["frames"].get<long>(), j["frames_with_body"].get<long>());
+  EXPECT_GT(j["true_anatomy_eta"]["mean"].get<double>(), j["eta_before_mean"].get<double>());
+  EXPECT_TRUE(j["per_frame"][30]["true_anatomy_eta"].is_number());
   for (const char* region : {"head_torso", "left_arm", "right_arm", "left_leg", "right_leg"}) {
     ASSERT_TRUE(j["regions"].contains(region)) << region;
     const json& rg = j["regions"][region];

@@ -421,7 +421,7 @@ TEST(Session, TheGroundTruthHasTheTrueAnatomysEtaPerFrame) {
   FrameTruth t;
   ASSERT_TRUE(sensor->capture(s->poses.poses[0], 0, f, &t));
   EXPECT_FALSE(t.true_anatomy_eta.measured());
-  ASSERT_TRUE(sensor->enable_true_anatomy_eta());
+  ASSERT_TRUE(sensor->enable_true_anatomy_eta(s->subject.anatomy));
   ASSERT_TRUE(sensor->capture(s->poses.poses[0], 0, f, &t));
   EXPECT_TRUE(t.true_anatomy_eta.measured());
   EXPECT_DOUBLE_EQ(t.true_anatomy_eta.body_index, gt->true_anatomy_eta[0].body_index);

@@ -94,8 +94,9 @@ class VirtualKinect {
   Status capture(const track::Pose& pose, std::int64_t index, core::SensorFrame& frame, FrameTruth* truth);
 
   /// From the next capture() with a truth on, also measures the true anatomy's η
-  /// (TrueAnatomyEta): one more render of the subject's anatomy on the depth grid per frame.
-  Status enable_true_anatomy_eta();
+  /// (TrueAnatomyEta): one more render per frame, of `true_anatomy` (the subject's
+  /// Subject::anatomy, copied) on the depth grid.
+  Status enable_true_anatomy_eta(const anatomy::AnatomyModel& true_anatomy);
 
   /// Only the truth (joints, silhouette, hidden joints): a cheaper depth-only render.
   Status truth_only(const track::Pose& pose, FrameTruth& truth);

@@ -120,6 +120,14 @@ std::string bone_name(const core::Bone& bone);
 /// headless GL context when none is current at open; it must stay on the opening thread.
 Result<std::unique_ptr<io::FrameSource>> open_session_source(const SessionOptions& options);
 
+/// A live session source (open_session_source) measures the true anatomy's η
+/// (TrueAnatomyEta) of every frame from the next on: true. Any other source: false (nothing
+/// to measure), unchanged.
+Result<bool> enable_true_anatomy_eta(io::FrameSource& source);
+/// The true anatomy's η of the last frame such a source gave; nullptr for any other source,
+/// before enable_true_anatomy_eta or before a frame.
+const TrueAnatomyEta* last_true_anatomy_eta(const io::FrameSource& source);
+
 /// `spec` "builtin" or "builtin:seed=N" (more keys: sex, stature, clothing, motion; separated
 /// by ';'), e.g. "builtin:seed=3;clothing=loose". Fails naming the bad key or value.
 Result<SessionOptions> parse_builtin(const std::string& spec);
