@@ -9,6 +9,7 @@
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -455,7 +456,12 @@ void ground_truth_seeds(Seeds& seeds) {
     s.hidden.push_back(hidden);
     s.noise_log.swapped.push_back(false);
   }
-  const std::string text = kinect::ground_truth_json(s);
+  // The true anatomy's η on two of the frames (one region drew nothing: null).
+  std::vector<kinect::TrueAnatomyEta> eta(frames);
+  eta[0].body_index = 0.9968, eta[0].silhouette = 0.9990, eta[0].region = {0.9951, 1.0, 0.9866, 1.0, 1.0};
+  eta[2].body_index = 0.9902, eta[2].silhouette = 0.9950;
+  eta[2].region = {0.99, 0.98, std::numeric_limits<double>::quiet_NaN(), 1.0, 0.97};
+  const std::string text = kinect::ground_truth_json(s, &eta);
   const fs::path file = seeds.work() / "ground_truth.json";
   fuzz::write_file(file, text);
   seeds.add("ground_truth_fuzz", "ground_truth", text, kinect::read_ground_truth(file));

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <numeric>
 
 #include <nlohmann/json.hpp>
@@ -414,7 +415,36 @@ TEST(Session, TheGroundTruthHasTheTrueAnatomysEtaPerFrame) {
     EXPECT_LE(e.body_index, 1.0);
     for (int r = 0; r < anatomy::kRegionCount; ++r) EXPECT_GT(e.region[r], 0.95) << "frame " << k << " region " << r;
   }
-  // Not measured unless enabled, and not by a skeleton-only recording.
+  // Values that are not fractions, or in the wrong shape: errors naming the file and frame.
+  {
+    std::ifstream in(dir / "ground_truth.json");
+    const nlohmann::json good = nlohmann::json::parse(in);
+    auto read_with = [&](const std::function<void(nlohmann::json&)>& edit) {
+      nlohmann::json j = good;
+      edit(j);
+      std::ofstream(dir / "bad.json") << j.dump();
+      return read_ground_truth(dir / "bad.json");
+    };
+    auto e1 = read_with([](nlohmann::json& j) { j["frames"][1]["true_anatomy_eta"] = "high"; });
+    ASSERT_FALSE(e1);
+    EXPECT_NE(e1.error().message.find("bad.json: frame 1: true_anatomy_eta is string"), std::string::npos) << e1.error().message;
+    auto e2 = read_with([](nlohmann::json& j) { j["frames"][0]["true_anatomy_eta"]["regions"] = {1.0, 1.0}; });
+    ASSERT_FALSE(e2);
+    EXPECT_NE(e2.error().message.find("frame 0: true_anatomy_eta.regions must hold 5"), std::string::npos) << e2.error().message;
+    auto e3 = read_with([](nlohmann::json& j) { j["frames"][0]["true_anatomy_eta"]["regions"][2] = -0.5; });
+    ASSERT_FALSE(e3);
+    EXPECT_NE(e3.error().message.find("true_anatomy_eta.regions[2] = -0.5"), std::string::npos) << e3.error().message;
+    auto e4 = read_with([](nlohmann::json& j) { j["frames"][0]["true_anatomy_eta"].erase("silhouette"); });
+    ASSERT_FALSE(e4);
+    EXPECT_NE(e4.error().message.find("has no \"silhouette\""), std::string::npos) << e4.error().message;
+    // Older recordings have none: read as not measured.
+    auto old = read_with([](nlohmann::json& j) {
+      for (auto& f : j["frames"]) f.erase("true_anatomy_eta");
+    });
+    ASSERT_TRUE(old) << old.error().message;
+    EXPECT_FALSE(old->true_anatomy_eta[0].measured());
+  }
+  // Not measured unless enabled.
   auto sensor = VirtualKinect::create(s->subject, s->options.sensor);
   ASSERT_TRUE(sensor);
   core::SensorFrame f;
