@@ -646,6 +646,11 @@ int run_pipeline(const RunArgs& a) {
             " frames. η before " + num(eta_before.mean(), 4) + " ± " + num(eta_before.sd(), 4) + ", after " +
             num(eta_after.mean(), 4) + " ± " + num(eta_after.sd(), 4) + "; coverage of the user " +
             num(100 * cov_before.mean(), 1) + " % → " + num(100 * cov_after.mean(), 1) + " %.</p>";
+    if (true_eta.n > 0) {
+      page += "<p>The subject's true anatomy at its true pose (a perfect tracker and calibration): η " +
+              num(true_eta.mean(), 4) + " ± " + num(true_eta.sd(), 4) + " (" + num(true_eta_silhouette.mean(), 4) +
+              " against the noiseless silhouette).</p>";
+    }
     for (int pass = 0; pass < 2; ++pass) {
       std::vector<Series> series;
       for (int r = 0; r < anatomy::kRegionCount; ++r) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -54,6 +55,11 @@ TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
   EXPECT_EQ(j["true_anatomy_eta"]["frames"].get<long>(), j["frames_with_body"].get<long>());
   EXPECT_GT(j["true_anatomy_eta"]["mean"].get<double>(), j["eta_before_mean"].get<double>());
   EXPECT_TRUE(j["per_frame"][30]["true_anatomy_eta"].is_number());
+  {
+    std::ifstream html(dir / "run.html");
+    const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
+    EXPECT_NE(page.find("true anatomy at its true pose"), std::string::npos);
+  }
   for (const char* region : {"head_torso", "left_arm", "right_arm", "left_leg", "right_leg"}) {
     ASSERT_TRUE(j["regions"].contains(region)) << region;
     const json& rg = j["regions"][region];
