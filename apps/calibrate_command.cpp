@@ -549,15 +549,29 @@ int calibrate_command(const CalibrateArgs& a) {
   for (const auto& [k, v] : cal.stage_s) stages[k] = v;
   rep["stage_s"] = stages;
 
-  // Against the ground truth, when the recording has one (read here, after the calibration).
+  // Against the ground truth, when there is one (read here, after the calibration): a
+  // recording's ground_truth.json and truth/subject.glb, or the virtual Kinect played live.
+  std::optional<kinect::GroundTruth> truth;
+  std::optional<anatomy::AnatomyModel> true_model_read;
+  const anatomy::AnatomyModel* true_model = nullptr;
   if (const fs::path gt = source.ground_truth_file(); !gt.empty()) {
-    auto truth = kinect::read_ground_truth(gt);
-    if (!truth) return fail(truth.error().message);
-    // The limbs' radii against the subject's true anatomy (its skin, without the clothes).
+    auto t = kinect::read_ground_truth(gt);
+    if (!t) return fail(t.error().message);
+    truth = std::move(*t);
     const fs::path true_anatomy = gt.parent_path() / "truth" / "subject.glb";
     if (fs::exists(true_anatomy)) {
-      auto true_model = anatomy::read_gltf(true_anatomy.string());
-      if (!true_model) return fail(true_model.error().message);
+      auto m = anatomy::read_gltf(true_anatomy.string());
+      if (!m) return fail(m.error().message);
+      true_model_read = std::move(*m);
+      true_model = &*true_model_read;
+    }
+  } else if (auto live = kinect::live_ground_truth(source)) {
+    truth = std::move(*live);
+    true_model = kinect::live_true_anatomy(source);
+  }
+  if (truth) {
+    // The limbs' radii against the subject's true anatomy (its skin, without the clothes).
+    if (true_model != nullptr) {
       double before_sum = 0, after_sum = 0, registered_sum = 0;
       for (int l = 0; l < calibrate::kLimbCount; ++l) {
         const double t = calibrate::limb_radius(*true_model, static_cast<calibrate::Limb>(l));

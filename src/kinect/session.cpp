@@ -153,6 +153,13 @@ Result<Session> plan_session(const SessionOptions& options_in) {
   return session;
 }
 
+namespace {
+/// The ShoulderLeft–ShoulderRight and HipLeft–HipRight distances of the rest joints (m).
+double joint_distance(const anatomy::AnatomyModel& A, JointId a, JointId b) {
+  return (A.joints_A[core::index(a)] - A.joints_A[core::index(b)]).norm();
+}
+}  // namespace
+
 std::string ground_truth_json(const Session& session, const std::vector<TrueAnatomyEta>* true_anatomy_eta) {
   const Subject& s = session.subject;
   const anatomy::AnatomyModel& A = s.anatomy;
@@ -166,9 +173,8 @@ std::string ground_truth_json(const Session& session, const std::vector<TrueAnat
   json lengths = json::object();
   for (const core::Bone& bone : core::bones()) lengths[bone_name(bone)] = A.skeleton.length_m[core::index(bone.child)];
   j["bone_lengths"] = lengths;
-  auto dist = [&](JointId a, JointId b) { return (A.joints_A[core::index(a)] - A.joints_A[core::index(b)]).norm(); };
-  j["shoulder_width_m"] = dist(JointId::ShoulderLeft, JointId::ShoulderRight);
-  j["hip_width_m"] = dist(JointId::HipLeft, JointId::HipRight);
+  j["shoulder_width_m"] = joint_distance(A, JointId::ShoulderLeft, JointId::ShoulderRight);
+  j["hip_width_m"] = joint_distance(A, JointId::HipLeft, JointId::HipRight);
   json subject;
   subject["sex"] = std::string(anatomy::name(s.body.sex));
   subject["stature_m"] = A.stature_m;
@@ -537,6 +543,7 @@ class SessionSource final : public io::FrameSource {
     measure_truth_ = true;
     return {};
   }
+  const Session& session() const { return session_; }
   const TrueAnatomyEta* last_true_anatomy_eta() const {
     return measure_truth_ && next_ > 0 && truth_.true_anatomy_eta.measured() ? &truth_.true_anatomy_eta : nullptr;
   }
@@ -567,6 +574,30 @@ Result<std::unique_ptr<io::FrameSource>> open_session_source(const SessionOption
   if (!sensor) return sensor.error();
   return std::unique_ptr<io::FrameSource>(
       new SessionSource(std::move(session.value()), std::move(sensor.value()), std::move(context)));
+}
+
+std::optional<GroundTruth> live_ground_truth(const io::FrameSource& source) {
+  const auto* live = dynamic_cast<const SessionSource*>(&source);
+  if (live == nullptr) return std::nullopt;
+  const Session& session = live->session();
+  const anatomy::AnatomyModel& A = session.subject.anatomy;
+  GroundTruth gt;
+  gt.seed = session.options.seed;
+  gt.stature_m = A.stature_m;
+  gt.shoulder_width_m = joint_distance(A, JointId::ShoulderLeft, JointId::ShoulderRight);
+  gt.hip_width_m = joint_distance(A, JointId::HipLeft, JointId::HipRight);
+  for (const core::Bone& bone : core::bones()) {
+    gt.bone_length_m[core::index(bone.child)] = A.skeleton.length_m[core::index(bone.child)];
+  }
+  gt.joints = session.truth;
+  gt.motion = session.poses.motion;
+  gt.held.assign(session.poses.held.begin(), session.poses.held.end());
+  return gt;
+}
+
+const anatomy::AnatomyModel* live_true_anatomy(const io::FrameSource& source) {
+  const auto* live = dynamic_cast<const SessionSource*>(&source);
+  return live == nullptr ? nullptr : &live->session().subject.anatomy;
 }
 
 Result<bool> enable_true_anatomy_eta(io::FrameSource& source) {

@@ -88,6 +88,25 @@ TEST(CalibrateCli, CalibratesAVirtualSubjectBetterThanItsStatureAlone) {
   }
 }
 
+TEST(CalibrateCli, TheLiveVirtualKinectIsComparedWithItsTruth) {
+  // `builtin…` played live has its truth in memory: the same comparison as a recording's
+  // ground_truth.json and truth/subject.glb give (bone lengths, the limbs' radii, the torso).
+  const fs::path dir = scratch_dir("calibrate_live");
+  const std::string report = (dir / "calib.json").string();
+  const CommandResult c = run("calibrate 'builtin:seed=3;motion=calibration;detail=light' --out " +
+                              (dir / "user.glb").string() + " --report " + report + " --detail light -q");
+  if (c.exit_code != 0 && c.output.find("EGL") != std::string::npos) GTEST_SKIP() << c.output;
+  ASSERT_EQ(c.exit_code, 0) << c.output;
+  EXPECT_NE(c.output.find("against the ground truth"), std::string::npos) << c.output;
+  const nlohmann::json r = read_json(report);
+  ASSERT_TRUE(r.contains("truth")) << r.dump().substr(0, 300);
+  EXPECT_LT(r["truth"]["bone_length_error_pct_mean"].get<double>(), 15.0);
+  EXPECT_TRUE(r["baselines"]["stature_only"]["bone_length_error_pct_mean"].is_number());
+  ASSERT_TRUE(r["limb_radius_error_pct_after"].is_number());
+  EXPECT_GT(r["limbs"]["upper_arm"]["true_radius_m"].get<double>(), 0.01);
+  EXPECT_TRUE(r["torso_breadth_error_pct_after"].is_number());
+}
+
 TEST(CalibrateCli, SaysWhatTheRecordingLacks) {
   const fs::path dir = scratch_dir("calibrate_lacks");
   // Only a T-pose, skeleton only.

@@ -120,6 +120,13 @@ std::string bone_name(const core::Bone& bone);
 /// headless GL context when none is current at open; it must stay on the opening thread.
 Result<std::unique_ptr<io::FrameSource>> open_session_source(const SessionOptions& options);
 
+/// The ground truth of a live session source (open_session_source), as read_ground_truth
+/// gives a recording's (without the true anatomy's η); nullopt for any other source.
+std::optional<GroundTruth> live_ground_truth(const io::FrameSource& source);
+/// The subject's true anatomy of a live session source (its truth/subject.glb, had it been
+/// recorded); nullptr for any other source. Valid while the source lives.
+const anatomy::AnatomyModel* live_true_anatomy(const io::FrameSource& source);
+
 /// A live session source (open_session_source) measures the true anatomy's η
 /// (TrueAnatomyEta) of every frame from the next on: true. Any other source: false (nothing
 /// to measure), unchanged.
