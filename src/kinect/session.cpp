@@ -355,11 +355,9 @@ Result<GroundTruth> read_ground_truth(const fs::path& file) {
           out = v.get<double>();
           return {};
         };
-        for (const char* key : {"body_index", "silhouette"}) {
+        for (const auto& [key, value] : {std::pair{"body_index", &e.body_index}, std::pair{"silhouette", &e.silhouette}}) {
           if (!te.contains(key)) return make_error(where, "frame ", k, ": true_anatomy_eta has no \"", key, "\"");
-          if (Status s = fraction(te.at(key), key, std::string(key) == "body_index" ? e.body_index : e.silhouette); !s) {
-            return s.error();
-          }
+          if (Status s = fraction(te.at(key), key, *value); !s) return s.error();
         }
         const json& regions = te.value("regions", json::array());
         if (!regions.is_array() || regions.size() != static_cast<std::size_t>(anatomy::kRegionCount)) {
