@@ -23,6 +23,7 @@
 #include <utility>
 #include <vector>
 
+#include "anatomirror/io/ntu.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/io/recording.hpp"
 #include "io/recording_format.hpp"
@@ -530,6 +531,8 @@ std::unique_ptr<FrameSource> body_stream_source(core::BodyStream stream) {
 Result<std::unique_ptr<FrameSource>> open_source(const fs::path& input) {
   const Result<StreamFormat> format = detect_format(input);
   if (!format) return format.error();
+  // NTU: the file's own cameras, and its RGB video when it lies beside (io/ntu.hpp).
+  if (*format == StreamFormat::NtuSkeleton) return open_ntu(input);
   if (*format != StreamFormat::Recording) {
     Result<core::BodyStream> stream = read_any(input);
     if (!stream) return stream.error();

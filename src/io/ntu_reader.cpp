@@ -23,6 +23,7 @@
 #include <string_view>
 #include <vector>
 
+#include "anatomirror/io/ntu.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "io/text.hpp"
 
@@ -48,8 +49,9 @@ constexpr std::string_view kJointLayout =
 
 class NtuParser {
  public:
-  NtuParser(fs::path file, std::string_view text)
-      : file_(std::move(file)), lines_(detail::split_lines(text)) {}
+  /// `pixels`: where to keep every joint line's depth and colour pixels; null to drop them.
+  NtuParser(fs::path file, std::string_view text, std::vector<NtuJointPixels>* pixels = nullptr)
+      : file_(std::move(file)), lines_(detail::split_lines(text)), pixels_(pixels) {}
 
   core::BodyStream parse() {
     if (!has_more()) {
@@ -93,6 +95,8 @@ class NtuParser {
     frame.timestamp_us = std::llround(static_cast<double>(f) * 1e6 / kNtuFps);
     frame.bodies.reserve(static_cast<std::size_t>(body_count));
     for (std::int64_t b = 0; b < body_count; ++b) {
+      frame_ = f;
+      body_ = static_cast<int>(b);
       frame.bodies.push_back(parse_body(where + ", body " + std::to_string(b)));
     }
     return frame;
@@ -129,12 +133,12 @@ class NtuParser {
     }
     for (int j = 0; j < core::kJointCount; ++j) {
       const core::JointId id_j = core::joint_at(j);
-      body[id_j] = parse_joint(where + ", joint " + std::string(core::joint_name(id_j)));
+      body[id_j] = parse_joint(where + ", joint " + std::string(core::joint_name(id_j)), id_j);
     }
     return body;
   }
 
-  core::Joint parse_joint(const std::string& where) {
+  core::Joint parse_joint(const std::string& where, core::JointId id) {
     const Record rec = next(kJointFields, "the line of " + where, kJointLayout);
     static constexpr std::array<std::string_view, 11> kNames = {"x",
                                                                 "y",
@@ -167,6 +171,10 @@ class NtuParser {
                        ", or all zeros");
     }
     joint.q_DJ = *q;
+    if (pixels_ != nullptr) {
+      pixels_->push_back(NtuJointPixels{frame_, body_, id, joint.state, joint.p_D,
+                                        Eigen::Vector2d(v[3], v[4]), Eigen::Vector2d(v[5], v[6])});
+    }
     return joint;
   }
 
@@ -198,6 +206,9 @@ class NtuParser {
   std::size_t pos_ = 0;
   int last_line_ = 1;
   std::string declared_;
+  std::vector<NtuJointPixels>* pixels_ = nullptr;
+  std::int64_t frame_ = 0;  // where parse_joint is, for pixels_
+  int body_ = 0;
 };
 
 }  // namespace
@@ -207,6 +218,16 @@ Result<core::BodyStream> read_ntu_skeleton(const fs::path& file) {
     Result<std::string> text = detail::read_file(file);
     if (!text) return text.error();
     return NtuParser(file, *text).parse();
+  });
+}
+
+Result<NtuSkeletonFile> read_ntu_skeleton_with_pixels(const fs::path& file) {
+  return detail::guarded(file, [&]() -> Result<NtuSkeletonFile> {
+    Result<std::string> text = detail::read_file(file);
+    if (!text) return text.error();
+    NtuSkeletonFile out;
+    out.stream = NtuParser(file, *text, &out.pixels).parse();
+    return out;
   });
 }
 

@@ -19,6 +19,7 @@
 #include "anatomirror/core/camera.hpp"
 #include "anatomirror/core/result.hpp"
 #include "anatomirror/core/sensor_frame.hpp"
+#include "anatomirror/io/camera_fit.hpp"
 
 namespace anatomirror::io {
 
@@ -31,6 +32,10 @@ struct SourceInfo {
   bool has_body_index = false;
   core::CameraModel depth_camera = core::kinect_v2_depth();
   core::CameraModel colour_camera = core::kinect_v2_color();
+  /// Where the cameras were fitted to the source's own pixels (NTU files, io/ntu.hpp): how
+  /// well, and what was held fixed or why it fell back; nullopt for cameras read or assumed.
+  std::optional<CameraFit> depth_fit;
+  std::optional<CameraFit> colour_fit;
 };
 
 class FrameSource {
