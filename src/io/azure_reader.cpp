@@ -3,27 +3,9 @@
 // `timestamp;body_idx;NAME (c);NAME (x);NAME (y);NAME (z);…` over the 32 joints of
 // `k4abt_joint_id_t`, then one row per body per frame. Columns are found by name.
 //
-// Frames. Azure positions are mm in the depth camera frame A: +x right, +y down, +z forward.
-// Kinect v2 camera space D is m with +x toward the sensor's left (a facing person's right),
-// +y up, +z forward. So p_D = R_DA · p_A / 1000 with R_DA = diag(−1, −1, 1), a proper
-// rotation of 180° about z (no handedness change). Azure LEFT/RIGHT joints are the person's
-// own sides, as in Kinect v2, so names map without a left/right swap.
-//
-// Joints (32 → 25). Kinect v2 joint ← Azure joint:
-//   SpineBase ← PELVIS, SpineMid ← SPINE_NAVEL, Neck ← NECK, Head ← HEAD,
-//   Shoulder/Elbow/Wrist/Hand/HandTip/Thumb Left|Right ← SHOULDER/ELBOW/WRIST/HAND/HANDTIP/
-//   THUMB _LEFT|_RIGHT, Hip/Knee/Ankle/Foot Left|Right ← HIP/KNEE/ANKLE/FOOT _LEFT|_RIGHT,
-//   SpineShoulder ← midpoint of CLAVICLE_LEFT and CLAVICLE_RIGHT.
-// Kinect v2's SpineShoulder sits on the spine between the shoulders, at the top of the
-// sternum, a little above the shoulder line. Azure's clavicle joints sit near the sternal
-// ends of the clavicles (here 36 mm either side of the mid-line, 154 mm from the shoulder
-// joints), so their midpoint is that point. Measured on the shared recording
-// (frames with all trunk joints at confidence 2, heights along +y as fractions of the
-// pelvis–SpineShoulder distance): the clavicle midpoint lies 0.083 above the shoulder
-// midpoint, against 0.088 for SpineShoulder in the NTU files. SPINE_CHEST lies 0.26 *below*
-// the shoulder line (it is a mid-thoracic joint), and the shoulder midpoint is 0.09 too low.
-// A derived joint's tracking state is the worse of its two sources. Unused: SPINE_CHEST,
-// NOSE, EYE_*, EAR_*. Azure orientations (a separate file) are not read: identity.
+// Frames, units and the 32 → 25 joint mapping: io/azure_joints.hpp (shared with the offline
+// processor's JSON reader, k4abt_json.cpp). Azure orientations (a separate file) are not read:
+// identity.
 //
 // Confidence (k4abt_joint_confidence_level_t): 0 NONE → NotTracked, 1 LOW (predicted,
 // occluded) → Inferred, 2 MEDIUM → Tracked; 3 HIGH is reserved by the SDK and read as Tracked.
@@ -37,6 +19,7 @@
 #include <vector>
 
 #include "anatomirror/io/readers.hpp"
+#include "io/azure_joints.hpp"
 #include "io/text.hpp"
 
 namespace anatomirror::io {
@@ -46,46 +29,9 @@ using core::JointId;
 using detail::Record;
 
 constexpr double kMmToM = 1e-3;
-
-// A Kinect v2 joint and the Azure joint(s) it comes from: `b` empty copies `a`, otherwise
-// the joint is the midpoint of `a` and `b`.
-struct AzureSource {
-  JointId kinect;
-  std::string_view a;
-  std::string_view b;
-};
-
-// In Kinect v2 SDK order; see the file comment for why SpineShoulder is the clavicle midpoint.
-constexpr std::array<AzureSource, core::kJointCount> kMapping = {{
-    {JointId::SpineBase, "PELVIS", ""},
-    {JointId::SpineMid, "SPINE_NAVEL", ""},
-    {JointId::Neck, "NECK", ""},
-    {JointId::Head, "HEAD", ""},
-    {JointId::ShoulderLeft, "SHOULDER_LEFT", ""},
-    {JointId::ElbowLeft, "ELBOW_LEFT", ""},
-    {JointId::WristLeft, "WRIST_LEFT", ""},
-    {JointId::HandLeft, "HAND_LEFT", ""},
-    {JointId::ShoulderRight, "SHOULDER_RIGHT", ""},
-    {JointId::ElbowRight, "ELBOW_RIGHT", ""},
-    {JointId::WristRight, "WRIST_RIGHT", ""},
-    {JointId::HandRight, "HAND_RIGHT", ""},
-    {JointId::HipLeft, "HIP_LEFT", ""},
-    {JointId::KneeLeft, "KNEE_LEFT", ""},
-    {JointId::AnkleLeft, "ANKLE_LEFT", ""},
-    {JointId::FootLeft, "FOOT_LEFT", ""},
-    {JointId::HipRight, "HIP_RIGHT", ""},
-    {JointId::KneeRight, "KNEE_RIGHT", ""},
-    {JointId::AnkleRight, "ANKLE_RIGHT", ""},
-    {JointId::FootRight, "FOOT_RIGHT", ""},
-    {JointId::SpineShoulder, "CLAVICLE_LEFT", "CLAVICLE_RIGHT"},
-    {JointId::HandTipLeft, "HANDTIP_LEFT", ""},
-    {JointId::ThumbLeft, "THUMB_LEFT", ""},
-    {JointId::HandTipRight, "HANDTIP_RIGHT", ""},
-    {JointId::ThumbRight, "THUMB_RIGHT", ""},
-}};
-
-// Azure rates (k4a_fps_t); the nominal rate is the one nearest the median frame interval.
-constexpr std::array<double, 3> kAzureRates = {5.0, 15.0, 30.0};
+using detail::AzureJoint;
+using detail::AzureSource;
+using detail::kAzureMapping;
 
 // Columns of one Azure joint in the header.
 struct JointColumns {
@@ -93,38 +39,10 @@ struct JointColumns {
   std::size_t c = 0, x = 0, y = 0, z = 0;
 };
 
-// One Azure joint as read from a row, still in A (mm).
-struct AzureJoint {
-  Eigen::Vector3d p_A = Eigen::Vector3d::Zero();
-  core::TrackingState state = core::TrackingState::NotTracked;
-};
-
 core::TrackingState state_from_confidence(std::int64_t c) {
   return c == 0   ? core::TrackingState::NotTracked
          : c == 1 ? core::TrackingState::Inferred
                   : core::TrackingState::Tracked;
-}
-
-core::TrackingState worse(core::TrackingState s, core::TrackingState t) {
-  return static_cast<std::uint8_t>(s) < static_cast<std::uint8_t>(t) ? s : t;
-}
-
-Eigen::Vector3d azure_to_kinect(const Eigen::Vector3d& p_A) {
-  return Eigen::Vector3d(-p_A.x(), -p_A.y(), p_A.z()) * kMmToM;
-}
-
-double nominal_fps(const std::vector<core::BodyFrame>& frames) {
-  if (frames.size() < 2) return kAzureRates.back();
-  std::vector<std::int64_t> dt;
-  dt.reserve(frames.size() - 1);
-  for (std::size_t i = 1; i < frames.size(); ++i) {
-    dt.push_back(frames[i].timestamp_us - frames[i - 1].timestamp_us);
-  }
-  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
-  const double measured = 1e6 / static_cast<double>(dt[dt.size() / 2]);
-  return *std::min_element(kAzureRates.begin(), kAzureRates.end(), [&](double a, double b) {
-    return std::abs(a - measured) < std::abs(b - measured);
-  });
 }
 
 class AzureParser {
@@ -176,7 +94,7 @@ class AzureParser {
       stream.frames.back().bodies.push_back(parse_body(row, id));
       previous_line = row.line;
     }
-    stream.nominal_fps = nominal_fps(stream.frames);
+    stream.nominal_fps = detail::azure_nominal_fps(stream.frames);
     return stream;
   }
 
@@ -211,7 +129,7 @@ class AzureParser {
     }
     timestamp_col_ = find("timestamp");
     body_idx_col_ = find("body_idx");
-    for (const AzureSource& m : kMapping) {
+    for (const AzureSource& m : kAzureMapping) {
       for (std::string_view name : {m.a, m.b}) {
         if (name.empty() || slot_.count(name) > 0) continue;
         const std::string n(name);
@@ -240,21 +158,9 @@ class AzureParser {
         detail::fail(file_, row.line, name + " " + bad->what, bad->got, bad->expected);
       }
     }
-    core::Body body;
-    body.id = id;
-    for (const AzureSource& m : kMapping) {
-      const AzureJoint& a = azure[slot_.at(m.a)];
-      core::Joint& j = body[m.kinect];
-      if (m.b.empty()) {
-        j.p_D = azure_to_kinect(a.p_A);
-        j.state = a.state;
-      } else {
-        const AzureJoint& b = azure[slot_.at(m.b)];
-        j.p_D = azure_to_kinect(0.5 * (a.p_A + b.p_A));
-        j.state = worse(a.state, b.state);
-      }
-    }
-    return body;
+    return detail::azure_body(id, [&](std::string_view name) -> const AzureJoint& {
+      return azure[slot_.at(name)];
+    });
   }
 
   fs::path file_;
