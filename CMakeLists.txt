@@ -47,8 +47,10 @@ include(cmake/dependencies.cmake)
 
 # The library, one target per module, following the data (see docs/architecture.md).
 anatomirror_module(core    PUBLIC Eigen3::Eigen)
+# liblo decodes and encodes OSC (the osc:// skeleton streams, io/osc.hpp); Debian ships pkg-config only.
+pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)
 anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohmann_json
-                   opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio)
+                   opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio PkgConfig::LIBLO Threads::Threads)
 anatomirror_module(track   PUBLIC anatomirror_core)
 anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io anatomirror_track)
 anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track)

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "anatomirror/io/ntu.hpp"
+#include "anatomirror/io/osc.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/io/recording.hpp"
 #include "io/recording_format.hpp"
@@ -529,6 +530,14 @@ std::unique_ptr<FrameSource> body_stream_source(core::BodyStream stream) {
 }
 
 Result<std::unique_ptr<FrameSource>> open_source(const fs::path& input) {
+  // osc://HOST:PORT: a live skeleton stream (io/osc.hpp).
+  if (is_osc_url(input.string())) {
+    auto options = parse_osc_url(input.string());
+    if (!options) return options.error();
+    auto osc = open_osc_source(*options);
+    if (!osc) return osc.error();
+    return std::unique_ptr<FrameSource>(std::move(*osc));
+  }
   const Result<StreamFormat> format = detect_format(input);
   if (!format) return format.error();
   // NTU: the file's own cameras, and its RGB video when it lies beside (io/ntu.hpp).
