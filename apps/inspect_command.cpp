@@ -3,12 +3,14 @@
 // the body index with the skeleton drawn on the depth grid, side by side.
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "anatomirror/io/ntu.hpp"
 #include "commands.hpp"
 #include "tracked_take.hpp"
 
@@ -18,6 +20,7 @@ namespace {
 struct InspectArgs {
   std::string input;
   std::string out = "frame.png";
+  std::string colour;  // --colour: an NTU skeleton's RGB video
   long long frame = 0;
 };
 
@@ -27,7 +30,18 @@ int run_inspect(const InspectArgs& a) {
     return 1;
   };
   if (a.frame < 0) return fail("--frame " + std::to_string(a.frame) + ": expected >= 0");
-  auto source = open_input(a.input);
+  Result<std::unique_ptr<io::FrameSource>> source = make_error("");
+  if (!a.colour.empty()) {
+    // The colour video of an NTU skeleton (io/ntu.hpp); other inputs bring their own colour.
+    const auto format = io::detect_format(a.input);
+    if (!format) return fail(format.error().message);
+    if (*format != io::StreamFormat::NtuSkeleton) {
+      return fail("--colour " + a.colour + ": only an NTU .skeleton takes a colour video (got " + a.input + ")");
+    }
+    source = io::open_ntu_with_video(a.input, a.colour);
+  } else {
+    source = open_input(a.input);
+  }
   if (!source) return fail(source.error().message);
   io::FrameSource& src = **source;
   core::SensorFrame f;
@@ -42,6 +56,25 @@ int run_inspect(const InspectArgs& a) {
     cv::Mat rgb(f.colour.height, f.colour.width, CV_8UC3, f.colour.rgb.data()), bgr, small;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     cv::resize(bgr, small, cv::Size(H * f.colour.width / f.colour.height, H), 0, 0, cv::INTER_AREA);
+    // The skeleton through the source's colour camera (NTU: fitted to the file), at tile scale.
+    const core::CameraModel& C = src.info().colour_camera;
+    const double s = static_cast<double>(H) / f.colour.height;
+    auto at = [&](const Eigen::Vector3d& p) -> std::optional<cv::Point2d> {
+      const auto uv = C.project(p);
+      if (!uv) return std::nullopt;
+      return cv::Point2d((uv->x() + 0.5) * s - 0.5, (uv->y() + 0.5) * s - 0.5);
+    };
+    for (const core::Body& b : f.bodies.bodies) {
+      for (const core::Bone& bone : core::bones()) {
+        const auto p = at(b[bone.parent].p_D), c = at(b[bone.child].p_D);
+        if (p && c) cv::line(small, *p, *c, cv::Scalar(0, 160, 255), 1, cv::LINE_AA);
+      }
+      for (const core::Joint& j : b.joints) {
+        const auto uv = at(j.p_D);
+        const cv::Scalar c = j.state == core::TrackingState::Tracked ? cv::Scalar(0, 200, 0) : cv::Scalar(0, 0, 255);
+        if (uv) cv::circle(small, *uv, 2, c, -1, cv::LINE_AA);
+      }
+    }
     tiles.push_back(small);
   }
   const core::CameraModel& D = src.info().depth_camera;
@@ -92,6 +125,9 @@ void register_inspect(CLI::App& app, int* exit_code) {
   cmd->add_option("input", args->input, "recording folder, skeleton file, 'builtin[:...]' or 'scripted'")->required();
   cmd->add_option("--frame", args->frame, "frame number, from 0")->capture_default_str();
   cmd->add_option("--out", args->out, "output PNG")->capture_default_str();
+  cmd->add_option("--colour", args->colour,
+                  "an NTU .skeleton's RGB video (default: <name>_rgb.avi beside the skeleton, if there); the "
+                  "skeleton is drawn over it with the file's fitted colour camera");
   cmd->callback([args, exit_code] { *exit_code = run_inspect(*args); });
 }
 

@@ -23,6 +23,7 @@
 #include "anatomirror/synth/scripted_motion.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "batch_inputs.hpp"
+#include "camera_json.hpp"
 #include "commands.hpp"
 #include "write_file.hpp"
 #include "interrupt.hpp"
@@ -259,6 +260,8 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
   report["source"] = input.source;
   report["software_version"] = ANATOMIRROR_VERSION;
   report["frames"] = input.frames.size();
+  report["colour_camera"] = colour_camera_json((*source)->info());
+  report["depth_camera"] = depth_camera_json((*source)->info());
   if (cut) {
     report["interrupted"] = true;
     report["frames_in_input"] = total;
