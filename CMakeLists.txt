@@ -81,7 +81,8 @@ anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomi
 
 add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp
                apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp apps/synth_command.cpp
-               apps/inspect_command.cpp apps/run_command.cpp apps/calibrate_command.cpp)
+               apps/inspect_command.cpp apps/run_command.cpp apps/calibrate_command.cpp
+               apps/send_command.cpp)
 target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track anatomirror_kinect
                       anatomirror_correct anatomirror_calibrate
                       anatomirror_metrics anatomirror_anatomy anatomirror_render CLI11::CLI11

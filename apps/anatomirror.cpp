@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   anatomirror::apps::register_inspect(app, &exit_code);
   anatomirror::apps::register_run(app, &exit_code);
   anatomirror::apps::register_calibrate(app, &exit_code);
+  anatomirror::apps::register_send(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

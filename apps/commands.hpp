@@ -29,4 +29,7 @@ void register_run(CLI::App& app, int* exit_code);
 /// `anatomirror calibrate RECORDING --out user.glb --report calib.json` (apps/calibrate_command.cpp)
 void register_calibrate(CLI::App& app, int* exit_code);
 
+/// `anatomirror send INPUT --to osc://HOST:PORT [--schema anatomirror|kinectv2]` (apps/send_command.cpp)
+void register_send(CLI::App& app, int* exit_code);
+
 }  // namespace anatomirror::apps

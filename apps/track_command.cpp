@@ -27,6 +27,7 @@
 #include "commands.hpp"
 #include "write_file.hpp"
 #include "interrupt.hpp"
+#include "osc_report.hpp"
 #include "progress.hpp"
 #include "report_html.hpp"
 #include "tracked_take.hpp"
@@ -62,6 +63,7 @@ struct TrackArgs {
   bool add_noise = false;
   std::uint64_t noise_seed = 1;
   bool quiet = false;
+  double idle_timeout = -1;  // --idle-timeout: an osc:// input ends after this many silent seconds
 };
 
 
@@ -166,10 +168,12 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
     return o;
   };
   // Input: a file or folder, or "builtin" (the project's scripted motion, anchors §5 body).
-  auto source = open_input(input_name);
+  const bool osc = a.idle_timeout >= 0 && io::is_osc_url(input_name);
+  auto source = open_input(osc ? io::osc_url_with(input_name, "idle_timeout", std::to_string(a.idle_timeout)) : input_name);
   if (!source) return fail(source.error().message);
   Result<core::BodyStream> loaded = bodies_of(**source);
   if (!loaded) return fail(loaded.error().message);
+  log_osc_end("track", **source);
   if (interrupted()) return stopped(loaded->frames.size());
   core::BodyStream truth = std::move(*loaded);
   core::BodyStream input = truth;
@@ -260,6 +264,7 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
   report["source"] = input.source;
   report["software_version"] = ANATOMIRROR_VERSION;
   report["frames"] = input.frames.size();
+  if (const auto* osc_source = io::as_osc_source(**source)) report["osc"] = osc_stats_json(*osc_source);
   report["colour_camera"] = colour_camera_json((*source)->info());
   report["depth_camera"] = depth_camera_json((*source)->info());
   if (cut) {
@@ -593,6 +598,8 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_flag("--online", args->online,
                 "process as a live stream would: each body's skeleton from its first second, not the whole take");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
+  cmd->add_option("--idle-timeout", args->idle_timeout,
+                  "osc://... input: the stream ends after this many seconds without a frame (default 10; 0: never)");
   cmd->callback([args, exit_code]() { *exit_code = run_track(*args); });
 }
 
