@@ -49,8 +49,11 @@ include(cmake/dependencies.cmake)
 anatomirror_module(core    PUBLIC Eigen3::Eigen)
 # liblo decodes and encodes OSC (the osc:// skeleton streams, io/osc.hpp); Debian ships pkg-config only.
 pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)
+# libavformat/libavcodec read Azure Kinect / Orbbec Femto recordings (.mkv, io/mkv.hpp) without the SDK.
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)
 anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohmann_json
-                   opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio PkgConfig::LIBLO Threads::Threads)
+                   opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio PkgConfig::LIBLO Threads::Threads
+                   PkgConfig::LIBAV)
 anatomirror_module(track   PUBLIC anatomirror_core)
 anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io anatomirror_track)
 anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track)

@@ -11,6 +11,7 @@ packages=(
   libtinygltf-dev libstb-dev libtinyobjloader-dev
   libegl-dev libopengl-dev libgl1-mesa-dri libegl-mesa0 libglfw3-dev libimgui-dev xvfb xauth
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
+  libavformat-dev libavcodec-dev libavutil-dev
   liblo-dev
 )
 if [ "${1:-}" = "fuzz" ]; then

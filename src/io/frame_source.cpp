@@ -25,6 +25,7 @@
 
 #include "anatomirror/io/ntu.hpp"
 #include "anatomirror/io/osc.hpp"
+#include "anatomirror/io/mkv.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/io/recording.hpp"
 #include "io/recording_format.hpp"
@@ -530,6 +531,8 @@ std::unique_ptr<FrameSource> body_stream_source(core::BodyStream stream) {
 }
 
 Result<std::unique_ptr<FrameSource>> open_source(const fs::path& input) {
+  // An Azure Kinect / Femto recording (io/mkv.hpp), with the body-tracking JSON beside it.
+  if (is_mkv_path(input)) return open_mkv_source(input);
   // osc://HOST:PORT: a live skeleton stream (io/osc.hpp).
   if (is_osc_url(input.string())) {
     auto options = parse_osc_url(input.string());
