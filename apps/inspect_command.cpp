@@ -1,6 +1,8 @@
 // `anatomirror inspect INPUT --frame N --out frame.png`: one frame of a recording (or the live
-// virtual Kinect) as a picture: the colour image, the depth (colour-mapped, holes black) and
-// the body index with the skeleton drawn on the depth grid, side by side.
+// virtual Kinect) as a picture: the colour image, the depth (colour-mapped, holes black), the
+// IR image of an Azure Kinect recording (.mkv), and the body index with the skeleton drawn on
+// the depth grid, side by side. `--bodies FILE.json` gives an .mkv its body-tracking JSON.
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -11,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "anatomirror/io/ntu.hpp"
+#include "anatomirror/io/mkv.hpp"
 #include "commands.hpp"
 #include "tracked_take.hpp"
 
@@ -21,8 +24,40 @@ struct InspectArgs {
   std::string input;
   std::string out = "frame.png";
   std::string colour;  // --colour: an NTU skeleton's RGB video
+  std::string bodies;  // --bodies: the body-tracking JSON of an Azure Kinect .mkv
   long long frame = 0;
 };
+
+// The IR image of capture `frame` of an Azure Kinect recording, scaled for display (the 99th
+// percentile of the unsaturated pixels white); empty when the recording has none.
+Result<cv::Mat> mkv_ir_tile(const std::string& file, long long frame) {
+  auto reader = io::MkvReader::open(file);
+  if (!reader) return reader.error();
+  if (!reader->info().has_ir) return cv::Mat();
+  io::MkvCapture c;
+  for (long long k = 0; k <= frame; ++k) {
+    auto got = reader->next(c, k == frame);
+    if (!got) return got.error();
+    if (!*got) return make_error(file, ": has ", std::to_string(k), " captures, no capture ", std::to_string(frame));
+  }
+  if (c.ir.empty()) return cv::Mat();
+  // Saturated pixels (65535, specular glints) left out of the scale.
+  std::vector<std::uint16_t> sorted;
+  sorted.reserve(c.ir.mm.size());
+  for (std::uint16_t v : c.ir.mm) {
+    if (v > 0 && v < 65535) sorted.push_back(v);
+  }
+  double white = 1.0;
+  if (!sorted.empty()) {
+    const auto p99 = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() * 99 / 100);
+    std::nth_element(sorted.begin(), p99, sorted.end());
+    white = std::max<double>(1.0, *p99);
+  }
+  cv::Mat ir(c.ir.height, c.ir.width, CV_16UC1, c.ir.mm.data()), grey, bgr;
+  ir.convertTo(grey, CV_8UC1, 255.0 / white);
+  cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
 
 int run_inspect(const InspectArgs& a) {
   auto fail = [](const std::string& msg) {
@@ -31,7 +66,12 @@ int run_inspect(const InspectArgs& a) {
   };
   if (a.frame < 0) return fail("--frame " + std::to_string(a.frame) + ": expected >= 0");
   Result<std::unique_ptr<io::FrameSource>> source = make_error("");
-  if (!a.colour.empty()) {
+  const bool mkv = io::is_mkv_path(a.input);
+  if (!a.bodies.empty() && !mkv) return fail("--bodies " + a.bodies + ": only an Azure Kinect .mkv takes a body-tracking JSON (got " + a.input + ")");
+  if (mkv && !a.colour.empty()) return fail("--colour " + a.colour + ": an Azure Kinect .mkv brings its own colour track");
+  if (mkv) {
+    source = io::open_source(a.input, a.bodies);
+  } else if (!a.colour.empty()) {
     // The colour video of an NTU skeleton (io/ntu.hpp); other inputs bring their own colour.
     const auto format = io::detect_format(a.input);
     if (!format) return fail(format.error().message);
@@ -83,9 +123,20 @@ int run_inspect(const InspectArgs& a) {
     mm.convertTo(grey, CV_8UC1, 255.0 / 4500.0);
     cv::applyColorMap(255 - grey, jet, cv::COLORMAP_JET);
     jet.setTo(cv::Scalar(0, 0, 0), mm == 0);
+    if (jet.rows != H) cv::resize(jet, jet, cv::Size(jet.cols * H / jet.rows, H), 0, 0, cv::INTER_NEAREST);
     tiles.push_back(jet);
   }
-  cv::Mat index_tile(H, 512, CV_8UC3, cv::Scalar(30, 30, 30));
+  bool has_ir = false;
+  if (mkv) {
+    auto ir = mkv_ir_tile(a.input, a.frame);
+    if (!ir) return fail(ir.error().message);
+    if (!ir->empty()) {
+      if (ir->rows != H) cv::resize(*ir, *ir, cv::Size(ir->cols * H / ir->rows, H), 0, 0, cv::INTER_AREA);
+      tiles.push_back(*ir);
+      has_ir = true;
+    }
+  }
+  cv::Mat index_tile(D.height > 0 ? D.height : H, D.width > 0 ? D.width : 512, CV_8UC3, cv::Scalar(30, 30, 30));
   if (!f.body_index.empty()) {
     cv::Mat idx(f.body_index.height, f.body_index.width, CV_8UC1, f.body_index.index.data());
     cv::resize(index_tile, index_tile, idx.size());
@@ -113,7 +164,7 @@ int run_inspect(const InspectArgs& a) {
   cv::putText(sheet, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1);
   if (!cv::imwrite(a.out, sheet)) return fail(a.out + ": cannot write");
   std::printf("wrote %s (%s%s%sbody index and skeleton: green Tracked, red Inferred)\n", a.out.c_str(),
-              f.colour.empty() ? "" : "colour, ", f.depth.empty() ? "" : "depth 0-4.5 m, ", "");
+              f.colour.empty() ? "" : "colour, ", f.depth.empty() ? "" : "depth 0-4.5 m, ", has_ir ? "IR, " : "");
   return 0;
 }
 
@@ -122,9 +173,11 @@ int run_inspect(const InspectArgs& a) {
 void register_inspect(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<InspectArgs>();
   CLI::App* cmd = app.add_subcommand("inspect", "One frame of a recording as a PNG: colour, depth, body index, skeleton");
-  cmd->add_option("input", args->input, "recording folder, skeleton file, 'builtin[:...]' or 'scripted'")->required();
+  cmd->add_option("input", args->input, "recording folder, Azure Kinect .mkv, skeleton file, 'builtin[:...]' or 'scripted'")->required();
   cmd->add_option("--frame", args->frame, "frame number, from 0")->capture_default_str();
   cmd->add_option("--out", args->out, "output PNG")->capture_default_str();
+  cmd->add_option("--bodies", args->bodies,
+                  "body-tracking JSON (Azure Kinect offline processor) of an .mkv input; default: found beside it");
   cmd->add_option("--colour", args->colour,
                   "an NTU .skeleton's RGB video (default: <name>_rgb.avi beside the skeleton, if there); the "
                   "skeleton is drawn over it with the file's fitted colour camera");
