@@ -26,47 +26,76 @@ JointLimit make(JointId j, JointDof dof, RangeDeg s1, RangeDeg s2, RangeDeg twis
 std::array<std::optional<JointLimit>, core::kJointCount> default_table() {
   std::array<std::optional<JointLimit>, core::kJointCount> t{};
   auto set = [&t](JointLimit l) { t[core::index(l.joint)] = std::move(l); };
-  // Trunk. The thoracolumbar range (anchors §4: flexion 80, extension 25, lateral 35,
-  // rotation 45 [R]) bounds each of the two Kinect spine links; the Kinect spine has no
-  // vertebrae, so this is looser than the anatomy, never tighter.
-  set(make(JointId::SpineMid, JointDof::Swing2, {-80, 25}, {-35, 35}, {0, 0},
-           "s1 extension+/flexion-, s2 lateral flexion (to the right +)", "anchors.md §4 thoracolumbar [R]"));
-  set(make(JointId::SpineShoulder, JointDof::Ball, {-80, 25}, {-35, 35}, {-45, 45},
+  // Each range starts from the mean active range of anchors.md §4 and is widened only where
+  // real motion goes past it: the noise-free truth of the eight CMU clips in
+  // ../shared/data/bvh (Vicon mocap of real people, measured on the 25-joint skeleton the
+  // tracker uses, [C]). Where a clip needed more, the range is its extreme plus 5 deg, rounded
+  // up to 5 deg; the clip and frame (30 Hz, as `track` reads it) are named. The anchors' means
+  // are not limits (anchors.md §4: real people, athletes and dancers go past them), and a
+  // limit that cuts a real pose pulls every joint below it away from the truth.
+  // Swing regions are ellipses per quadrant, so a diagonal swing (flexion with abduction)
+  // needs axis radii above its components; those cases are named too.
+  //
+  // Trunk. Thoracolumbar flexion 80, lateral 35, rotation 45 [R] bound each of the two Kinect
+  // spine links (the Kinect spine has no vertebrae, so this is looser than the anatomy).
+  set(make(JointId::SpineMid, JointDof::Swing2, {-80, 35}, {-35, 35}, {0, 0},
+           "s1 extension+/flexion-, s2 lateral flexion (to the right +)",
+           "anchors.md §4 thoracolumbar [R]; extension 35: 49_04 (leap) reaches 25.3 at frame 263 [C]"));
+  set(make(JointId::SpineShoulder, JointDof::Ball, {-80, 25}, {-35, 35}, {-55, 55},
            "s1 extension+/flexion-, s2 lateral flexion, twist axial rotation (thorax on the lower spine link)",
-           "anchors.md §4 thoracolumbar [R]"));
-  // Cervical: flexion/extension 45/45, lateral 45 [R]; axial rotation (60) is not observable
-  // from the Neck→Head link, so the twist is locked.
-  set(make(JointId::Neck, JointDof::Swing2, {-45, 45}, {-45, 45}, {0, 0},
-           "s1 extension+/flexion-, s2 lateral flexion", "anchors.md §4 cervical [R]"));
+           "anchors.md §4 thoracolumbar [R]; rotation 55: 10_01 (kick) reaches 49.4 at frame 161 [C]"));
+  // Cervical: flexion 45, lateral 45 [R]; axial rotation (60) is not observable from the
+  // Neck→Head link, so the twist is locked.
+  set(make(JointId::Neck, JointDof::Swing2, {-60, 75}, {-45, 45}, {0, 0},
+           "s1 extension+/flexion-, s2 lateral flexion",
+           "anchors.md §4 cervical [R]; extension 75: 13_29 (bend over) reaches 65.5 at frame 996, flexion 60: "
+           "49.6 at frame 533 [C]"));
   // Upper limb, AAOS (Norkin & White, App. A) [V]. Adduction across the body is not in the
-  // table: 75 [E] keeps hand-crossing (paper §5.4) reachable.
-  set(make(JointId::ShoulderRight, JointDof::Ball, {-60, 180}, {-75, 180}, {-70, 90},
+  // table: 75 [E] keeps hand-crossing (paper §5.4) reachable. The twist is the swing–twist
+  // twist, not the clinical humeral rotation: with the arm swung back (extension with
+  // abduction) the same humerus needs a larger twist to put the forearm in its hinge plane.
+  set(make(JointId::ShoulderRight, JointDof::Ball, {-85, 180}, {-75, 180}, {-100, 140},
            "s1 flexion+/extension-, s2 abduction+/adduction-, twist lateral+/medial- rotation",
-           "anchors.md §4 shoulder [V]; adduction 75 [E]"));
-  // Elbow hinge 0–150 [V]. Pronation cannot be placed along the forearm from 25 joints, so
-  // the forearm does not twist; the hand carries pronation (below).
-  set(make(JointId::ElbowRight, JointDof::Hinge, {0, 150}, {0, 0}, {0, 0}, "s1 flexion+",
-           "anchors.md §4 elbow [V]"));
+           "anchors.md §4 shoulder [V]; adduction 75 [E]; extension 85: 49_04 reaches 76.5 at frame 260; "
+           "twist -100..140: 10_01 reaches -90.4 (frame 166), 11_01 130.4 (frame 116, arm swung back) [C]"));
+  // Elbow hinge 0–150, hyperextension up to 10 [V] (02_03 reaches 4.3 at frame 0 [C]).
+  // Pronation cannot be placed along the forearm from 25 joints, so the forearm does not
+  // twist; the hand carries pronation (below).
+  set(make(JointId::ElbowRight, JointDof::Hinge, {-10, 150}, {0, 0}, {0, 0}, "s1 flexion+",
+           "anchors.md §4 elbow [V] (hyperextension 10)"));
   // Wrist: flexion 80 / extension 70 [V]. Radial/ulnar deviation is 20/30 [V] only in the
   // unpronated frame; with pronation in the hand segment, a pronated hand's flexion shows up
-  // as s2 here, so s2 is bounded by the largest wrist motion, 80 [E].
-  set(make(JointId::WristRight, JointDof::Swing2, {-70, 80}, {-80, 80}, {0, 0},
+  // as s2 here, so s2 is bounded by the largest wrist motion, widened for the diagonal.
+  set(make(JointId::WristRight, JointDof::Swing2, {-80, 85}, {-100, 105}, {0, 0},
            "s1 flexion+/extension-, s2 deviation or flexion of a pronated hand",
-           "anchors.md §4 wrist [V]; s2 80 [E]"));
+           "anchors.md §4 wrist [V]; extension 80: 13_29 reaches 71.9 at frame 68; s2 -100..105: diagonal "
+           "swings of 13_29 (frame 364: -52, 71) and 131_03 (frame 64: 67, -51) [C]"));
   // Hand centre → hand tip and thumb: not limited. They are the Kinect's noisiest joints
   // (anchors §2: 10–25 mm) only 5–10 cm from the hand centre, so a limit there would act on
   // noise, not anatomy (measured in docs/BENCHMARKS.md: limiting them doubled their error).
-  // Lower limb [R].
-  set(make(JointId::HipRight, JointDof::Ball, {-30, 120}, {-30, 45}, {-45, 45},
+  // Lower limb [R]. The deep, asymmetric squats of 13_29 swing a thigh 118 deg toward
+  // flexion with abduction (frame 1089: s1 59, s2 103 with the pelvis tilted back), which the
+  // ellipse contains only with an abduction radius above 103.
+  set(make(JointId::HipRight, JointDof::Ball, {-35, 125}, {-50, 130}, {-55, 85},
            "s1 flexion+/extension-, s2 abduction+/adduction-, twist external+/internal- rotation",
-           "anchors.md §4 hip [R]"));
-  set(make(JointId::KneeRight, JointDof::Hinge, {-140, 0}, {0, 0}, {0, 0},
-           "s1 flexion- (the shank swings back)", "anchors.md §4 knee [R]"));
-  // Ankle: dorsiflexion 20 / plantarflexion 50 [R]. The 25-joint skeleton has one foot vector,
-  // so inversion/eversion (35/15) is not observable; its second axis is the foot's toe-out
-  // deflection, bounded by ±30 [E].
-  set(make(JointId::AnkleRight, JointDof::Swing2, {-50, 20}, {-30, 30}, {0, 0},
-           "s1 dorsiflexion+/plantarflexion-, s2 toe-out+", "anchors.md §4 ankle [R]; s2 [E]"));
+           "anchors.md §4 hip [R]; flexion 125 / abduction 130: 13_29 squats (frames 1077-1098, s1 up to 117, "
+           "s2 up to 103); extension 35: 02_01 reaches 27.5; adduction 50: 13_29 31.5; twist -55..85: 13_29 "
+           "frame 1089 79.4, frame 572 -50.2 [C]"));
+  // Knee: flexion 140 [R]; the squats of 13_29 reach 150.2 (frame 1090) [C]. A straight knee
+  // has no hinge plane, so 2 deg of play off the hinge (131_01's straight knees: 0.08) keep
+  // its noise from counting as a violation.
+  set(make(JointId::KneeRight, JointDof::Hinge, {-160, 5}, {-2, 2}, {0, 0},
+           "s1 flexion- (the shank swings back), s2 varus/valgus play",
+           "anchors.md §4 knee [R]; flexion 160: 13_29 reaches 150.2 at frame 1090; hyperextension 5, play 2: "
+           "131_01 [C]"));
+  // Ankle: dorsiflexion 20 / plantarflexion 50 [R], measured from the stream's median foot
+  // angle, not from anatomical neutral. The 25-joint skeleton has one foot vector, so
+  // inversion/eversion (35/15) is not observable; its second axis is the foot's toe-out
+  // deflection, which on the walks and hops includes the forefoot and the toe marker.
+  set(make(JointId::AnkleRight, JointDof::Swing2, {-75, 65}, {-65, 60}, {0, 0},
+           "s1 dorsiflexion+/plantarflexion-, s2 toe-out+",
+           "anchors.md §4 ankle [R]; 131_03 (hop, frame 237) plantarflexes 55.6, 13_29 (squat, frame 566) "
+           "dorsiflexes 57.0 from the median; s2: 131_01 toe-out -57.2 (frame 94), 131_03 diagonal (-47, 48) [C]"));
   set(make(JointId::SpineBase, JointDof::Free, {-180, 180}, {-180, 180}, {-180, 180}, "root", "-"));
   return t;
 }
@@ -116,7 +145,7 @@ bool violates(const JointLimit& limit, const JointAngles& a, double tol_deg) {
     case JointDof::Free:
       return false;
     case JointDof::Hinge:
-      return !limit.s1.contains(a.s1_deg, tol_deg) || std::abs(a.s2_deg) > tol_deg ||
+      return !limit.s1.contains(a.s1_deg, tol_deg) || !limit.s2.contains(a.s2_deg, tol_deg) ||
              !limit.twist.contains(a.twist_deg, tol_deg);
     case JointDof::Swing2:
     case JointDof::Ball: {
@@ -137,7 +166,7 @@ JointAngles clamp_to_limit(const JointLimit& limit, const JointAngles& a) {
     case JointDof::Free:
       return a;
     case JointDof::Hinge:
-      out.s2_deg = 0.0;
+      out.s2_deg = std::clamp(a.s2_deg, limit.s2.lo, limit.s2.hi);
       out.s1_deg = std::clamp(a.s1_deg, limit.s1.lo, limit.s1.hi);
       return out;
     case JointDof::Swing2:

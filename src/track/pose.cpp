@@ -14,6 +14,8 @@ using Eigen::Quaterniond;
 using Eigen::Vector3d;
 
 constexpr double kDeg = M_PI / 180.0;
+// Cost of one degree off a hinge's plane inside its play, in degrees of violation.
+constexpr double kHingePlayCost = 1e-3;
 
 enum class Rule { None, Multi, Single };
 
@@ -171,8 +173,25 @@ double choose_twist(const core::JointPositions& p, const Vector3d& child_pos, co
     const Vector3d ec = core::axis_angle(u, -tau) * e0;
     const Vector3d sv = core::rotation_vector(core::minimal_rotation(r_g, ec));
     const JointAngles ca{sv.x() / kDeg, sv.dot(a2) / kDeg, 0.0};
-    const double cost = excess(tau / kDeg, own.twist) + violation_deg(child, ca) +
-                        preference * std::abs(core::wrap_pi(tau - tau_ref)) / kDeg;
+    double cost = excess(tau / kDeg, own.twist) + violation_deg(child, ca) +
+                  preference * std::abs(core::wrap_pi(tau - tau_ref)) / kDeg;
+    // A hinge's play off its plane (the knee's, joint_limits.cpp) is for noise on a straight
+    // limb: where the exact hinge plane costs nothing else, it still wins, as far as the
+    // bend makes the plane evidence (sin s1: a straight limb has no plane; the reference,
+    // the foot pointing forward, decides there).
+    if (child.dof == JointDof::Hinge) cost += kHingePlayCost * std::abs(ca.s2_deg) * std::abs(std::sin(ca.s1_deg * kDeg));
+    // The thigh's twist also turns the foot: on a nearly straight knee the hinge plane is
+    // noise, and judging the twist by the knee alone can point the foot sideways (an ankle
+    // "violation" of 50-150 deg on the CMU walks), so the foot link's swing at the ankle counts too.
+    if (s.fallback_tip && core::parent(*s.fallback_tip) == g) {
+      const JointId tip = *s.fallback_tip;
+      const Quaterniond R_child = core::axis_angle(u, tau) * core::from_rotation_vector(sv);  // in R_sw's frame
+      const Vector3d u_g = m.rest_dir[core::index(tip)];
+      const Vector3d d_g = (R_sw * R_child).conjugate() * (p[core::index(tip)] - p[core::index(g)]);
+      if (d_g.norm() > 1e-9) {
+        cost += violation_deg(limits[g], angles_of(core::minimal_rotation(u_g, d_g), 0.0, u_g));
+      }
+    }
     if (cost < best_cost - 1e-12) {
       best = tau;
       best_cost = cost;

@@ -249,3 +249,38 @@ TEST(Pose, HyperextendedElbowIsProjectedToTheClosestValidDirection) {
 }
 
 }  // namespace anatomirror::track
+
+namespace anatomirror::track {
+
+// On a nearly straight knee the hinge plane is noise: a few mm of ankle jitter turn it by
+// tens of degrees. The thigh's twist then follows the foot (pose.cpp, choose_twist), so the
+// foot keeps pointing forward and the knee stays inside its play, instead of the twist
+// following the noisy plane and turning the foot outside the ankle's range.
+TEST(Pose, StraightKneeTwistFollowsTheFoot) {
+  const SkeletonModel m = test_model();
+  Pose g;
+  g.p_root = Eigen::Vector3d(0, 0, 2.5);
+  const int hip = core::index(JointId::HipRight), knee = core::index(JointId::KneeRight);
+  const int ankle = core::index(JointId::AnkleRight);
+  g.q_local[hip] = rot({10, 0, 20}, twist_axis(JointId::HipRight, m));
+  g.q_local[knee] = rot({-0.3, 0, 0}, twist_axis(JointId::KneeRight, m));
+  g.q_local[ankle] = rot({-10, 0, 0}, twist_axis(JointId::AnkleRight, m));
+  for (JointId j : core::topological_order()) {
+    const auto p = core::parent(j);
+    g.q_world[core::index(j)] = p ? g.q_world[core::index(*p)] * g.q_local[core::index(j)] : g.q_local[core::index(j)];
+  }
+  core::JointPositions p = forward_kinematics(g, m);
+  // 10 mm of ankle noise across the (barely bent) hinge plane, the foot moved with it: the
+  // plane turns by about 78 deg, which would turn the foot beyond the ankle's toe-out range.
+  const Eigen::Vector3d side = g.q_world[hip] * Eigen::Vector3d::UnitX() * 0.010;
+  p[ankle] += side;
+  p[core::index(JointId::FootRight)] += side;
+  PoseSolveOptions po;
+  po.constrain = false;
+  const Pose s = solve_pose(p, m, default_joint_limits(), po);
+  EXPECT_EQ(s.violations, 0);
+  EXPECT_NEAR(s.angles[hip].twist_deg, 20.0, 5.0);
+  EXPECT_LT(std::abs(s.angles[core::index(JointId::AnkleRight)].s2_deg), 10.0);
+}
+
+}  // namespace anatomirror::track

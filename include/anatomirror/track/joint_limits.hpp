@@ -28,7 +28,7 @@ namespace anatomirror::track {
 /// How a joint may move.
 enum class JointDof {
   Free,    ///< not constrained (the root)
-  Hinge,   ///< 1 DOF swing about a1 (s2 = 0); optional twist range (elbow: pronation)
+  Hinge,   ///< 1 DOF swing about a1; s2 held to its (small) range, 0 for a strict hinge; optional twist range
   Swing2,  ///< 2 DOF swing inside an elliptic region; twist locked to 0
   Ball,    ///< 2 DOF swing inside an elliptic region plus twist in a range
 };
