@@ -97,6 +97,9 @@ target_compile_definitions(anatomirror PRIVATE ANATOMIRROR_VERSION="${PROJECT_VE
 add_executable(anatomirror_preview tools/preview.cpp)
 target_link_libraries(anatomirror_preview PRIVATE anatomirror_anatomy CLI11::CLI11 opencv::core opencv::imgproc
                       opencv::imgcodecs)
+# Developer tool: the NTU files' fitted cameras against the fixed Kinect v2 models (docs/BENCHMARKS.md).
+add_executable(anatomirror_ntu_cameras tools/ntu_cameras.cpp)
+target_link_libraries(anatomirror_ntu_cameras PRIVATE anatomirror_io)
 
 if(ANATOMIRROR_BUILD_TESTS)
   enable_testing()

@@ -24,6 +24,8 @@ namespace anatomirror::io {
 namespace {
 
 constexpr int kParams = 10;
+// The usable points' pixels must span this fraction of the image's diagonal.
+constexpr double kMinSpread = 0.05;
 using Matrix10 = Eigen::Matrix<double, kParams, kParams>;
 using Vector10 = Eigen::Matrix<double, kParams, 1>;
 
@@ -411,10 +413,27 @@ Result<CameraFit> fit_camera(std::span<const CameraPoint> points, const core::Ca
     return fit;
   }
 
+  // Points bunched at one spot leave every parameter to the held ones: not a calibration.
+  Eigen::Vector2d lo = usable.front().uv, hi = lo;
+  for (const CameraPoint& p : usable) {
+    lo = lo.cwiseMin(p.uv);
+    hi = hi.cwiseMax(p.uv);
+  }
+  const double diagonal = std::hypot(fallback.width, fallback.height);
+  if ((hi - lo).norm() < kMinSpread * diagonal) {
+    fit = fall_back(fit, fallback,
+                    "the points cover only " + num(hi.x() - lo.x()) + " x " + num(hi.y() - lo.y()) +
+                        " px, less than 5 % of the image's diagonal; the default camera is used");
+    summarise(fit, usable);
+    return fit;
+  }
+
   std::vector<Hold> ladder;
   if (options.fit_extrinsics) {
-    ladder = {Hold{}, Hold{true}, Hold{true, true}, Hold{true, true, true},
-              Hold{true, true, true, true}};
+    // At one distance t_x, t_y shift the image exactly as cx, cy do and t_z scales it as fx, fy
+    // do, so the extrinsics (a Kinect's are mechanical, near the fallback's) are held first.
+    ladder = {Hold{}, Hold{false, false, true}, Hold{false, false, true, true},
+              Hold{true, false, true, true}, Hold{true, true, true, true}};
   } else {
     ladder = {Hold{false, false, true, true, true}, Hold{true, false, true, true, true},
               Hold{true, true, true, true, true}};

@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "anatomirror/core/camera.hpp"
+#include "anatomirror/io/frame_source.hpp"
+#include "anatomirror/io/ntu.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "io/io_fixtures.hpp"
 #include "support/data.hpp"
@@ -49,7 +51,7 @@ const std::vector<NtuFile>& ntu_files() {
 // The raw numbers of every joint line of a real file, read independently of the reader
 // (whitespace tokens in file order), to cross-check it.
 struct RawJoint {
-  double x, y, z, depth_x, depth_y;
+  double x, y, z, depth_x, depth_y, colour_x, colour_y;
   int state;
 };
 std::vector<RawJoint> raw_joints(const fs::path& file) {
@@ -68,8 +70,8 @@ std::vector<RawJoint> raw_joints(const fs::path& file) {
       for (int j = 0; j < joints; ++j) {
         RawJoint r{};
         double ignored = 0;
-        in >> r.x >> r.y >> r.z >> r.depth_x >> r.depth_y;
-        for (int i = 0; i < 6; ++i) in >> ignored;
+        in >> r.x >> r.y >> r.z >> r.depth_x >> r.depth_y >> r.colour_x >> r.colour_y;
+        for (int i = 0; i < 4; ++i) in >> ignored;
         in >> r.state;
         out.push_back(r);
       }
@@ -240,6 +242,183 @@ TEST(NtuSkeleton, NotTrackedJointMayBeAllZero) {
   const auto s = read_ntu_skeleton(write_text(dir / "a.skeleton", text));
   ASSERT_TRUE(s.ok()) << s.error().message;
   EXPECT_EQ(s->frames[0].bodies[0][JointId::HandLeft].state, TrackingState::NotTracked);
+}
+
+// ---- The files' own cameras (io/ntu.hpp) ------------------------------------------------
+
+TEST(NtuPixels, EveryJointLineKeepsItsDepthAndColourPixels) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_dir());
+  const fs::path path = ntu_dir() / "S001C001P001R001A050.skeleton";  // two bodies per frame
+  const Result<NtuSkeletonFile> file = read_ntu_skeleton_with_pixels(path);
+  ASSERT_TRUE(file.ok()) << file.error().message;
+  const std::vector<RawJoint> raw = raw_joints(path);
+  ASSERT_EQ(file->pixels.size(), raw.size());
+  ASSERT_EQ(file->stream.frames.size(), 74u);
+  for (std::size_t k = 0; k < raw.size(); ++k) {
+    const NtuJointPixels& p = file->pixels[k];
+    ASSERT_EQ(p.frame, static_cast<std::int64_t>(k / 50));
+    ASSERT_EQ(p.body, static_cast<int>(k / 25 % 2));
+    ASSERT_EQ(core::index(p.joint), static_cast<int>(k % 25));
+    ASSERT_EQ(p.p_D, Eigen::Vector3d(raw[k].x, raw[k].y, raw[k].z));
+    ASSERT_EQ(p.uv_depth, Eigen::Vector2d(raw[k].depth_x, raw[k].depth_y));
+    ASSERT_EQ(p.uv_colour, Eigen::Vector2d(raw[k].colour_x, raw[k].colour_y));
+    ASSERT_EQ(static_cast<int>(p.state), raw[k].state);
+    ASSERT_EQ(p.p_D, file->stream.frames[p.frame].bodies[p.body].joints[k % 25].p_D);
+  }
+  // The same errors as read_ntu_skeleton.
+  const fs::path bad = test::scratch_dir("ntu_pixels") / "bad.skeleton";
+  write_text(bad, replace_line(ntu_text({1}), 4, "24"));
+  expect_error(read_ntu_skeleton_with_pixels(bad), bad, 4, "joint count is not 25");
+}
+
+// Issue 21's "done when": each file's fitted colour camera puts its joints on the SDK's colour
+// pixels within 1 px (median), where the fixed Kinect v2 model misses by more.
+TEST(NtuCameras, FittedCamerasMatchEverySharedFileWithinAPixel) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_dir());
+  for (const NtuFile& f : ntu_files()) {
+    SCOPED_TRACE(f.name);
+    const Result<NtuSkeletonFile> file = read_ntu_skeleton_with_pixels(ntu_dir() / f.name);
+    ASSERT_TRUE(file.ok()) << file.error().message;
+    const NtuCameras cams = fit_ntu_cameras(file->pixels);
+    for (const CameraFit* fit : {&cams.depth, &cams.colour}) {
+      ASSERT_TRUE(fit->fitted) << fit->warning;
+      EXPECT_LE(fit->median_px, 1.0);
+      EXPECT_LE(fit->p95_px, 1.0);
+      EXPECT_GT(fit->fallback_median_px, fit->median_px + 0.3);
+      EXPECT_GT(fit->inliers, 1000);
+    }
+    EXPECT_GT(cams.colour.fallback_median_px, 2.0);
+    // A Kinect v2: colour camera about 5 cm beside the depth camera, nearly parallel.
+    EXPECT_NEAR(cams.colour.camera.t_KD.x(), 0.052, 0.005);
+    EXPECT_LT(Eigen::AngleAxisd(cams.colour.camera.R_KD).angle(), 0.02);
+    EXPECT_EQ(cams.depth.camera.R_KD, Eigen::Matrix3d::Identity());
+  }
+}
+
+// Fitted on the first half of a file's frames, the camera explains the second half as well.
+TEST(NtuCameras, HoldOutHalfOfTheFrames) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_dir());
+  for (const NtuFile& f : ntu_files()) {
+    SCOPED_TRACE(f.name);
+    const Result<NtuSkeletonFile> file = read_ntu_skeleton_with_pixels(ntu_dir() / f.name);
+    ASSERT_TRUE(file.ok()) << file.error().message;
+    const std::int64_t half = static_cast<std::int64_t>(file->stream.frames.size()) / 2;
+    std::vector<NtuJointPixels> first, second;
+    for (const NtuJointPixels& p : file->pixels) (p.frame < half ? first : second).push_back(p);
+    const NtuCameras cams = fit_ntu_cameras(first);
+    ASSERT_TRUE(cams.colour.fitted) << cams.colour.warning;
+    const auto e = reprojection_errors(cams.colour.camera, ntu_camera_points(second, NtuImage::Colour));
+    EXPECT_LE(quantile(e, 0.5), 1.0);
+  }
+}
+
+TEST(NtuCameras, OpenSourceDeliversTheFittedCameras) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_dir());
+  const auto source = open_source(ntu_dir() / "S004C002P003R001A017.skeleton");
+  ASSERT_TRUE(source.ok()) << source.error().message;
+  const SourceInfo& info = (*source)->info();
+  EXPECT_FALSE(info.has_colour);  // no video beside it
+  EXPECT_EQ(info.frame_count, 124);
+  ASSERT_TRUE(info.colour_fit && info.depth_fit);
+  EXPECT_TRUE(info.colour_fit->fitted);
+  EXPECT_EQ(info.colour_camera.fx, info.colour_fit->camera.fx);
+  EXPECT_EQ(info.colour_camera.t_KD, info.colour_fit->camera.t_KD);
+  EXPECT_EQ(info.depth_camera.cx, info.depth_fit->camera.cx);
+  core::SensorFrame frame;
+  const Result<bool> got = (*source)->next(frame);
+  ASSERT_TRUE(got.ok() && *got);
+  EXPECT_TRUE(frame.colour.empty());
+  EXPECT_EQ(frame.bodies.bodies.size(), 1u);
+}
+
+TEST(NtuCameras, TooFewJointsFallBackToTheDefaultWithAWarning) {
+  // Two frames of one body: 50 joint lines, of which the synthetic pixels are not a camera.
+  const fs::path file = write_text(test::scratch_dir("ntu_fallback") / "a.skeleton", ntu_text({1}));
+  const auto source = open_source(file);
+  ASSERT_TRUE(source.ok()) << source.error().message;
+  const SourceInfo& info = (*source)->info();
+  ASSERT_TRUE(info.colour_fit);
+  EXPECT_FALSE(info.colour_fit->fitted);
+  EXPECT_NE(info.colour_fit->warning.find("the default camera is used"), std::string::npos)
+      << info.colour_fit->warning;
+  EXPECT_EQ(info.colour_camera.fx, ntu_default_colour_camera().fx);
+  EXPECT_EQ(info.colour_camera.t_KD, ntu_default_colour_camera().t_KD);
+  EXPECT_FALSE(info.depth_fit->fitted);
+  EXPECT_EQ(info.depth_camera.fx, core::kinect_v2_depth().fx);
+}
+
+fs::path ntu_video() { return test::shared_data() / "ntu_rgb" / "S001C001P001R001A001_rgb.avi"; }
+
+// <name>_rgb.avi beside <name>.skeleton is found, and its frames are the skeleton's, 1:1.
+TEST(NtuVideo, FoundBesideTheSkeletonAndDeliveredFrameByFrame) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_video());
+  const fs::path dir = test::scratch_dir("ntu_video");
+  fs::create_symlink(ntu_dir() / "S001C001P001R001A001.skeleton", dir / "S001C001P001R001A001.skeleton");
+  fs::create_symlink(ntu_video(), dir / "S001C001P001R001A001_rgb.avi");
+  EXPECT_EQ(find_ntu_video(dir / "S001C001P001R001A001.skeleton"), dir / "S001C001P001R001A001_rgb.avi");
+  EXPECT_EQ(find_ntu_video(ntu_dir() / "S001C001P001R001A001.skeleton"), fs::path());
+  const auto source = open_source(dir / "S001C001P001R001A001.skeleton");
+  ASSERT_TRUE(source.ok()) << source.error().message;
+  const SourceInfo& info = (*source)->info();
+  EXPECT_TRUE(info.has_colour);
+  EXPECT_EQ(info.frame_count, 103);
+  EXPECT_EQ(info.colour_camera.width, 1920);
+  core::SensorFrame frame;
+  int frames = 0;
+  while (true) {
+    const Result<bool> got = (*source)->next(frame);
+    ASSERT_TRUE(got.ok()) << got.error().message;
+    if (!*got) break;
+    ASSERT_EQ(frame.index, frames);
+    ASSERT_EQ(frame.colour.width, 1920);
+    ASSERT_EQ(frame.colour.height, 1080);
+    ASSERT_EQ(frame.colour.rgb.size(), 1920u * 1080u * 3u);
+    ASSERT_EQ(frame.bodies.bodies.size(), 1u);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 103);
+  // Rewound, the first frame again, with its colour.
+  ASSERT_TRUE((*source)->rewind().ok());
+  const Result<bool> again = (*source)->next(frame);
+  ASSERT_TRUE(again.ok() && *again);
+  EXPECT_EQ(frame.index, 0);
+  EXPECT_EQ(frame.colour.width, 1920);
+}
+
+TEST(NtuVideoErrors, FrameCountDiffersFromTheSkeleton) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_video());
+  const fs::path skeleton = ntu_dir() / "S001C001P001R001A011.skeleton";  // 82 frames
+  const auto r = open_ntu_with_video(skeleton, ntu_video());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find(ntu_video().string() + ": colour video has 103 frames, the skeleton " +
+                                   skeleton.string() + " 82"),
+            std::string::npos)
+      << r.error().message;
+}
+
+TEST(NtuVideoErrors, NotAVideo) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_video());
+  const fs::path dir = test::scratch_dir("ntu_not_video");
+  const fs::path video = write_text(dir / "a_rgb.avi", "not a video\n");
+  const auto r = open_ntu_with_video(ntu_dir() / "S001C001P001R001A001.skeleton", video);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find(video.string() + ": cannot open the colour video"), std::string::npos)
+      << r.error().message;
+}
+
+TEST(NtuVideoErrors, MissingVideo) {
+  ANATOMIRROR_REQUIRE_DATA(ntu_dir());
+  const fs::path video = test::scratch_dir("ntu_missing_video") / "nope_rgb.avi";
+  const auto r = open_ntu_with_video(ntu_dir() / "S001C001P001R001A001.skeleton", video);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find(video.string() + ": no such video file"), std::string::npos)
+      << r.error().message;
+}
+
+TEST(NtuVideoErrors, BadSkeletonIsReportedFirst) {
+  const fs::path dir = test::scratch_dir("ntu_bad_with_video");
+  const fs::path skeleton = write_text(dir / "a.skeleton", replace_line(ntu_text({1}), 1, "-2"));
+  expect_error(open_ntu_with_video(skeleton, dir / "a_rgb.avi"), skeleton, 1, "frame count is negative");
 }
 
 // ---- One test per documented error -------------------------------------------------------

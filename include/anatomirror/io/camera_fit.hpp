@@ -14,11 +14,13 @@
 ///     left by a rotation vector;
 ///  3. points further than max(outlier_px, 5 × the median residual) dropped, and step 2 again.
 /// Parameters the points cannot separate are held fixed, in this order, until the remaining ones
-/// are determined (column-normalised Jacobian condition number ≤ max_condition): the principal
-/// point at the fallback's, then fx = fy, then t_KD at the fallback's, then R_KD too. A body seen
-/// at one distance cannot tell a principal-point shift from a rotation, nor fx from t_z.
-/// `CameraFit::constraints` says which were held. Too few points, or a result that still misses
-/// by more than max_median_px, falls back to the given model with a warning: a fallback is data,
+/// are determined (column-normalised Jacobian condition number ≤ max_condition): t_KD at the
+/// fallback's, then R_KD too, then the principal point, then fx = fy. Points at one distance
+/// cannot tell t_x, t_y from cx, cy (both shift the image) nor t_z from fx, fy (both scale it).
+/// `CameraFit::constraints` says which were held. Too few points, points whose pixels span less
+/// than 5 % of the image's diagonal, no rung determined and plausible (focal lengths within a
+/// factor 2 of the fallback's, principal point in the image, within 0.5 m and 30° of the
+/// fallback), or a result that still misses by more than max_median_px, falls back to the given model with a warning: a fallback is data,
 /// not an error.
 
 #include <span>
@@ -55,8 +57,8 @@ struct CameraFitOptions {
 struct CameraFit {
   core::CameraModel camera;  ///< the fitted model; the fallback when !fitted
   bool fitted = false;
-  /// What was held fixed because the points could not determine it, e.g. "principal point
-  /// fixed at the fallback's; fx = fy"; empty when every parameter was fitted.
+  /// What was held fixed because the points could not determine it, e.g. "t_KD fixed
+  /// at the fallback's"; empty when every parameter was fitted.
   std::string constraints;
   std::string warning;   ///< why the fit fell back; empty when fitted
   int points = 0;        ///< usable points given (finite, in front of the camera, inside the image)

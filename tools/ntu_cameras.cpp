@@ -1,0 +1,91 @@
+// anatomirror_ntu_cameras: how well camera models explain NTU RGB+D files' own joint pixels
+// (io/ntu.hpp), one row per file, as the markdown table of docs/BENCHMARKS.md ("NTU colour
+// cameras"): the fixed Kinect v2 colour models against each file's fitted pinhole + extrinsics,
+// a hold-out check (fitted on the first half of the frames, measured on the second), the depth
+// camera, the fitted parameters and the fit's time. Not part of the user CLI.
+//
+//   anatomirror_ntu_cameras ../shared/data/ntu_skeleton/*.skeleton
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "anatomirror/io/ntu.hpp"
+
+using namespace anatomirror;
+
+namespace {
+
+struct Miss {
+  double median = 0, p95 = 0;
+};
+
+Miss miss(const core::CameraModel& c, const std::vector<io::CameraPoint>& pts) {
+  // Only the points the fits use: inside the image, not zero.
+  std::vector<io::CameraPoint> used;
+  for (const auto& p : pts) {
+    if (c.contains(p.uv) && !p.uv.isZero()) used.push_back(p);
+  }
+  const auto e = io::reprojection_errors(c, used);
+  return {io::quantile(e, 0.5), io::quantile(e, 0.95)};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: anatomirror_ntu_cameras FILE.skeleton...\n");
+    return 2;
+  }
+  std::printf("| file | joints | fixed colour model, median / p95 px | fixed + 52 mm, median / p95 px | fitted, median / p95 px "
+              "| hold-out, median / p95 px | held fixed | fx, fy, cx, cy | t_KD mm, angle of R_KD | depth fixed / fitted, "
+              "median px | fit ms |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+  std::vector<double> fixed_medians, fixed52_medians, fitted_medians, holdout_medians;
+  int failures = 0;
+  for (int a = 1; a < argc; ++a) {
+    const std::filesystem::path path = argv[a];
+    const auto file = io::read_ntu_skeleton_with_pixels(path);
+    if (!file) {
+      std::fprintf(stderr, "%s\n", file.error().message.c_str());
+      ++failures;
+      continue;
+    }
+    const auto colour_points = io::ntu_camera_points(file->pixels, io::NtuImage::Colour);
+    const auto t0 = std::chrono::steady_clock::now();
+    const io::NtuCameras cams = io::fit_ntu_cameras(file->pixels);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const std::int64_t half = static_cast<std::int64_t>(file->stream.frames.size()) / 2;
+    std::vector<io::NtuJointPixels> first, second;
+    for (const auto& p : file->pixels) (p.frame < half ? first : second).push_back(p);
+    const io::NtuCameras held = io::fit_ntu_cameras(first);
+    const Miss fixed = miss(core::kinect_v2_color(), colour_points);
+    const Miss fixed52 = miss(io::ntu_default_colour_camera(), colour_points);
+    const Miss holdout = miss(held.colour.camera, io::ntu_camera_points(second, io::NtuImage::Colour));
+    const io::CameraFit& c = cams.colour;
+    const core::CameraModel& k = c.camera;
+    fixed_medians.push_back(fixed.median);
+    fixed52_medians.push_back(fixed52.median);
+    fitted_medians.push_back(c.median_px);
+    holdout_medians.push_back(holdout.median);
+    std::printf("| %s | %d | %.1f / %.1f | %.1f / %.1f | %.3f / %.3f%s | %.3f / %.3f | %s | %.1f, %.1f, %.1f, %.1f | "
+                "(%.1f, %.1f, %.1f), %.2f° | %.2f / %.3f | %.0f |\n",
+                path.stem().c_str(), c.points, fixed.median, fixed.p95, fixed52.median, fixed52.p95, c.median_px,
+                c.p95_px, c.fitted ? "" : (" (fell back: " + c.warning + ")").c_str(), holdout.median, holdout.p95,
+                c.constraints.empty() ? "nothing" : c.constraints.c_str(), k.fx, k.fy, k.cx, k.cy, 1e3 * k.t_KD.x(),
+                1e3 * k.t_KD.y(), 1e3 * k.t_KD.z(), Eigen::AngleAxisd(k.R_KD).angle() * 180.0 / 3.14159265358979323846,
+                cams.depth.fallback_median_px, cams.depth.median_px, ms);
+  }
+  if (!fitted_medians.empty()) {
+    std::printf("\nmedian over files of the per-file medians: fixed %.1f px, fixed + 52 mm %.1f px, fitted %.3f px, "
+                "hold-out %.3f px; worst fitted %.3f px, worst hold-out %.3f px\n",
+                io::quantile(fixed_medians, 0.5), io::quantile(fixed52_medians, 0.5), io::quantile(fitted_medians, 0.5),
+                io::quantile(holdout_medians, 0.5), *std::max_element(fitted_medians.begin(), fitted_medians.end()),
+                *std::max_element(holdout_medians.begin(), holdout_medians.end()));
+  }
+  return failures == 0 ? 0 : 1;
+}
