@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "anatomirror/io/mkv.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/metrics/stream_metrics.hpp"
 #include "anatomirror/synth/kinect_noise.hpp"
@@ -45,6 +46,7 @@ struct TrackArgs {
   std::string report = "report.json";
   std::string html;
   std::string eta;  // render --eta's JSON, plotted in the HTML page
+  std::string bodies;  // --bodies: an Azure Kinect .mkv's body-tracking JSON (io/mkv.hpp)
   std::string filter = "kalman";
   std::string holt_preset = "default";
   double kalman_accel_scale = -1;
@@ -169,7 +171,8 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
   };
   // Input: a file or folder, or "builtin" (the project's scripted motion, anchors §5 body).
   const bool osc = a.idle_timeout >= 0 && io::is_osc_url(input_name);
-  auto source = open_input(osc ? io::osc_url_with(input_name, "idle_timeout", std::to_string(a.idle_timeout)) : input_name);
+  auto source = !a.bodies.empty() ? io::open_source(input_name, a.bodies)
+                : open_input(osc ? io::osc_url_with(input_name, "idle_timeout", std::to_string(a.idle_timeout)) : input_name);
   if (!source) return fail(source.error().message);
   Result<core::BodyStream> loaded = bodies_of(**source);
   if (!loaded) return fail(loaded.error().message);
@@ -570,6 +573,8 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_option("--out", args->out, "tracked stream (JSON)")->excludes(out_dir);
   cmd->add_option("--report", args->report, "quality report (JSON, docs/formats.md)")->excludes(out_dir);
   cmd->add_option("--html", args->html, "also write the report as an HTML page with plots");
+  cmd->add_option("--bodies", args->bodies,
+                  "an Azure Kinect .mkv input's body-tracking JSON (offline processor); default: found beside it");
   cmd->add_option("--eta", args->eta, "with --html: plot eta over time from this JSON (render --eta's, or run's report)");
   cmd->add_option("--filter", args->filter, "position filter: kalman, holt, oneeuro or none");
   cmd->add_option("--holt-preset", args->holt_preset, "Holt preset: default, smoothed, very-smooth, v2-port");

@@ -21,12 +21,19 @@
 #include "anatomirror/anatomy/mesh_io.hpp"
 #include "anatomirror/io/ansur.hpp"
 #include "anatomirror/io/frame_source.hpp"
+#include "anatomirror/io/mkv.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/io/recording.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/track/pose.hpp"
 #include "fuzz_common.hpp"
 #include "io/io_fixtures.hpp"  // tests/: the NTU and Azure texts of the reader tests
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+extern "C" {
+#include <libavformat/avformat.h>
+}
 
 namespace {
 
@@ -467,6 +474,110 @@ void ground_truth_seeds(Seeds& seeds) {
   seeds.add("ground_truth_fuzz", "ground_truth", text, kinect::read_ground_truth(file));
 }
 
+
+// ---------------------------------------------------------------------------------------
+// mkv_fuzz: selector byte + file; k4abt_fuzz: the JSON
+
+// A calibration.json of plausible numbers (not a device's): the Azure Kinect layout.
+std::string synthetic_k4a_calibration() {
+  nlohmann::json camera_d = {
+      {"Intrinsics", {{"ModelParameterCount", 14}, {"ModelType", "CALIBRATION_LensDistortionModelBrownConrady"},
+                      {"ModelParameters", {0.51, 0.52, 0.49, 0.49, 0.55, -0.02, -0.003, 0.89, 0.086, -0.014, 0, 0, -7e-5, 2e-5}}}},
+      {"Location", "CALIBRATION_CameraLocationD0"}, {"Purpose", "CALIBRATION_CameraPurposeDepth"},
+      {"MetricRadius", 1.74}, {"Rt", {{"Rotation", {1, 0, 0, 0, 1, 0, 0, 0, 1}}, {"Translation", {0, 0, 0}}}},
+      {"SensorHeight", 1024}, {"SensorWidth", 1024}};
+  nlohmann::json camera_c = {
+      {"Intrinsics", {{"ModelParameterCount", 14}, {"ModelType", "CALIBRATION_LensDistortionModelBrownConrady"},
+                      {"ModelParameters", {0.5, 0.507, 0.478, 0.637, 0.33, -2.49, 1.45, 0.21, -2.3, 1.38, 0, 0, -1.3e-4, -1.6e-4}}}},
+      {"Location", "CALIBRATION_CameraLocationPV0"}, {"Purpose", "CALIBRATION_CameraPurposePhotoVideo"},
+      {"MetricRadius", 0},
+      {"Rt", {{"Rotation", {1, 0.0012, -0.00045, -0.0011, 0.99628, 0.08616, 0.00055, -0.08616, 0.99628}},
+              {"Translation", {-0.032, -0.0022, 0.0039}}}},
+      {"SensorHeight", 3072}, {"SensorWidth", 4096}};
+  return nlohmann::json{{"CalibrationInformation", {{"Cameras", {camera_d, camera_c}}}}}.dump();
+}
+
+// A two-capture colour-only recording (MJPG 1280 × 720, flat grey, low quality so it stays under
+// libFuzzer's 64 kB) with the calibration attached, written with libavformat's Matroska muxer
+// (V_MJPEG rather than the recorder's V_MS/VFW/FOURCC; both read as MJPEG). Empty on failure.
+std::string small_k4a_mkv(const fs::path& file, const std::string& calibration) {
+  std::vector<unsigned char> jpeg;
+  cv::imencode(".jpg", cv::Mat(720, 1280, CV_8UC3, cv::Scalar(90, 120, 150)), jpeg, {cv::IMWRITE_JPEG_QUALITY, 10});
+  AVFormatContext* out = nullptr;
+  if (avformat_alloc_output_context2(&out, nullptr, "matroska", file.c_str()) < 0) return {};
+  AVStream* colour = avformat_new_stream(out, nullptr);
+  colour->codecpar->codec_type = AVMEDIA_TYPE_VIDEO;
+  colour->codecpar->codec_id = AV_CODEC_ID_MJPEG;
+  colour->codecpar->width = 1280;
+  colour->codecpar->height = 720;
+  colour->time_base = AVRational{1, 1000000};
+  av_dict_set(&colour->metadata, "title", "COLOR", 0);
+  av_dict_set(&colour->metadata, "K4A_COLOR_MODE", "MJPG_720P", 0);
+  AVStream* att = avformat_new_stream(out, nullptr);
+  att->codecpar->codec_type = AVMEDIA_TYPE_ATTACHMENT;
+  att->codecpar->codec_id = AV_CODEC_ID_BIN_DATA;
+  att->codecpar->extradata = static_cast<uint8_t*>(av_mallocz(calibration.size() + AV_INPUT_BUFFER_PADDING_SIZE));
+  std::copy(calibration.begin(), calibration.end(), att->codecpar->extradata);
+  att->codecpar->extradata_size = static_cast<int>(calibration.size());
+  av_dict_set(&att->metadata, "filename", "calibration.json", 0);
+  av_dict_set(&att->metadata, "mimetype", "application/octet-stream", 0);
+  av_dict_set(&out->metadata, "K4A_START_OFFSET_NS", "200000000", 0);
+  bool ok = avio_open(&out->pb, file.c_str(), AVIO_FLAG_WRITE) >= 0 && avformat_write_header(out, nullptr) >= 0;
+  for (int k = 0; ok && k < 2; ++k) {
+    AVPacket* p = av_packet_alloc();
+    ok = av_new_packet(p, static_cast<int>(jpeg.size())) >= 0;
+    if (ok) {
+      std::copy(jpeg.begin(), jpeg.end(), p->data);
+      p->stream_index = colour->index;
+      p->pts = p->dts = av_rescale_q(33333 * k, AVRational{1, 1000000}, colour->time_base);
+      p->flags |= AV_PKT_FLAG_KEY;
+      ok = av_interleaved_write_frame(out, p) >= 0;
+    }
+    av_packet_free(&p);
+  }
+  if (ok) ok = av_write_trailer(out) >= 0;
+  avio_closep(&out->pb);
+  avformat_free_context(out);
+  return ok ? read_bytes(file) : std::string();
+}
+
+void k4a_seeds(Seeds& seeds) {
+  const std::string calibration = synthetic_k4a_calibration();
+  seeds.add("mkv_fuzz", "calibration", std::string(1, '\1') + calibration,
+            io::parse_k4a_calibration(calibration, "calibration.json"));
+  const fs::path mkv = seeds.work() / "small.mkv";
+  const std::string bytes = small_k4a_mkv(mkv, calibration);
+  bool read = false;
+  std::string why = "libavformat could not write it";
+  if (!bytes.empty()) {
+    auto reader = io::MkvReader::open_bytes(bytes, "small.mkv");
+    io::MkvCapture c;
+    read = reader.ok();
+    why = reader.ok() ? "" : reader.error().message;
+    for (int k = 0; read && k < 2; ++k) {
+      auto more = reader->next(c);
+      read = more.ok() && *more && c.colour.width == 1280;
+      if (!more.ok()) why = more.error().message;
+    }
+  }
+  seeds.add("mkv_fuzz", "colour_only", std::string(1, '\0') + bytes, read, why);
+  // The body-tracking JSON: two frames, one body of 32 joints.
+  nlohmann::json doc;
+  doc["k4abt_sdk_version"] = "1.1.2";
+  doc["frames"] = nlohmann::json::array();
+  for (int f = 0; f < 2; ++f) {
+    nlohmann::json body;
+    body["body_id"] = 1;
+    for (int j = 0; j < 32; ++j) {
+      body["joint_positions"].push_back({10.0 * j - 150, -25.0 * j + 300, 2000.0 + j});
+      body["joint_orientations"].push_back({1.0, 0.0, 0.0, 0.0});
+    }
+    doc["frames"].push_back({{"timestamp_usec", 200000 + 33333 * f}, {"frame_id", f}, {"num_bodies", 1}, {"bodies", {body}}});
+  }
+  const std::string text = doc.dump();
+  seeds.add("k4abt_fuzz", "two_frames", text, io::parse_k4abt_json(text, "body_tracking.json"));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -482,6 +593,7 @@ int main(int argc, char** argv) {
   recording_seeds(seeds);
   anatomy_seeds(seeds);
   ground_truth_seeds(seeds);
+  k4a_seeds(seeds);
   if (!seeds.ok()) {
     std::fprintf(stderr, "fuzz_seeds: a seed is not read by its reader (see above)\n");
     return 1;
