@@ -98,7 +98,10 @@ void OscAssembler::close_body(std::size_t k, OscStats& stats) {
 }
 
 void OscAssembler::add_to_frame(const core::Body& body, std::int64_t first_us, std::int64_t now_us, OscStats& stats) {
-  if (frame_open_ && (compact_open_ || has_id(frame_, body.id))) close_frame(stats);
+  // A body already in the frame, or one that began a gap after it: the next frame.
+  if (frame_open_ && (compact_open_ || has_id(frame_, body.id) || first_us - frame_.timestamp_us > gap_us_)) {
+    close_frame(stats);
+  }
   if (!frame_open_) {
     frame_open_ = true;
     frame_.bodies.clear();
@@ -107,8 +110,10 @@ void OscAssembler::add_to_frame(const core::Body& body, std::int64_t first_us, s
   frame_.timestamp_us = std::min(frame_.timestamp_us, first_us);
   frame_.bodies.push_back(body);
   last_activity_us_ = std::max(last_activity_us_, now_us);
-  // Every body of the last frame has come again: nothing more is due for this one.
-  const bool all_back = std::all_of(last_ids_.begin(), last_ids_.end(), [&](std::uint64_t id) { return has_id(frame_, id); });
+  // Every body of the last frame has come again: nothing more is due for this one. (Before any
+  // frame nothing is known: the gap closes the first.)
+  const bool all_back = !last_ids_.empty() && std::all_of(last_ids_.begin(), last_ids_.end(),
+                                                          [&](std::uint64_t id) { return has_id(frame_, id); });
   if (all_back || frame_.bodies.size() >= static_cast<std::size_t>(kOscMaxBodies)) close_frame(stats);
 }
 

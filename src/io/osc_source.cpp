@@ -376,10 +376,12 @@ std::string osc_url_with(std::string_view url, std::string_view key, std::string
     const std::string_view item = rest.substr(0, amp);
     rest = amp == std::string_view::npos ? std::string_view() : rest.substr(amp + 1);
     if (item.empty() || item.substr(0, item.find('=')) == key) continue;
-    out_query += (out_query.empty() ? "" : "&") + std::string(item);
+    if (!out_query.empty()) out_query += '&';
+    out_query.append(item);
   }
-  out_query += (out_query.empty() ? "" : "&") + std::string(key) + "=" + std::string(value);
-  return base + "?" + out_query;
+  if (!out_query.empty()) out_query += '&';
+  out_query.append(key).append("=").append(value);
+  return base.append("?").append(out_query);
 }
 
 Result<std::unique_ptr<OscSource>> open_osc_source(const OscSourceOptions& options) {
