@@ -99,7 +99,7 @@ target_link_libraries(anatomirror_preview PRIVATE anatomirror_anatomy CLI11::CLI
                       opencv::imgcodecs)
 # Developer tool: the NTU files' fitted cameras against the fixed Kinect v2 models (docs/BENCHMARKS.md).
 add_executable(anatomirror_ntu_cameras tools/ntu_cameras.cpp)
-target_link_libraries(anatomirror_ntu_cameras PRIVATE anatomirror_io)
+target_link_libraries(anatomirror_ntu_cameras PRIVATE anatomirror_io opencv::core opencv::imgproc opencv::imgcodecs)
 
 if(ANATOMIRROR_BUILD_TESTS)
   enable_testing()

@@ -5,14 +5,24 @@
 // camera, the fitted parameters and the fit's time. Not part of the user CLI.
 //
 //   anatomirror_ntu_cameras ../shared/data/ntu_skeleton/*.skeleton
+//
+// With --picture, one frame of the file's RGB video with its skeleton drawn through the fitted
+// colour camera (green) and through the fixed core::kinect_v2_color() (red), cropped around
+// the person (docs/images/ntu_fitted_camera.png):
+//
+//   anatomirror_ntu_cameras --picture FILE.skeleton VIDEO FRAME OUT.png
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "anatomirror/io/ntu.hpp"
 
@@ -34,9 +44,61 @@ Miss miss(const core::CameraModel& c, const std::vector<io::CameraPoint>& pts) {
   return {io::quantile(e, 0.5), io::quantile(e, 0.95)};
 }
 
+int picture(const std::filesystem::path& skeleton, const std::filesystem::path& video, int frame,
+            const std::string& out) {
+  auto source = io::open_ntu_with_video(skeleton, video);
+  if (!source) {
+    std::fprintf(stderr, "%s\n", source.error().message.c_str());
+    return 1;
+  }
+  core::SensorFrame f;
+  for (int k = 0; k <= frame; ++k) {
+    auto got = (*source)->next(f);
+    if (!got || !*got) {
+      std::fprintf(stderr, "%s: no frame %d\n", skeleton.c_str(), frame);
+      return 1;
+    }
+  }
+  cv::Mat rgb(f.colour.height, f.colour.width, CV_8UC3, f.colour.rgb.data()), bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  const core::CameraModel fitted = (*source)->info().colour_camera;
+  const core::CameraModel fixed = core::kinect_v2_color();
+  cv::Rect box;
+  for (const core::Body& b : f.bodies.bodies) {
+    for (const auto* cam : {&fixed, &fitted}) {
+      const cv::Scalar colour = cam == &fitted ? cv::Scalar(60, 220, 60) : cv::Scalar(60, 60, 255);
+      for (const core::Bone& bone : core::bones()) {
+        const auto p = cam->project(b[bone.parent].p_D), c = cam->project(b[bone.child].p_D);
+        if (p && c) cv::line(bgr, cv::Point2d(p->x(), p->y()), cv::Point2d(c->x(), c->y()), colour, 2, cv::LINE_AA);
+      }
+      for (const core::Joint& j : b.joints) {
+        const auto uv = cam->project(j.p_D);
+        if (!uv) continue;
+        cv::circle(bgr, cv::Point2d(uv->x(), uv->y()), 4, colour, -1, cv::LINE_AA);
+        const cv::Rect r(static_cast<int>(uv->x()) - 1, static_cast<int>(uv->y()) - 1, 2, 2);
+        box = box.empty() ? r : (box | r);
+      }
+    }
+  }
+  const int margin = 90;
+  box = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
+        cv::Rect(0, 0, bgr.cols, bgr.rows);
+  cv::Mat crop = bgr(box).clone();
+  cv::putText(crop, "fitted camera", cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(60, 220, 60), 2);
+  cv::putText(crop, "fixed Kinect v2 model", cv::Point(8, 46), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(60, 60, 255), 2);
+  if (!cv::imwrite(out, crop)) {
+    std::fprintf(stderr, "%s: cannot write\n", out.c_str());
+    return 1;
+  }
+  std::printf("wrote %s (frame %d, %d x %d crop at (%d, %d) of the 1920 x 1080 frame)\n", out.c_str(), frame,
+              crop.cols, crop.rows, box.x, box.y);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 6 && std::string(argv[1]) == "--picture") return picture(argv[2], argv[3], std::atoi(argv[4]), argv[5]);
   if (argc < 2) {
     std::fprintf(stderr, "usage: anatomirror_ntu_cameras FILE.skeleton...\n");
     return 2;
