@@ -56,7 +56,7 @@ anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohma
                    PkgConfig::LIBAV)
 anatomirror_module(track   PUBLIC anatomirror_core)
 anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io anatomirror_track)
-anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track)
+anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track anatomirror_correct)
 anatomirror_module(anatomy PUBLIC anatomirror_core anatomirror_track anatomirror_synth
                    PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 # Only render (and apps) include GL or window headers.
@@ -82,11 +82,16 @@ anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomi
                    anatomirror_track anatomirror_metrics
                    PRIVATE anatomirror_correct nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs Threads::Threads)
 
+# The mirror's per-frame loop (track → anatomy → render → correct → composite) and how frames
+# reach it (offline or in real time, dropping what it cannot take).
+anatomirror_module(pipeline PUBLIC anatomirror_correct anatomirror_track anatomirror_io anatomirror_anatomy
+                   anatomirror_render anatomirror_core PRIVATE opencv::core opencv::imgproc Threads::Threads)
+
 add_executable(anatomirror apps/anatomirror.cpp apps/track_command.cpp apps/anthropometry_command.cpp
                apps/model_command.cpp apps/render_command.cpp apps/view_command.cpp apps/synth_command.cpp
                apps/inspect_command.cpp apps/run_command.cpp apps/calibrate_command.cpp
                apps/send_command.cpp)
-target_link_libraries(anatomirror PRIVATE anatomirror_io anatomirror_synth anatomirror_track anatomirror_kinect
+target_link_libraries(anatomirror PRIVATE anatomirror_pipeline anatomirror_io anatomirror_synth anatomirror_track anatomirror_kinect
                       anatomirror_correct anatomirror_calibrate
                       anatomirror_metrics anatomirror_anatomy anatomirror_render CLI11::CLI11
                       nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs

@@ -27,6 +27,9 @@
 #include "anatomirror/anatomy/gltf.hpp"
 #include "anatomirror/correct/overlay_pipeline.hpp"
 #include "anatomirror/kinect/session.hpp"
+#include "anatomirror/metrics/truth_observer.hpp"
+#include "anatomirror/pipeline/feed.hpp"
+#include "anatomirror/pipeline/mirror_pipeline.hpp"
 #include "anatomirror/render/composite.hpp"
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
@@ -74,6 +77,10 @@ struct RunArgs {
   std::string occlusion = "depth";
   int max_frames = 0;
   bool no_video = false;
+  bool realtime = false;   // play the input at its timestamps, dropping what the pipeline cannot take
+  double speed = 1.0;
+  std::string tracked;     // tracked.json of every frame (track's format); empty: none
+  int warmup_frames = track::TrackerOptions{}.online_warmup_frames;
   bool quiet = false;
   bool no_per_frame = false;  // a long session: keep no per-frame records
   int debug_frame = -1;    // frame whose correction is drawn into debug_out
@@ -170,22 +177,230 @@ double peak_rss_mb() {
   return NAN;
 }
 
-struct MeanSd {
-  double s = 0, s2 = 0;
-  long n = 0;
-  void add(double x) {
-    if (!std::isfinite(x)) return;
-    s += x;
-    s2 += x * x;
-    ++n;
-  }
-  double mean() const { return n ? s / n : NAN; }
-  double sd() const { return n > 1 ? std::sqrt(std::max(0.0, s2 / n - mean() * mean())) : NAN; }
-};
 json finite_or_null(double x) { return std::isfinite(x) ? json(x) : json(); }
 
 
 std::string last_error;  // the last run_pipeline failure, for the batch summary
+
+/// The truth of a virtual-Kinect input, for the observer beside the pipeline: a recording's
+/// ground_truth.json, or the live session's. Absent for any other input.
+struct InputTruth {
+  std::optional<core::BodyStream> joints;
+  std::vector<kinect::TrueAnatomyEta> true_eta;  ///< per frame (a recording's)
+  std::string file;                              ///< for messages
+};
+Result<InputTruth> truth_of(io::FrameSource& source) {
+  InputTruth t;
+  if (!source.ground_truth_file().empty()) {
+    auto gt = kinect::read_ground_truth(source.ground_truth_file());
+    if (!gt) return gt.error();
+    t.joints = std::move(gt->joints);
+    t.true_eta = std::move(gt->true_anatomy_eta);
+    t.file = source.ground_truth_file().string();
+    const std::int64_t n = source.info().frame_count;
+    if (n >= 0 && static_cast<std::int64_t>(t.joints->frames.size()) != n) {
+      return make_error(t.file, ": ", t.joints->frames.size(), " frames of true joints, the recording ", n);
+    }
+  } else if (auto live = kinect::live_ground_truth(source)) {
+    t.joints = std::move(live->joints);
+    t.file = source.info().source;
+  }
+  return t;
+}
+
+metrics::TrueEta to_metrics(const kinect::TrueAnatomyEta& te) {
+  metrics::TrueEta m;
+  m.body_index = te.body_index;
+  m.silhouette = te.silhouette;
+  m.region = te.region;
+  return m;
+}
+
+/// What run.json says of the frames with the user drawn: η before and after per region, the
+/// regions warped and why not, the stage times, the long-session records.
+struct RunStats {
+  using MeanSd = metrics::MeanSd;
+  MeanSd t_track, t_skin, t_correct, t_composite, t_read, t_write, t_pipeline, t_anatomy;
+  MeanSd eta_before, eta_after, cov_before, cov_after;
+  std::array<MeanSd, anatomy::kRegionCount> reg_before, reg_after;
+  std::array<long, anatomy::kRegionCount> reg_frames{}, reg_warped{};
+  std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
+  std::array<double, anatomy::kRegionCount> reg_out_before{}, reg_out_after{};  // anatomy px off the user
+  std::map<std::string, long> reasons;
+  json per_frame = json::array();
+  json memory = json::array();  // resident memory, frame time and bone lengths once a minute of input
+  MeanSd win_pipeline, win_eta_after;  // this minute's frames
+  std::array<double, core::kBoneCount> first_bone_m{};  // the user's tracked bone lengths, first frame
+  bool have_first_bones = false;
+  double win_bone_change_m = 0;  // largest |length - first length| of any bone this minute
+  std::vector<double> plot_t;
+  std::array<std::vector<double>, anatomy::kRegionCount> plot_before, plot_after;
+  long body_frames = 0;
+  bool plot = false, keep_per_frame = true;
+
+  /// One drawn frame into `fr` (its per-frame record) and the sums.
+  void add_drawn(const pipeline::FrameResult& r, double t_s, json& fr) {
+    ++body_frames;
+    const correct::CorrectionResult& result = r.correction;
+    t_skin.add(r.ms.skin_render);
+    t_correct.add(r.ms.correct);
+    t_composite.add(r.ms.composite);
+    t_pipeline.add(r.ms.total - r.ms.track - r.ms.anatomy);
+    win_pipeline.add(r.ms.total - r.ms.anatomy);
+    win_eta_after.add(result.eta_after.eta_all);
+    for (int b = 0; b < core::kBoneCount; ++b) {
+      const auto& bone = core::bones()[b];
+      const double len = (r.user_body->body[bone.child].p_D - r.user_body->body[bone.parent].p_D).norm();
+      if (!have_first_bones) first_bone_m[b] = len;
+      win_bone_change_m = std::max(win_bone_change_m, std::abs(len - first_bone_m[b]));
+    }
+    have_first_bones = true;
+    eta_before.add(result.eta_before.eta_all);
+    eta_after.add(result.eta_after.eta_all);
+    cov_before.add(result.eta_before.coverage);
+    cov_after.add(result.eta_after.coverage);
+    json eb = json::array(), ea = json::array(), wr = json::array(), why = json::array();
+    if (plot) plot_t.push_back(t_s);
+    for (int g = 0; g < anatomy::kRegionCount; ++g) {
+      const auto& rc = result.regions[g];
+      reg_before[g].add(rc.eta_before);
+      reg_after[g].add(rc.eta_after);
+      if (plot) {
+        plot_before[g].push_back(rc.eta_before);
+        plot_after[g].push_back(rc.eta_after);
+      }
+      if (rc.pixels_before > 0) {
+        ++reg_frames[g];
+        reg_warped[g] += rc.warped();
+        reg_px_before[g] += static_cast<double>(rc.pixels_before);
+        reg_px_after[g] += static_cast<double>(rc.pixels_after);
+        if (std::isfinite(rc.eta_before)) reg_out_before[g] += (1.0 - rc.eta_before) * static_cast<double>(rc.pixels_before);
+        if (std::isfinite(rc.eta_after)) reg_out_after[g] += (1.0 - rc.eta_after) * static_cast<double>(rc.pixels_after);
+        ++reasons[std::string(correct::name(rc.skipped))];
+      }
+      eb.push_back(finite_or_null(rc.eta_before));
+      ea.push_back(finite_or_null(rc.eta_after));
+      wr.push_back(rc.warped());
+      why.push_back(correct::name(rc.skipped));
+    }
+    fr["eta_before"] = eb;
+    fr["eta_after"] = ea;
+    fr["eta_all_before"] = finite_or_null(result.eta_before.eta_all);
+    fr["eta_all_after"] = finite_or_null(result.eta_after.eta_all);
+    fr["coverage_before"] = finite_or_null(result.eta_before.coverage);
+    fr["coverage_after"] = finite_or_null(result.eta_after.coverage);
+    fr["warped"] = wr;
+    fr["region_status"] = why;
+    fr["ms"] = {{"skin_render", r.ms.skin_render}, {"correct", r.ms.correct}, {"composite", r.ms.composite},
+                {"frame", r.ms.total - r.ms.track - r.ms.anatomy}};
+  }
+
+  /// Once a minute of input (1800 frames) and at the end: memory, time, drift.
+  void add_memory_record(std::int64_t frames, double t_s) {
+    memory.push_back({{"frame", frames},
+                      {"t_s", t_s},
+                      {"rss_mb", rss_mb()},
+                      {"peak_rss_mb", finite_or_null(peak_rss_mb())},
+                      {"pipeline_ms_mean_so_far", finite_or_null(t_pipeline.mean() + t_track.mean())},
+                      {"pipeline_ms_mean", finite_or_null(win_pipeline.mean())},
+                      {"eta_after_mean", finite_or_null(win_eta_after.mean())},
+                      {"bone_length_max_change_mm", have_first_bones ? json(win_bone_change_m * 1000.0) : json()}});
+    win_pipeline = MeanSd{};
+    win_eta_after = MeanSd{};
+    win_bone_change_m = 0;
+  }
+};
+
+/// The tracked skeletons of every frame, written as `track`'s tracked.json (docs/formats.md).
+struct TrackedWriter {
+  json frames = json::array();
+  std::map<std::uint64_t, long> user_frames;  // frames each body was the user in
+  void add(const pipeline::FrameResult& r) {
+    json jf{{"timestamp_us", r.tracked.timestamp_us}, {"bodies", json::array()}};
+    for (const auto& b : r.tracked.bodies) {
+      json pos = json::array(), rot = json::array(), st = json::array();
+      for (const auto& j : b.body.joints) {
+        pos.push_back({j.p_D.x(), j.p_D.y(), j.p_D.z()});
+        rot.push_back({j.q_DJ.w(), j.q_DJ.x(), j.q_DJ.y(), j.q_DJ.z()});
+        st.push_back(static_cast<int>(j.state));
+      }
+      jf["bodies"].push_back({{"id", std::to_string(b.body.id)}, {"positions", pos}, {"orientations_wxyz", rot}, {"states", st}});
+    }
+    if (r.user_body != nullptr) ++user_frames[*r.user];
+    frames.push_back(std::move(jf));
+  }
+  Status write(const fs::path& path, const std::string& source, const std::string& filter, bool constraints,
+               bool interrupted) {
+    std::optional<std::uint64_t> main;
+    for (const auto& [id, n] : user_frames) {
+      if (!main || n > user_frames[*main]) main = id;
+    }
+    json t{{"format", "anatomirror-tracked"}, {"version", 1}, {"software_version", ANATOMIRROR_VERSION},
+           {"source", source}, {"filter", filter}, {"constraints", constraints},
+           {"main_body", main ? json(std::to_string(*main)) : json()},
+           {"units", {{"position", "m"}, {"time", "us"},
+                      {"frame", "Kinect v2 camera space: +x toward a facing person's right, +y up, +z away from the sensor"},
+                      {"orientation", "segment frame in camera space, quaternion w x y z; identity = rest pose facing the sensor"}}},
+           {"causal", true}};
+    t["joints"] = json::array();
+    for (int i = 0; i < core::kJointCount; ++i) t["joints"].push_back(core::joint_name(core::joint_at(i)));
+    t["frames"] = std::move(frames);
+    if (interrupted) t["interrupted"] = true;
+    return write_atomically(path, t.dump());
+  }
+};
+
+void print_debug_frame(int frame, const correct::CorrectionResult& result) {
+  for (int r = 0; r < anatomy::kRegionCount; ++r) {
+    const auto& rc = result.regions[r];
+    std::fprintf(stderr, "debug frame %d region %s: %s, eta %.4f -> %.4f, px %ld -> %ld, %d features, %d landmarks, "
+                 "residual %.2f px, max shift %.2f px, limb shift (%.0f, %.0f) px, end shift (%.0f, %.0f) px\n", frame,
+                 std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str(),
+                 std::string(correct::name(rc.skipped)).c_str(), rc.eta_before, rc.eta_after, rc.pixels_before,
+                 rc.pixels_after, rc.features, rc.landmarks, rc.residual_px, rc.max_shift_px,
+                 rc.limb_shift_px.x(), rc.limb_shift_px.y(), rc.end_shift_px.x(), rc.end_shift_px.y());
+    for (std::size_t l = 0; l < rc.from.size(); ++l) {
+      std::fprintf(stderr, "  link %zu: (%.1f %.1f)-(%.1f %.1f) -> (%.1f %.1f)-(%.1f %.1f), lateral %.3f\n", l,
+                   rc.from[l].a.x(), rc.from[l].a.y(), rc.from[l].b.x(), rc.from[l].b.y(), rc.to[l].a.x(),
+                   rc.to[l].a.y(), rc.to[l].b.x(), rc.to[l].b.y(), rc.lateral[l]);
+    }
+  }
+}
+
+/// The options of the pipeline from the command line; errors name the option.
+Result<pipeline::PipelineOptions> pipeline_options(const RunArgs& a) {
+  pipeline::PipelineOptions o;
+  auto systems = anatomy::parse_system_list(a.systems);
+  if (!systems) return make_error("--systems: ", systems.error().message);
+  if (!(a.opacity >= 0 && a.opacity <= 1)) return make_error("--opacity ", a.opacity, " is outside [0, 1]");
+  if (!(a.scale >= 0.1 && a.scale <= 1.0)) return make_error("--scale ", a.scale, " is outside [0.1, 1]");
+  auto sex = anatomy::parse_sex(a.sex);
+  if (!sex) return make_error("--sex '", a.sex, "' (expected f or m)");
+  if (a.detail != "standard" && a.detail != "light") return make_error("--detail '", a.detail, "' (expected standard or light)");
+  if (a.occlusion != "depth" && a.occlusion != "cylinders") {
+    return make_error("--occlusion '", a.occlusion, "' (expected depth or cylinders)");
+  }
+  auto kind = track::filter_from_name(a.filter);
+  if (!kind) return kind.error();
+  o.tracker.filter.kind = *kind;
+  if (a.warmup_frames < 1) return make_error("--warmup-frames ", a.warmup_frames, ": at least 1");
+  o.tracker.online_warmup_frames = a.warmup_frames;
+  o.systems = *systems;
+  o.body.sex = *sex;
+  o.generate.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
+  o.generate.systems = *systems;
+  o.correction.skip_eta = a.skip_eta;
+  o.correction.tps.lambda = a.lambda;
+  o.correction.margin_px = a.margin_px;
+  o.correction.landmark_weight = a.landmark_weight;
+  o.correction.end_search_px = a.end_search_px;
+  if (Status s = o.correction.validate(); !s) return s.error();
+  o.correct = !a.no_correct;
+  o.occlusion = a.occlusion == "cylinders" ? render::Occlusion::Cylinders : render::Occlusion::LayerDepth;
+  o.opacity = a.opacity;
+  o.scale = a.scale;
+  return o;
+}
 
 int run_pipeline(const RunArgs& a) {
   auto fail = [](const std::string& msg) {
@@ -195,470 +410,307 @@ int run_pipeline(const RunArgs& a) {
   };
   install_interrupt_handler();
   // ---- arguments, checked before any work ----
-  auto systems = anatomy::parse_system_list(a.systems);
-  if (!systems) return fail("--systems: " + systems.error().message);
-  if (!(a.opacity >= 0 && a.opacity <= 1)) return fail("--opacity " + std::to_string(a.opacity) + " is outside [0, 1]");
-  if (!(a.scale >= 0.1 && a.scale <= 1.0)) return fail("--scale " + std::to_string(a.scale) + " is outside [0.1, 1]");
-  auto sex = anatomy::parse_sex(a.sex);
-  if (!sex) return fail("--sex '" + a.sex + "' (expected f or m)");
-  if (a.detail != "standard" && a.detail != "light") return fail("--detail '" + a.detail + "' (expected standard or light)");
-  if (a.occlusion != "depth" && a.occlusion != "cylinders") {
-    return fail("--occlusion '" + a.occlusion + "' (expected depth or cylinders)");
-  }
-  correct::CorrectionOptions copt;
-  copt.skip_eta = a.skip_eta;
-  copt.tps.lambda = a.lambda;
-  copt.margin_px = a.margin_px;
-  copt.landmark_weight = a.landmark_weight;
-  copt.end_search_px = a.end_search_px;
-  if (Status s = copt.validate(); !s) return fail(s.error().message);
-  const fs::path out_path(a.out), report_path(a.report);
+  auto options_r = pipeline_options(a);
+  if (!options_r) return fail(options_r.error().message);
+  const pipeline::PipelineOptions& options = *options_r;
+  pipeline::FeedOptions feed_options;
+  feed_options.realtime = a.realtime;
+  feed_options.speed = a.speed;
+  feed_options.max_frames = a.max_frames > 0 ? a.max_frames : 0;
+  if (Status s = feed_options.validate(); !s) return fail("--speed: " + s.error().message);
+  const fs::path out_path(a.out), report_path(a.report), tracked_path(a.tracked);
   if (!a.no_video && out_path.extension() != ".mp4") return fail("--out " + a.out + ": expected a .mp4 file name");
-  for (const fs::path& p : {out_path, report_path}) {
+  for (const fs::path& p : {out_path, report_path, tracked_path}) {
     if (!p.parent_path().empty() && !fs::is_directory(p.parent_path())) {
       return fail(p.string() + ": folder " + p.parent_path().string() + " does not exist");
     }
   }
-  anatomy::AnatomyModel model;
+  std::optional<anatomy::AnatomyModel> user;
   if (!a.user.empty()) {
     auto m = anatomy::read_gltf(a.user);
     if (!m) return fail(m.error().message);
-    model = std::move(*m);
+    user = std::move(*m);
   }
 
-  // ---- input: the body stream first (the skeleton model is estimated from it, paper §2.1) ----
+  // ---- input, and its truth for the observer beside the pipeline ----
   auto source_r = open_input(a.input);
   if (!source_r) return fail(source_r.error().message);
   io::FrameSource& source = **source_r;
   const io::SourceInfo info = source.info();
-  const bool correct = !a.no_correct;
-  if (correct && (!info.has_depth || !info.has_body_index)) {
+  if (options.correct && (!info.has_depth || !info.has_body_index)) {
     return fail(info.source + " has no " + (info.has_depth ? "body index" : "depth") +
                 " images: the image-space correction needs both (a recording of the virtual Kinect or a sensor); "
                 "run it with --no-correct");
   }
-  auto stream_r = bodies_of(source);
-  if (!stream_r) return fail(stream_r.error().message);
-  core::BodyStream stream = std::move(*stream_r);
-  // The virtual Kinect's true joints (a recording's ground_truth.json, or the live session's):
-  // how far the anatomy's 2D skeleton is from them, before and after the correction (the
-  // alignment measured against the truth, not the silhouette).
-  std::optional<core::BodyStream> truth = source.true_joints();
-  // And the η of the subject's true anatomy at its true pose (the virtual Kinect measures it
-  // while recording): what a perfect tracker and calibration would have, beside η before.
-  std::vector<kinect::TrueAnatomyEta> true_anatomy_eta;
-  if (!source.ground_truth_file().empty()) {
-    auto gt = kinect::read_ground_truth(source.ground_truth_file());
-    if (!gt) return fail(gt.error().message);
-    truth = std::move(gt->joints);
-    true_anatomy_eta = std::move(gt->true_anatomy_eta);
-  }
-  // Comparable only when the same systems are drawn as the virtual Kinect measured. Played
-  // live, the virtual Kinect measures it frame by frame.
-  const bool true_eta_comparable = *systems == render::RenderSettings{}.systems;
-  if (true_eta_comparable && true_anatomy_eta.empty()) {
+  auto truth_r = truth_of(source);
+  if (!truth_r) return fail(truth_r.error().message);
+  InputTruth& truth = *truth_r;
+  // The true anatomy's η is comparable only when the same systems are drawn as the virtual
+  // Kinect measured. Played live, the virtual Kinect measures it frame by frame.
+  const bool true_eta_comparable = options.systems == render::RenderSettings{}.systems;
+  if (true_eta_comparable && truth.true_eta.empty()) {
     if (auto on = kinect::enable_true_anatomy_eta(source); !on) return fail(on.error().message);
   }
-  if (truth && truth->frames.size() != stream.frames.size()) {
-    return fail((source.ground_truth_file().empty() ? info.source : source.ground_truth_file().string()) + ": " +
-                std::to_string(truth->frames.size()) + " frames of true joints, the recording " +
-                std::to_string(stream.frames.size()));
-  }
-  if (a.max_frames > 0 && stream.frames.size() > static_cast<std::size_t>(a.max_frames)) {
-    stream.frames.resize(static_cast<std::size_t>(a.max_frames));
-  }
-  if (stream.frames.empty()) return fail(info.source + ": no frames");
-  track::TrackerOptions topt;
-  auto kind = track::filter_from_name(a.filter);
-  if (!kind) return fail(kind.error().message);
-  topt.filter.kind = *kind;
-  track::Tracker tracker(topt);
-  // The main user: the body seen in most frames (docs/RELIABILITY.md, "Two bodies").
-  std::map<std::uint64_t, int> seen = frames_per_body(stream);
-  // A user's model (--user, from `calibrate`) brings the user's skeleton: the fixed bone
-  // lengths the tracker keeps (paper §3.1, measured in the calibration), not the stream's
-  // median estimate.
-  if (const auto user = most_seen_body(stream); user && !model.structures.empty()) {
-    tracker.set_model(*user, model.skeleton);
-  }
-  if (Status s = tracker.prepare(stream); !s) return fail(s.error().message);
-  std::optional<std::uint64_t> main_id;
-  for (const auto& [id, count] : seen) {
-    if (tracker.model(id) && (!main_id || count > seen[*main_id])) main_id = id;
-  }
-  if (!main_id) return fail(info.source + ": no body could be tracked");
-  if (model.structures.empty()) {
-    anatomy::BodyParameters body;
-    body.sex = *sex;
-    anatomy::GenerateOptions go;
-    go.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
-    go.systems = *systems;
-    auto m = anatomy::generate_anatomy(body, go, *tracker.model(*main_id));
-    if (!m) return fail("generating the anatomy: " + m.error().message);
-    model = std::move(*m);
-  }
+  metrics::TruthObserver observer(info.depth_camera, true_eta_comparable);
 
-  // ---- GPU ----
+  // ---- the pipeline ----
   auto context = render::GlContext::create_headless();
   if (!context) return fail(context.error().message);
-  const core::CameraModel colour_camera = info.has_colour ? info.colour_camera : core::kinect_v2_color();
-  const int width = std::max(16, static_cast<int>(std::lround(colour_camera.width * a.scale)) / 2 * 2);
-  const int height = std::max(16, static_cast<int>(std::lround(colour_camera.height * a.scale)) / 2 * 2);
-  render::RenderSettings settings;
-  settings.systems = *systems;
-  settings.camera = render::scale_camera(colour_camera, width, height);
-  auto pipeline_r = correct::OverlayPipeline::create(model, settings, info.depth_camera, copt);
+  auto pipeline_r = pipeline::MirrorPipeline::create(options, info, std::move(user), context->get());
   if (!pipeline_r) return fail(pipeline_r.error().message);
-  correct::OverlayPipeline& pipeline = *pipeline_r;
-  pipeline.set_occlusion(a.occlusion == "cylinders" ? render::Occlusion::Cylinders : render::Occlusion::LayerDepth);
-  if (auto s = source.rewind(); !s) return fail(s.error().message);
+  pipeline::MirrorPipeline& mirror = **pipeline_r;
+  const int width = mirror.width(), height = mirror.height();
+  auto feed_r = pipeline::Feed::create(source, feed_options);
+  if (!feed_r) return fail(feed_r.error().message);
+  pipeline::Feed& feed = **feed_r;
 
-  // ---- output, under temporary names, renamed when complete ----
+  // ---- outputs, under temporary names, renamed when complete ----
   const fs::path tmp_video = out_path.parent_path() / (out_path.stem().string() + ".part.mp4");
-  const double fps = stream.nominal_fps > 0 ? stream.nominal_fps : 30.0;
+  const double fps = info.nominal_fps > 0 ? info.nominal_fps : 30.0;
   cv::VideoWriter writer;
   if (!a.no_video) {
     writer.open(tmp_video.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(width, height));
     if (!writer.isOpened()) return fail(a.out + ": cannot open the video for writing (OpenCV videoio, mp4v)");
   }
-  const bool show = !a.quiet && (isatty(STDERR_FILENO) || stream.frames.size() > 300);
+  auto drop_video = [&] {
+    writer.release();
+    std::error_code ignored;
+    fs::remove(tmp_video, ignored);
+  };
+  const std::int64_t total = feed_options.max_frames > 0 && info.frame_count >= 0
+                                 ? std::min<std::int64_t>(info.frame_count, feed_options.max_frames)
+                                 : info.frame_count;
+  const bool show = !a.quiet && (isatty(STDERR_FILENO) || total > 300);
 
   core::SensorFrame frame;
-  render::ImageRGB8 background, composed;
-  render::ImageRGBA8 overlay;
   cv::Mat bgr(height, width, CV_8UC3);
-  correct::CorrectionResult result;
-  correct::StageTimes times;
-  MeanSd t_track, t_skin, t_correct, t_composite, t_read, t_write, t_pipeline;
-  MeanSd eta_before, eta_after, cov_before, cov_after;
-  std::array<MeanSd, anatomy::kRegionCount> truth_err_before, truth_err_after;  // px, per region's joints
-  MeanSd truth_all_before, truth_all_after;
-  MeanSd true_eta, true_eta_silhouette;  // the true anatomy at the true pose (kinect::TrueAnatomyEta)
-  std::array<MeanSd, anatomy::kRegionCount> true_eta_region;
-  std::array<MeanSd, anatomy::kRegionCount> reg_before, reg_after;
-  std::array<long, anatomy::kRegionCount> reg_frames{}, reg_warped{};
-  std::array<double, anatomy::kRegionCount> reg_px_before{}, reg_px_after{};
-  std::array<double, anatomy::kRegionCount> reg_out_before{}, reg_out_after{};  // anatomy px off the user
-  std::map<std::string, long> reasons;
-  json per_frame = json::array();
-  json memory = json::array();  // resident memory, frame time and bone lengths once a minute of input
-  MeanSd win_pipeline, win_eta_after;  // this minute's frames
-  std::array<double, core::kBoneCount> first_bone_m{};  // the main body's tracked bone lengths, first frame
-  bool have_first_bones = false;
-  double win_bone_change_m = 0;  // largest |length - first length| of any bone this minute
-  std::vector<double> plot_t;
-  std::array<std::vector<double>, anatomy::kRegionCount> plot_before, plot_after;
-  long body_frames = 0;
-  const std::size_t total = stream.frames.size();
-  std::size_t n = 0;
+  RunStats stats;
+  stats.plot = !a.html.empty();
+  stats.keep_per_frame = !a.no_per_frame;
+  TrackedWriter tracked;
+  std::optional<std::int64_t> t0_us;
+  std::int64_t n = 0;
+  double t_s = 0;
+  std::string stopped;  // why the source stopped early, if it did
   const auto t_start = Clock::now();
-  for (std::size_t i = 0; i < total; ++i) {
-    if (interrupted()) break;
+  while (!interrupted()) {
     auto t0 = Clock::now();
-    auto got = source.next(frame);
-    if (!got) return fail(got.error().message);
-    if (!*got) break;  // the source ended early: what was done is kept
-    t_read.add(ms_since(t0));
-    if (auto s = (*context)->make_current(); !s) return fail(s.error().message);  // the source may render too
-
-    t0 = Clock::now();
-    const track::TrackedFrame tf = tracker.update(stream.frames[i]);
-    const double track_ms = ms_since(t0);
-    t_track.add(track_ms);
-    const track::TrackedBody* tb = nullptr;
-    for (const auto& b : tf.bodies) {
-      if (b.body.id == *main_id) tb = &b;
-    }
-    const auto [raw, slot] = raw_body(frame, *main_id);
-    if (!take_colour(frame.colour, width, height, background) &&
-        (background.width != width || background.height != height)) {
-      background.resize(width, height);
-      std::fill(background.rgb.begin(), background.rgb.end(), std::uint8_t{40});
-    }
-    const double t_s = (stream.frames[i].timestamp_us - stream.frames[0].timestamp_us) * 1e-6;
-    json fr = {{"frame", i}, {"t_s", t_s}};
-    if (tb) {
-      ++body_frames;
-      const auto X_DA = anatomy::skinning_transforms(model, tb->pose);
-      if (Status s = pipeline.frame(X_DA, core::positions_of(tb->body), raw, frame.depth, frame.body_index, slot,
-                                    correct, overlay, result, times);
-          !s) {
-        return fail(info.source + ": frame " + std::to_string(i) + ": " + s.error().message);
+    auto got = feed.next(frame);
+    if (!got) {
+      // A source that fails mid-take (a truncated file, a device gone): what was done is kept.
+      if (n == 0) {
+        drop_video();
+        return fail(got.error().message);
       }
-      if (static_cast<int>(i) == a.debug_frame && !a.debug_out.empty()) {
-        const cv::Mat dbg = debug_image(result, frame.body_index, slot, pipeline.depth_layers(), pipeline.warped_depth_layers());
+      stopped = got.error().message;
+      std::fprintf(stderr, "anatomirror run: the input stopped: %s; keeping the %lld frames done\n", stopped.c_str(),
+                   static_cast<long long>(n));
+      break;
+    }
+    if (!*got) break;
+    stats.t_read.add(ms_since(t0));
+    if (truth.joints && frame.index >= static_cast<std::int64_t>(truth.joints->frames.size())) {
+      drop_video();
+      return fail(truth.file + ": " + std::to_string(truth.joints->frames.size()) +
+                  " frames of true joints, the input has frame " + std::to_string(frame.index));
+    }
+    auto result_r = mirror.process(frame);
+    if (!result_r) {
+      drop_video();
+      return fail(result_r.error().message);
+    }
+    feed.done();  // the composited image exists: the frame's latency ends here
+    const pipeline::FrameResult& r = **result_r;
+    if (!t0_us) t0_us = r.timestamp_us;
+    t_s = static_cast<double>(r.timestamp_us - *t0_us) * 1e-6;
+    stats.t_track.add(r.ms.track);
+    if (r.ms.anatomy > 0) stats.t_anatomy.add(r.ms.anatomy);
+    if (!a.tracked.empty()) tracked.add(r);
+    json fr = {{"frame", r.index}, {"t_s", t_s}};
+    if (r.drawn()) {
+      stats.add_drawn(r, t_s, fr);
+      const kinect::TrueAnatomyEta* te =
+          r.index < static_cast<std::int64_t>(truth.true_eta.size()) ? &truth.true_eta[r.index]
+                                                                      : kinect::last_true_anatomy_eta(source);
+      const metrics::TrueEta mte = te ? to_metrics(*te) : metrics::TrueEta{};
+      const metrics::FrameTruthError e = observer.observe(
+          r.correction, r.corrected, *r.user, truth.joints ? &truth.joints->frames[r.index] : nullptr, te ? &mte : nullptr);
+      if (e.true_eta) fr["true_anatomy_eta"] = *e.true_eta;
+      if (e.joints_before_px) {
+        fr["truth_joint_error_px_before"] = *e.joints_before_px;
+        fr["truth_joint_error_px_after"] = *e.joints_after_px;
+      }
+      if (r.index == a.debug_frame && !a.debug_out.empty() && mirror.overlay() != nullptr) {
+        const cv::Mat dbg = debug_image(r.correction, frame.body_index, r.slot, mirror.overlay()->depth_layers(),
+                                        mirror.overlay()->warped_depth_layers());
         if (!cv::imwrite(a.debug_out, dbg)) return fail(a.debug_out + ": cannot write");
-        for (int r = 0; r < anatomy::kRegionCount; ++r) {
-          const auto& rc = result.regions[r];
-          std::fprintf(stderr, "debug frame %d region %s: %s, eta %.4f -> %.4f, px %ld -> %ld, %d features, %d landmarks, "
-                       "residual %.2f px, max shift %.2f px, limb shift (%.0f, %.0f) px, end shift (%.0f, %.0f) px\n", a.debug_frame, std::string(anatomy::name(static_cast<anatomy::Region>(r))).c_str(),
-                       std::string(correct::name(rc.skipped)).c_str(), rc.eta_before, rc.eta_after, rc.pixels_before,
-                       rc.pixels_after, rc.features, rc.landmarks, rc.residual_px, rc.max_shift_px,
-                       rc.limb_shift_px.x(), rc.limb_shift_px.y(), rc.end_shift_px.x(), rc.end_shift_px.y());
-          for (std::size_t l = 0; l < rc.from.size(); ++l) {
-            std::fprintf(stderr, "  link %zu: (%.1f %.1f)-(%.1f %.1f) -> (%.1f %.1f)-(%.1f %.1f), lateral %.3f\n", l,
-                         rc.from[l].a.x(), rc.from[l].a.y(), rc.from[l].b.x(), rc.from[l].b.y(), rc.to[l].a.x(),
-                         rc.to[l].a.y(), rc.to[l].b.x(), rc.to[l].b.y(), rc.lateral[l]);
-          }
-        }
-      }
-      t0 = Clock::now();
-      if (auto s = render::composite_over(background, overlay, static_cast<float>(a.opacity), composed); !s) {
-        return fail(s.error().message);
-      }
-      const double composite_cpu = ms_since(t0);
-      if (static_cast<int>(i) == a.debug_frame && !a.debug_out.empty()) {  // the composited frame beside it
-        cv::Mat rgb(height, width, CV_8UC3, composed.rgb.data()), out_bgr;
+        print_debug_frame(a.debug_frame, r.correction);
+        cv::Mat rgb(height, width, CV_8UC3, const_cast<std::uint8_t*>(r.image->rgb.data())), out_bgr;
         cv::cvtColor(rgb, out_bgr, cv::COLOR_RGB2BGR);
         const fs::path dp(a.debug_out);
         const fs::path overlay_png = dp.parent_path() / (dp.stem().string() + "_overlay.png");
         if (!cv::imwrite(overlay_png.string(), out_bgr)) return fail(overlay_png.string() + ": cannot write");
       }
-      t_skin.add(times.skin_render_ms);
-      t_correct.add(times.correct_ms);
-      t_composite.add(times.composite_ms + composite_cpu);
-      t_pipeline.add(times.frame_ms + composite_cpu);  // the stages overlap (overlay_pipeline.hpp)
-      win_pipeline.add(times.frame_ms + composite_cpu + track_ms);
-      win_eta_after.add(result.eta_after.eta_all);
-      for (int b = 0; b < core::kBoneCount; ++b) {
-        const auto& bone = core::bones()[b];
-        const double len = (tb->body[bone.child].p_D - tb->body[bone.parent].p_D).norm();
-        if (!have_first_bones) first_bone_m[b] = len;
-        win_bone_change_m = std::max(win_bone_change_m, std::abs(len - first_bone_m[b]));
-      }
-      have_first_bones = true;
-      eta_before.add(result.eta_before.eta_all);
-      eta_after.add(result.eta_after.eta_all);
-      const kinect::TrueAnatomyEta* te_now =
-          i < true_anatomy_eta.size() ? &true_anatomy_eta[i] : kinect::last_true_anatomy_eta(source);
-      if (true_eta_comparable && te_now != nullptr && te_now->measured()) {
-        const kinect::TrueAnatomyEta& te = *te_now;
-        true_eta.add(te.body_index);
-        true_eta_silhouette.add(te.silhouette);
-        for (int r = 0; r < anatomy::kRegionCount; ++r) true_eta_region[r].add(te.region[r]);
-        fr["true_anatomy_eta"] = te.body_index;
-      }
-      cov_before.add(result.eta_before.coverage);
-      cov_after.add(result.eta_after.coverage);
-      json eb = json::array(), ea = json::array(), wr = json::array(), why = json::array();
-      const bool plot = !a.html.empty();  // the page's series, kept only when asked for
-      if (plot) plot_t.push_back(t_s);
-      for (int r = 0; r < anatomy::kRegionCount; ++r) {
-        const auto& rc = result.regions[r];
-        reg_before[r].add(rc.eta_before);
-        reg_after[r].add(rc.eta_after);
-        if (plot) {
-          plot_before[r].push_back(rc.eta_before);
-          plot_after[r].push_back(rc.eta_after);
-        }
-        if (rc.pixels_before > 0) {
-          ++reg_frames[r];
-          reg_warped[r] += rc.warped();
-          reg_px_before[r] += static_cast<double>(rc.pixels_before);
-          reg_px_after[r] += static_cast<double>(rc.pixels_after);
-          if (std::isfinite(rc.eta_before)) reg_out_before[r] += (1.0 - rc.eta_before) * static_cast<double>(rc.pixels_before);
-          if (std::isfinite(rc.eta_after)) reg_out_after[r] += (1.0 - rc.eta_after) * static_cast<double>(rc.pixels_after);
-          ++reasons[std::string(correct::name(rc.skipped))];
-        }
-        eb.push_back(finite_or_null(rc.eta_before));
-        ea.push_back(finite_or_null(rc.eta_after));
-        wr.push_back(rc.warped());
-        why.push_back(correct::name(rc.skipped));
-      }
-      if (truth && correct) {
-        // The true joints of the main body (the recording's ids), projected to the depth grid.
-        const core::Body* tj = nullptr;
-        for (const core::Body& b : truth->frames[i].bodies) {
-          if (b.id == *main_id) tj = &b;
-        }
-        if (tj != nullptr) {
-          double sb = 0, sa = 0;
-          int count = 0;
-          for (int r = 0; r < anatomy::kRegionCount; ++r) {
-            double rb = 0, ra = 0;
-            int rn = 0;
-            for (core::JointId j : correct::region_joints(static_cast<anatomy::Region>(r))) {
-              const int k = core::index(j);
-              const auto uv = tj->joints[k].p_D.allFinite() ? info.depth_camera.project(tj->joints[k].p_D) : std::nullopt;
-              if (!uv || !result.anatomy_2d[k].allFinite() || !result.updated_2d[k].allFinite()) continue;
-              rb += (result.anatomy_2d[k] - *uv).norm();
-              ra += (result.updated_2d[k] - *uv).norm();
-              ++rn;
-            }
-            if (rn == 0) continue;
-            truth_err_before[r].add(rb / rn);
-            truth_err_after[r].add(ra / rn);
-            sb += rb, sa += ra, count += rn;
-          }
-          if (count > 0) {
-            truth_all_before.add(sb / count);
-            truth_all_after.add(sa / count);
-            fr["truth_joint_error_px_before"] = sb / count;
-            fr["truth_joint_error_px_after"] = sa / count;
-          }
-        }
-      }
-      fr["eta_before"] = eb;
-      fr["eta_after"] = ea;
-      fr["eta_all_before"] = finite_or_null(result.eta_before.eta_all);
-      fr["eta_all_after"] = finite_or_null(result.eta_after.eta_all);
-      fr["coverage_before"] = finite_or_null(result.eta_before.coverage);
-      fr["coverage_after"] = finite_or_null(result.eta_after.coverage);
-      fr["warped"] = wr;
-      fr["region_status"] = why;
-      fr["ms"] = {{"skin_render", times.skin_render_ms}, {"correct", times.correct_ms},
-                  {"composite", times.composite_ms + composite_cpu}, {"frame", times.frame_ms + composite_cpu}};
     } else {
-      composed = background;
-      fr["reason"] = tf.bodies.empty() && tf.skipped.empty() ? "no body in view" : "main body not tracked";
-      ++reasons["no_body"];
+      fr["reason"] = std::string(pipeline::describe(r.why));
+      ++stats.reasons[r.why == pipeline::NoAnatomy::WarmingUp ? "warming_up" : "no_body"];
     }
-    if (!a.no_per_frame) per_frame.push_back(std::move(fr));
-    if ((i + 1) % 1800 == 0 || i + 1 == total) {
-      memory.push_back({{"frame", i + 1},
-                        {"t_s", t_s},
-                        {"rss_mb", rss_mb()},
-                        {"peak_rss_mb", finite_or_null(peak_rss_mb())},
-                        {"pipeline_ms_mean_so_far", finite_or_null(t_pipeline.mean() + t_track.mean())},
-                        {"pipeline_ms_mean", finite_or_null(win_pipeline.mean())},
-                        {"eta_after_mean", finite_or_null(win_eta_after.mean())},
-                        {"bone_length_max_change_mm", have_first_bones ? json(win_bone_change_m * 1000.0) : json()}});
-      win_pipeline = MeanSd{};
-      win_eta_after = MeanSd{};
-      win_bone_change_m = 0;
-    }
+    if (stats.keep_per_frame) stats.per_frame.push_back(std::move(fr));
+    ++n;
+    if (n % 1800 == 0) stats.add_memory_record(n, t_s);
     if (!a.no_video) {
       t0 = Clock::now();
-      cv::Mat rgb(height, width, CV_8UC3, composed.rgb.data());
+      cv::Mat rgb(height, width, CV_8UC3, const_cast<std::uint8_t*>(r.image->rgb.data()));
       cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-      if (!tb) cv::putText(bgr, "no body tracked", cv::Point(20, 40), cv::FONT_HERSHEY_SIMPLEX, 1.0, cv::Scalar(200, 200, 200), 2);
+      if (!r.drawn()) {
+        cv::putText(bgr, std::string(pipeline::describe(r.why)), cv::Point(20, 40), cv::FONT_HERSHEY_SIMPLEX, 1.0,
+                    cv::Scalar(200, 200, 200), 2);
+      }
       writer.write(bgr);
-      t_write.add(ms_since(t0));
+      stats.t_write.add(ms_since(t0));
     }
-    ++n;
-    if (i % 10 == 0 || i + 1 == total) progress("running", i, total, show);
+    if (n % 10 == 0) progress("running", static_cast<std::size_t>(n), static_cast<std::size_t>(std::max<std::int64_t>(total, n)), show);
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
   if (show) std::fprintf(stderr, "\n");
   if (n == 0) {
-    writer.release();
-    std::error_code ignored;
-    fs::remove(tmp_video, ignored);
+    drop_video();
     if (interrupted()) {
       std::fprintf(stderr, "anatomirror run: interrupted (%s) before the first frame; nothing written\n", interrupt_name());
       return kInterruptedExitCode;
     }
     return fail(info.source + ": no frames");
   }
+  if (n % 1800 != 0) stats.add_memory_record(n, t_s);
+  const bool cut = interrupted() || !stopped.empty();
 
   // ---- report ----
+  const pipeline::LatencySummary latency = pipeline::summarise_latency(feed.latencies_ms());
+  const anatomy::AnatomyModel* model = mirror.anatomy();
   json rep;
   rep["input"] = info.source;
   rep["frames"] = n;
-  rep["frames_total"] = total;
-  rep["frames_with_body"] = body_frames;
-  rep["interrupted"] = n < total && interrupted();
-  rep["correction"] = correct;
-  rep["model"] = {{"source", model.source}, {"structures", model.structures.size()}, {"vertices", model.vertex_count()},
-                  {"triangles", model.triangle_count()}};
+  rep["frames_total"] = total >= 0 ? json(total) : json(feed.frames_read());
+  rep["frames_read"] = feed.frames_read();
+  rep["frames_with_body"] = stats.body_frames;
+  rep["interrupted"] = cut;
+  if (!stopped.empty()) rep["stopped"] = stopped;
+  rep["correction"] = options.correct;
+  rep["realtime"] = feed.realtime();
+  if (feed.realtime()) rep["speed"] = a.speed;
+  rep["dropped_frames"] = feed.frames_dropped();
+  rep["latency_ms"] = {{"what", "from a frame's arrival (its timestamp, played in real time; offline: when it was read) "
+                                "to its composited image"},
+                       {"p50", latency.p50_ms}, {"p95", latency.p95_ms}, {"max", latency.max_ms}, {"frames", latency.frames}};
+  if (model != nullptr) {
+    rep["model"] = {{"source", model->source}, {"structures", model->structures.size()}, {"vertices", model->vertex_count()},
+                    {"triangles", model->triangle_count()}};
+  }
+  if (stats.t_anatomy.n > 0) rep["anatomy_ms"] = stats.t_anatomy.mean();
   rep["output_size"] = {width, height};
-  rep["options"] = {{"occlusion", a.occlusion}, {"skip_eta", copt.skip_eta}, {"lambda", copt.tps.lambda}, {"subdivisions", copt.subdivisions},
-                    {"margin_px", copt.margin_px}, {"landmark_weight", copt.landmark_weight},
-                    {"end_search_px", copt.end_search_px}};
+  rep["options"] = {{"occlusion", a.occlusion}, {"skip_eta", options.correction.skip_eta},
+                    {"lambda", options.correction.tps.lambda}, {"subdivisions", options.correction.subdivisions},
+                    {"margin_px", options.correction.margin_px}, {"landmark_weight", options.correction.landmark_weight},
+                    {"end_search_px", options.correction.end_search_px},
+                    {"online_warmup_frames", options.tracker.online_warmup_frames}};
   rep["what"] = "eta (paper 5): anatomy pixels inside the user's body index / anatomy pixels, on the depth grid, "
                 "before and after the image-space correction; coverage: user pixels under the anatomy / user pixels; "
                 "area_ratio: anatomy pixels after / before (a correction that shrinks the anatomy shows below 1)";
-  rep["eta_before_mean"] = finite_or_null(eta_before.mean());
-  rep["eta_before_std"] = finite_or_null(eta_before.sd());
-  rep["eta_after_mean"] = finite_or_null(eta_after.mean());
-  rep["eta_after_std"] = finite_or_null(eta_after.sd());
-  rep["coverage_before_mean"] = finite_or_null(cov_before.mean());
-  rep["coverage_after_mean"] = finite_or_null(cov_after.mean());
+  rep["eta_before_mean"] = finite_or_null(stats.eta_before.mean());
+  rep["eta_before_std"] = finite_or_null(stats.eta_before.sd());
+  rep["eta_after_mean"] = finite_or_null(stats.eta_after.mean());
+  rep["eta_after_std"] = finite_or_null(stats.eta_after.sd());
+  rep["coverage_before_mean"] = finite_or_null(stats.cov_before.mean());
+  rep["coverage_after_mean"] = finite_or_null(stats.cov_after.mean());
   double px_b = 0, px_a = 0;
   long frames_all = 0, warped_all = 0;
   json regions = json::object();
-  for (int r = 0; r < anatomy::kRegionCount; ++r) {
-    px_b += reg_px_before[r];
-    px_a += reg_px_after[r];
-    frames_all += reg_frames[r];
-    warped_all += reg_warped[r];
-    regions[std::string(anatomy::name(static_cast<anatomy::Region>(r)))] = {
-        {"eta_before_mean", finite_or_null(reg_before[r].mean())},
-        {"eta_before_std", finite_or_null(reg_before[r].sd())},
-        {"eta_after_mean", finite_or_null(reg_after[r].mean())},
-        {"eta_after_std", finite_or_null(reg_after[r].sd())},
-        {"warped_fraction", reg_frames[r] ? json(static_cast<double>(reg_warped[r]) / reg_frames[r]) : json()},
-        {"area_ratio", reg_px_before[r] > 0 ? json(reg_px_after[r] / reg_px_before[r]) : json()},
-        {"outside_px_before_mean", reg_frames[r] ? json(reg_out_before[r] / reg_frames[r]) : json()},
-        {"outside_px_after_mean", reg_frames[r] ? json(reg_out_after[r] / reg_frames[r]) : json()}};
-    if (true_eta_region[r].n > 0) {
-      regions[std::string(anatomy::name(static_cast<anatomy::Region>(r)))]["true_anatomy_eta_mean"] =
-          finite_or_null(true_eta_region[r].mean());
+  for (int g = 0; g < anatomy::kRegionCount; ++g) {
+    px_b += stats.reg_px_before[g];
+    px_a += stats.reg_px_after[g];
+    frames_all += stats.reg_frames[g];
+    warped_all += stats.reg_warped[g];
+    const long rf = stats.reg_frames[g];
+    json rg = {{"eta_before_mean", finite_or_null(stats.reg_before[g].mean())},
+               {"eta_before_std", finite_or_null(stats.reg_before[g].sd())},
+               {"eta_after_mean", finite_or_null(stats.reg_after[g].mean())},
+               {"eta_after_std", finite_or_null(stats.reg_after[g].sd())},
+               {"warped_fraction", rf ? json(static_cast<double>(stats.reg_warped[g]) / rf) : json()},
+               {"area_ratio", stats.reg_px_before[g] > 0 ? json(stats.reg_px_after[g] / stats.reg_px_before[g]) : json()},
+               {"outside_px_before_mean", rf ? json(stats.reg_out_before[g] / rf) : json()},
+               {"outside_px_after_mean", rf ? json(stats.reg_out_after[g] / rf) : json()}};
+    if (observer.true_eta_region[g].n > 0) rg["true_anatomy_eta_mean"] = finite_or_null(observer.true_eta_region[g].mean());
+    if (observer.region_before[g].n > 0) {
+      rg["truth_joint_error_px"] = {{"before_mean", observer.region_before[g].mean()},
+                                    {"after_mean", observer.region_after[g].mean()}};
     }
-    if (truth_err_before[r].n > 0) {
-      regions[std::string(anatomy::name(static_cast<anatomy::Region>(r)))]["truth_joint_error_px"] = {
-          {"before_mean", truth_err_before[r].mean()}, {"after_mean", truth_err_after[r].mean()}};
-    }
+    regions[std::string(anatomy::name(static_cast<anatomy::Region>(g)))] = rg;
   }
-  if (truth_all_before.n > 0) {
+  if (observer.all_before.n > 0) {
     rep["truth_joint_error_px"] = {
         {"what", "mean distance, depth px, of the regions' joints in the anatomy's 2D skeleton (before) and the "
                  "updated 2D skeleton (after the correction) from the virtual Kinect's true joints, projected"},
-        {"before_mean", truth_all_before.mean()},
-        {"before_std", finite_or_null(truth_all_before.sd())},
-        {"after_mean", truth_all_after.mean()},
-        {"after_std", finite_or_null(truth_all_after.sd())}};
+        {"before_mean", observer.all_before.mean()},
+        {"before_std", finite_or_null(observer.all_before.sd())},
+        {"after_mean", observer.all_after.mean()},
+        {"after_std", finite_or_null(observer.all_after.sd())}};
   }
-  if (true_eta.n > 0) {
+  if (observer.true_eta.n > 0) {
     rep["true_anatomy_eta"] = {
         {"what", "eta of the virtual Kinect subject's true anatomy (bone, muscle, organ) drawn at its true pose, "
                  "against the body index (mean, std) and the noiseless silhouette: what a perfect tracker and "
                  "calibration would have before any correction"},
-        {"mean", finite_or_null(true_eta.mean())},
-        {"std", finite_or_null(true_eta.sd())},
-        {"silhouette_mean", finite_or_null(true_eta_silhouette.mean())},
-        {"frames", true_eta.n}};
+        {"mean", finite_or_null(observer.true_eta.mean())},
+        {"std", finite_or_null(observer.true_eta.sd())},
+        {"silhouette_mean", finite_or_null(observer.true_eta_silhouette.mean())},
+        {"frames", observer.true_eta.n}};
   }
   rep["area_ratio"] = px_b > 0 ? json(px_a / px_b) : json();
   rep["regions"] = regions;
   rep["regions_warped_fraction"] = frames_all ? json(static_cast<double>(warped_all) / frames_all) : json();
-  rep["region_status_counts"] = reasons;
-  rep["ms_per_frame"] = {{"track", finite_or_null(t_track.mean())},
-                         {"skin_render", finite_or_null(t_skin.mean())},
-                         {"correct", finite_or_null(t_correct.mean())},
-                         {"composite", finite_or_null(t_composite.mean())},
-                         {"pipeline", finite_or_null(t_pipeline.mean() + t_track.mean())},
-                         {"read_input", finite_or_null(t_read.mean())},
-                         {"write_video", finite_or_null(t_write.mean())}};
-  rep["pipeline_fps"] = finite_or_null(1000.0 / (t_pipeline.mean() + t_track.mean()));
+  rep["region_status_counts"] = stats.reasons;
+  const double pipeline_ms = stats.t_pipeline.mean() + stats.t_track.mean();
+  rep["ms_per_frame"] = {{"track", finite_or_null(stats.t_track.mean())},
+                         {"skin_render", finite_or_null(stats.t_skin.mean())},
+                         {"correct", finite_or_null(stats.t_correct.mean())},
+                         {"composite", finite_or_null(stats.t_composite.mean())},
+                         {"pipeline", finite_or_null(pipeline_ms)},
+                         {"read_input", finite_or_null(stats.t_read.mean())},
+                         {"write_video", finite_or_null(stats.t_write.mean())}};
+  rep["pipeline_fps"] = finite_or_null(1000.0 / pipeline_ms);
   rep["wall_s"] = seconds;
   rep["renderer"] = (*context)->renderer_name();
   rep["region_names"] = json::array();
-  for (int r = 0; r < anatomy::kRegionCount; ++r) rep["region_names"].push_back(anatomy::name(static_cast<anatomy::Region>(r)));
-  rep["memory"] = std::move(memory);
-  if (!a.no_per_frame) rep["per_frame"] = std::move(per_frame);
+  for (int g = 0; g < anatomy::kRegionCount; ++g) rep["region_names"].push_back(anatomy::name(static_cast<anatomy::Region>(g)));
+  rep["memory"] = std::move(stats.memory);
+  if (!a.no_per_frame) rep["per_frame"] = std::move(stats.per_frame);
   if (Status s = write_atomically(report_path, rep.dump(1) + "\n"); !s) return fail(s.error().message);
+  if (!a.tracked.empty()) {
+    if (Status s = tracked.write(tracked_path, info.source, a.filter, options.tracker.joint_limits, cut); !s) {
+      return fail(s.error().message);
+    }
+  }
   if (!a.html.empty()) {
     static const char* colours[anatomy::kRegionCount] = {"#555", "#c33", "#36c", "#c80", "#393"};
     std::string page = "<!doctype html><meta charset=utf-8><title>anatomirror run</title>"
                        "<style>body{font:14px sans-serif;max-width:980px;margin:2em auto}</style>";
     page += "<h1>Image-space correction: η per region</h1><p>" + esc(info.source) + ", " + std::to_string(n) +
-            " frames. η before " + num(eta_before.mean(), 4) + " ± " + num(eta_before.sd(), 4) + ", after " +
-            num(eta_after.mean(), 4) + " ± " + num(eta_after.sd(), 4) + "; coverage of the user " +
-            num(100 * cov_before.mean(), 1) + " % → " + num(100 * cov_after.mean(), 1) + " %.</p>";
-    if (true_eta.n > 0) {
+            " frames. η before " + num(stats.eta_before.mean(), 4) + " ± " + num(stats.eta_before.sd(), 4) + ", after " +
+            num(stats.eta_after.mean(), 4) + " ± " + num(stats.eta_after.sd(), 4) + "; coverage of the user " +
+            num(100 * stats.cov_before.mean(), 1) + " % → " + num(100 * stats.cov_after.mean(), 1) + " %.</p>";
+    if (observer.true_eta.n > 0) {
       page += "<p>The subject's true anatomy at its true pose (a perfect tracker and calibration): η " +
-              num(true_eta.mean(), 4) + " ± " + num(true_eta.sd(), 4) + " (" + num(true_eta_silhouette.mean(), 4) +
-              " against the noiseless silhouette).</p>";
+              num(observer.true_eta.mean(), 4) + " ± " + num(observer.true_eta.sd(), 4) + " (" +
+              num(observer.true_eta_silhouette.mean(), 4) + " against the noiseless silhouette).</p>";
     }
     for (int pass = 0; pass < 2; ++pass) {
       std::vector<Series> series;
-      for (int r = 0; r < anatomy::kRegionCount; ++r) {
-        series.push_back({std::string(anatomy::name(static_cast<anatomy::Region>(r))), colours[r],
-                          pass == 0 ? plot_before[r] : plot_after[r]});
+      for (int g = 0; g < anatomy::kRegionCount; ++g) {
+        series.push_back({std::string(anatomy::name(static_cast<anatomy::Region>(g))), colours[g],
+                          pass == 0 ? stats.plot_before[g] : stats.plot_after[g]});
       }
       page += std::string("<h2>") + (pass == 0 ? "Before correction" : "After correction") + "</h2>";
-      page += lines(plot_t, series, "η");
+      page += lines(stats.plot_t, series, "η");
     }
     if (Status s = write_atomically(a.html, page); !s) return fail(s.error().message);
   }
@@ -668,27 +720,31 @@ int run_pipeline(const RunArgs& a) {
     fs::rename(tmp_video, out_path, ec);
     if (ec) return fail(a.out + ": cannot move the finished video into place: " + ec.message());
   }
-  std::printf("%s: %zu frames (%ld with the user), correction %s\n", info.source.c_str(), n, body_frames,
-              correct ? "on" : "off");
+  std::printf("%s: %lld frames (%ld with the user), correction %s\n", info.source.c_str(), static_cast<long long>(n),
+              stats.body_frames, options.correct ? "on" : "off");
   std::printf("eta before %.4f +- %.4f, after %.4f +- %.4f; coverage %.1f %% -> %.1f %%; regions warped %.1f %%\n",
-              eta_before.mean(), eta_before.sd(), eta_after.mean(), eta_after.sd(), 100 * cov_before.mean(),
-              100 * cov_after.mean(), frames_all ? 100.0 * warped_all / frames_all : 0.0);
-  if (true_eta.n > 0) {
+              stats.eta_before.mean(), stats.eta_before.sd(), stats.eta_after.mean(), stats.eta_after.sd(),
+              100 * stats.cov_before.mean(), 100 * stats.cov_after.mean(),
+              frames_all ? 100.0 * warped_all / frames_all : 0.0);
+  if (observer.true_eta.n > 0) {
     std::printf("the true anatomy at the true pose (a perfect tracker and calibration): eta %.4f +- %.4f "
                 "(%.4f against the noiseless silhouette)\n",
-                true_eta.mean(), true_eta.sd(), true_eta_silhouette.mean());
+                observer.true_eta.mean(), observer.true_eta.sd(), observer.true_eta_silhouette.mean());
   }
   std::printf("ms per frame: track %.2f, skin+render %.2f, correct %.2f (beside the render), composite %.2f; "
               "frame %.1f ms (%.1f fps); input %.1f, video %.1f\n",
-              t_track.mean(), t_skin.mean(), t_correct.mean(), t_composite.mean(), t_pipeline.mean() + t_track.mean(),
-              1000.0 / (t_pipeline.mean() + t_track.mean()), t_read.mean(), t_write.mean());
+              stats.t_track.mean(), stats.t_skin.mean(), stats.t_correct.mean(), stats.t_composite.mean(), pipeline_ms,
+              1000.0 / pipeline_ms, stats.t_read.mean(), stats.t_write.mean());
+  std::printf("latency %.1f ms p50, %.1f ms p95, %.1f ms max; %lld frames dropped%s\n", latency.p50_ms, latency.p95_ms,
+              latency.max_ms, static_cast<long long>(feed.frames_dropped()), feed.realtime() ? " (real time)" : "");
   if (!a.no_video) std::printf("wrote %s\n", fs::absolute(out_path).string().c_str());
   std::printf("wrote %s\n", fs::absolute(report_path).string().c_str());
-  if (n < total && interrupted()) {
-    std::printf("interrupted (%s) after %zu of %zu frames: the outputs have those\n", interrupt_name(), n, total);
+  if (!a.tracked.empty()) std::printf("wrote %s\n", fs::absolute(tracked_path).string().c_str());
+  if (interrupted()) {
+    std::printf("interrupted (%s) after %lld frames: the outputs have those\n", interrupt_name(), static_cast<long long>(n));
     return kInterruptedExitCode;
   }
-  return 0;
+  return stopped.empty() ? 0 : 1;
 }
 
 // Batch mode: every input (a folder that is not a recording: its recordings), each to
@@ -815,6 +871,15 @@ void register_run(CLI::App& app, int* exit_code) {
   cmd->add_option("--scale", args->scale, "output size relative to the colour camera, in [0.1, 1]")->capture_default_str();
   cmd->add_option("--max-frames", args->max_frames, "at most this many frames (0: all)");
   cmd->add_flag("--no-video", args->no_video, "no video, only the report");
+  cmd->add_flag("--realtime", args->realtime,
+                "play the input at its own timestamps, as the sensor delivered it: frames the pipeline cannot take in "
+                "time are dropped (run.json: dropped_frames, latency_ms); live sources always run so");
+  cmd->add_option("--speed", args->speed, "with --realtime: the timestamps divided by this")->capture_default_str();
+  cmd->add_option("--warmup-frames", args->warmup_frames,
+                  "without --user: each body's skeleton is measured from its first this many frames, which show no "
+                  "anatomy (the pipeline is causal: nothing reads ahead)")
+      ->capture_default_str();
+  cmd->add_option("--tracked", args->tracked, "also write the tracked skeletons (track's tracked.json format)");
   cmd->add_flag("--no-per-frame", args->no_per_frame, "no per-frame records in the report (long sessions)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->add_option("--debug-frame", args->debug_frame, "draw this frame's correction (depth grid) into --debug-out");

@@ -1,6 +1,6 @@
 #pragma once
-// The first step `render` and `view` share: read a recording (or the built-in motion), track
-// every frame (paper §3, offline: skeleton estimated from the whole take first) and name the
+// The first step `render` and the model view of `view` share: read a recording (or the
+// built-in motion), track every frame (paper §3; causal unless asked otherwise) and name the
 // main body.
 #include <cstdint>
 #include <string>
@@ -73,31 +73,40 @@ struct TrackedTake {
   }
 };
 
-/// `input`: see open_input. At most `max_frames` frames (0: all).
+/// `source`: the input (see open_input). At most `max_frames` frames (0: all).
 /// A progress bar unless `quiet` (and only on a terminal or for long takes).
-/// `user_skeleton` (may be null): the user's calibrated skeleton, tracked with for the body seen
-/// in most frames instead of the stream's estimate (paper §3.1's fixed bone lengths).
-inline Result<TrackedTake> track_take(const std::string& input, const track::TrackerOptions& options,
+/// `user_skeleton` (may be null): the user's calibrated skeleton, tracked with for every body
+/// (paper §3.1's fixed bone lengths) instead of an estimate.
+/// Causal by default: each body's skeleton is estimated online from its first frames, as the
+/// live mirror does (track::TrackerOptions::online_warmup_frames), so a frame's tracked
+/// skeleton never depends on later frames. `offline`: the skeletons are estimated from the
+/// whole take first (Tracker::prepare), an explicit choice of the caller.
+inline Result<TrackedTake> track_take(std::unique_ptr<io::FrameSource> source, const track::TrackerOptions& options,
                                       int max_frames = 0, bool quiet = true,
-                                      const track::SkeletonModel* user_skeleton = nullptr) {
-  auto source = open_input(input);
-  if (!source) return source.error();
-  Result<core::BodyStream> loaded = bodies_of(**source);
+                                      const track::SkeletonModel* user_skeleton = nullptr, bool offline = false) {
+  Result<core::BodyStream> loaded = bodies_of(*source);
   if (!loaded) return loaded.error();
   TrackedTake t;
-  t.source = std::move(*source);
+  t.source = std::move(source);
   t.input = std::move(*loaded);
   if (max_frames > 0 && t.input.frames.size() > static_cast<std::size_t>(max_frames)) {
     t.input.frames.resize(static_cast<std::size_t>(max_frames));
   }
   if (t.input.frames.empty()) return make_error(t.input.source, ": no frames");
   track::Tracker tracker(options);
-  if (const auto user = most_seen_body(t.input); user && user_skeleton) tracker.set_model(*user, *user_skeleton);
-  if (auto s = tracker.prepare(t.input); !s) return s.error();
+  if (offline) {
+    if (const auto user = most_seen_body(t.input); user && user_skeleton) tracker.set_model(*user, *user_skeleton);
+    if (auto s = tracker.prepare(t.input); !s) return s.error();
+  }
   const std::size_t n = t.input.frames.size();
   const bool show = !quiet && (isatty(STDERR_FILENO) || n > 300);
   t.frames.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
+    if (user_skeleton != nullptr && !offline) {
+      for (const core::Body& b : t.input.frames[i].bodies) {
+        if (tracker.model(b.id) == nullptr) tracker.set_model(b.id, *user_skeleton);
+      }
+    }
     t.frames.push_back(tracker.update(t.input.frames[i]));
     if (i % 50 == 0 || i + 1 == n) progress("tracking ", i, n, show);
   }
@@ -106,6 +115,14 @@ inline Result<TrackedTake> track_take(const std::string& input, const track::Tra
   t.main_id = *main_id;
   t.skeleton = tracker.bodies().at(*main_id).model();
   return t;
+}
+
+inline Result<TrackedTake> track_take(const std::string& input, const track::TrackerOptions& options,
+                                      int max_frames = 0, bool quiet = true,
+                                      const track::SkeletonModel* user_skeleton = nullptr, bool offline = false) {
+  auto source = open_input(input);
+  if (!source) return source.error();
+  return track_take(std::move(*source), options, max_frames, quiet, user_skeleton, offline);
 }
 
 }  // namespace anatomirror::apps

@@ -31,6 +31,8 @@
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
 #include "anatomirror/correct/overlay_pipeline.hpp"
+#include "anatomirror/pipeline/feed.hpp"
+#include "anatomirror/pipeline/mirror_pipeline.hpp"
 #include "anatomirror/render/anatomy_renderer.hpp"
 #include "anatomirror/render/composite.hpp"
 #include "anatomirror/render/gl_context.hpp"
@@ -54,27 +56,28 @@ struct ViewArgs {
   bool no_correct = false;  ///< start with the image-space correction off
   bool model_view = false;  ///< show the renderer's own view even when the input has images
   std::string user;         ///< the user's model (.glb from `calibrate`) for a recording; empty: fitted generic
+  int warmup_frames = track::TrackerOptions{}.online_warmup_frames;  ///< the mirror's skeleton warm-up
 };
 
-/// The mirror of an input with images: each loop step reads the next sensor frame (the source
-/// plays in order and starts again at the end), runs the per-frame pipeline of `run` on it and
-/// shows the composited colour frame. Frame i of the source is frame i of the tracked take.
+/// The mirror of an input with images: each loop step takes the next sensor frame (a
+/// recording plays in order and starts again at the end; a live source in real time, frames
+/// it cannot take dropped), runs the library's per-frame pipeline on it (pipeline::MirrorPipeline:
+/// causal, the same as `run`) and shows the composited colour frame.
 class MirrorPlayer {
  public:
-  /// `width` × `height`: the composited image (the colour camera scaled to it). `model` must
-  /// outlive the player.
-  static Result<std::unique_ptr<MirrorPlayer>> create(const anatomy::AnatomyModel& model, const io::SourceInfo& info,
-                                                      int width, int height) {
+  /// `scale`: the composited image relative to the colour camera. `context`: the window's,
+  /// made current by the pipeline for every frame (the virtual Kinect renders in its own).
+  static Result<std::unique_ptr<MirrorPlayer>> create(std::unique_ptr<io::FrameSource> source,
+                                                      std::optional<anatomy::AnatomyModel> user,
+                                                      pipeline::PipelineOptions options, render::GlContext& context) {
     std::unique_ptr<MirrorPlayer> p(new MirrorPlayer);
-    p->model_ = &model;  // outlives the player
-    p->can_correct_ = info.has_depth && info.has_body_index;
-    render::RenderSettings settings;
-    settings.camera = render::scale_camera(info.has_colour ? info.colour_camera : core::kinect_v2_color(), width, height);
-    auto pipeline = correct::OverlayPipeline::create(model, settings, info.depth_camera, correct::CorrectionOptions{});
-    if (!pipeline) return pipeline.error();
-    p->pipeline_.emplace(std::move(*pipeline));
-    p->composed_.resize(width, height);
-    p->background_.resize(width, height);
+    p->source_ = std::move(source);
+    p->context_ = &context;
+    auto pipe = pipeline::MirrorPipeline::create(options, p->source_->info(), std::move(user), &context);
+    if (!pipe) return pipe.error();
+    p->pipeline_ = std::move(*pipe);
+    if (Status s = p->open_feed(); !s) return s.error();
+    const int width = p->pipeline_->width(), height = p->pipeline_->height();
     glGenTextures(1, &p->texture_);
     glBindTexture(GL_TEXTURE_2D, p->texture_);
     glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, width, height, 0, GL_RGB, GL_UNSIGNED_BYTE, nullptr);
@@ -96,65 +99,75 @@ class MirrorPlayer {
   MirrorPlayer(const MirrorPlayer&) = delete;
   MirrorPlayer& operator=(const MirrorPlayer&) = delete;
 
-  bool can_correct() const { return can_correct_; }
-  std::int64_t frame_index() const { return index_; }
-  const correct::CorrectionResult& result() const { return result_; }
-  const correct::StageTimes& times() const { return times_; }
-  bool body_shown() const { return body_shown_; }
-  render::AnatomyRenderer& renderer() { return pipeline_->colour_renderer(); }
+  bool can_correct() const { return pipeline_->can_correct(); }
+  std::int64_t frame_index() const { return result_ ? result_->index : 0; }
+  std::int64_t frame_count() const { return source_->info().frame_count; }
+  const correct::CorrectionResult& result() const { return result_ ? result_->correction : empty_; }
+  const pipeline::FrameResult* frame_result() const { return result_; }
+  bool body_shown() const { return result_ != nullptr && result_->drawn(); }
+  std::int64_t dropped() const { return feed_->frames_dropped(); }
+  /// The anatomy shown; nullptr until it exists (the generic one once the user's skeleton is known).
+  const anatomy::AnatomyModel* anatomy() const { return pipeline_->anatomy(); }
+  /// The structure drawn at colour pixel (u, v) before the correction; -1 for none.
+  int pick(int u, int v) {
+    correct::OverlayPipeline* o = pipeline_->overlay();
+    return o ? o->colour_renderer().pick(u, v) : -1;
+  }
+  /// The source stopped (a live stream, or an error): why; empty while it plays.
+  const std::string& stopped() const { return stopped_; }
 
-  /// Reads the next frame (`advance`; otherwise redraws the current one with the current
-  /// switches) and draws the composited mirror image into the texture. The window's context
-  /// is made current again afterwards (the virtual Kinect renders in its own).
-  Status step(TrackedTake& take, render::GlContext& context, bool advance, bool correct_on, float opacity,
-              const std::array<bool, anatomy::kSystemCount>& systems) {
-    io::FrameSource& source = *take.source;
+  /// Takes the next frame (`advance`; otherwise redraws the current one with the current
+  /// switches, when they changed) and draws the composited mirror image into the texture.
+  Status step(bool advance, bool correct_on, float opacity, const std::array<bool, anatomy::kSystemCount>& systems) {
+    const bool changed = correct_on != correct_on_ || opacity != opacity_ || systems != systems_;
+    correct_on_ = correct_on, opacity_ = opacity, systems_ = systems;
+    pipeline_->set_correct(correct_on);
+    pipeline_->set_opacity(opacity);
+    pipeline_->set_systems(systems);
+    if (!stopped_.empty()) return {};
     if (advance || !have_frame_) {
-      auto got = source.next(frame_);
-      if (!got) return got.error();
-      if (!*got || frame_.index >= static_cast<std::int64_t>(take.frames.size())) {
-        if (auto s = source.rewind(); !s) return s;
-        got = source.next(frame_);
+      auto got = feed_->next(frame_);
+      if (!got) {
+        stopped_ = got.error().message;  // shown in the window; the last image stays
+        return {};
+      }
+      if (!*got) {
+        if (source_->info().live) {
+          stopped_ = source_->info().source + ": the stream ended";
+          return {};
+        }
+        // A recording starts again (the tracker restarts its filters: time goes backwards).
+        feed_.reset();
+        if (auto s = source_->rewind(); !s) return s;
+        if (Status s = open_feed(); !s) return s;
+        got = feed_->next(frame_);
         if (!got) return got.error();
-        if (!*got) return make_error(source.info().source, ": no frames after rewinding");
+        if (!*got) return make_error(source_->info().source, ": no frames after rewinding");
       }
       have_frame_ = true;
-      index_ = frame_.index;
-      // A redraw of the same frame keeps the background it has.
-      if (!take_colour(frame_.colour, composed_.width, composed_.height, background_)) {
-        std::fill(background_.rgb.begin(), background_.rgb.end(), std::uint8_t{40});
-      }
-    }
-    if (auto s = context.make_current(); !s) return s;
-    const int w = composed_.width, h = composed_.height;
-    const track::TrackedBody* tb = index_ < static_cast<std::int64_t>(take.frames.size())
-                                       ? take.main_body(static_cast<std::size_t>(index_))
-                                       : nullptr;
-    const auto [raw, slot] = raw_body(frame_, take.main_id);
-    body_shown_ = tb != nullptr;
-    if (tb) {
-      if (systems != pipeline_->systems()) pipeline_->set_systems(systems);
-      const auto X_DA = anatomy::skinning_transforms(*model_, tb->pose);
-      if (Status s = pipeline_->frame(X_DA, core::positions_of(tb->body), raw, frame_.depth, frame_.body_index, slot,
-                                      correct_on && can_correct_, overlay_, result_, times_);
-          !s) {
-        return make_error(source.info().source, ": frame ", index_, ": ", s.error().message);
-      }
-      if (Status s = render::composite_over(background_, overlay_, opacity, composed_); !s) return s;
+    } else if (changed) {
+      // The same frame again (the tracker repeats its output), over its own colour image.
+      const render::ImageRGB8& bg = pipeline_->background();
+      frame_.colour.resize(bg.width, bg.height);
+      std::copy(bg.rgb.begin(), bg.rgb.end(), frame_.colour.rgb.begin());
     } else {
-      composed_.rgb = background_.rgb;
-      result_ = correct::CorrectionResult{};
+      return {};
     }
+    auto r = pipeline_->process(frame_);
+    if (!r) return r.error();
+    feed_->done();
+    result_ = *r;
     glBindTexture(GL_TEXTURE_2D, texture_);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, composed_.rgb.data());
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, result_->image->width, result_->image->height, GL_RGB, GL_UNSIGNED_BYTE,
+                    result_->image->rgb.data());
     return {};
   }
 
   /// Shows the image in the window's framebuffer, letterboxed, the right way up; `mirror`
   /// false flips it left–right (the true camera view).
   void blit(int fb_w, int fb_h, bool mirror) const {
-    const int w = composed_.width, h = composed_.height;
+    const int w = pipeline_->width(), h = pipeline_->height();
     const double s = std::min(static_cast<double>(fb_w) / w, static_cast<double>(fb_h) / h);
     const int dw = static_cast<int>(w * s), dh = static_cast<int>(h * s);
     const int x0 = (fb_w - dw) / 2, y0 = (fb_h - dh) / 2;
@@ -167,7 +180,7 @@ class MirrorPlayer {
   }
   /// The image pixel under window framebuffer pixel (x, y from the top), or nullopt outside it.
   std::optional<std::pair<int, int>> image_pixel(double x, double y, int fb_w, int fb_h, bool mirror) const {
-    const int w = composed_.width, h = composed_.height;
+    const int w = pipeline_->width(), h = pipeline_->height();
     const double s = std::min(static_cast<double>(fb_w) / w, static_cast<double>(fb_h) / h);
     const double x0 = (fb_w - w * s) / 2, y0 = (fb_h - h * s) / 2;
     int u = static_cast<int>((x - x0) / s), v = static_cast<int>((y - y0) / s);
@@ -178,15 +191,23 @@ class MirrorPlayer {
 
  private:
   MirrorPlayer() = default;
-  const anatomy::AnatomyModel* model_ = nullptr;
-  std::optional<correct::OverlayPipeline> pipeline_;
+  Status open_feed() {
+    auto f = pipeline::Feed::create(*source_, pipeline::FeedOptions{});
+    if (!f) return f.error();
+    feed_ = std::move(*f);
+    return {};
+  }
+  std::unique_ptr<io::FrameSource> source_;
+  render::GlContext* context_ = nullptr;
+  std::unique_ptr<pipeline::MirrorPipeline> pipeline_;
+  std::unique_ptr<pipeline::Feed> feed_;
   core::SensorFrame frame_;
-  render::ImageRGB8 background_, composed_;
-  render::ImageRGBA8 overlay_;
-  correct::CorrectionResult result_;
-  correct::StageTimes times_;
-  bool can_correct_ = false, have_frame_ = false, body_shown_ = false;
-  std::int64_t index_ = 0;
+  const pipeline::FrameResult* result_ = nullptr;
+  correct::CorrectionResult empty_;
+  bool have_frame_ = false, correct_on_ = true;
+  float opacity_ = 1.0f;
+  std::array<bool, anatomy::kSystemCount> systems_{};
+  std::string stopped_;
   GLuint texture_ = 0, fbo_ = 0;
 };
 
@@ -219,11 +240,16 @@ int run_view(const ViewArgs& a) {
     return fail("--width/--height must be within 64x64 .. 7680x4320");
   }
   if (a.frames < 1) return fail("--frames must be at least 1");
+  if (a.warmup_frames < 1) return fail("--warmup-frames must be at least 1");
 
-  // What to show: a model file, the generic model, or a recording (tracked + fitted model).
+  // What to show: a model file, the generic model, an input with images as the mirror (the
+  // library's causal per-frame pipeline, as `run`), or a skeleton-only input (tracked, on the
+  // model fitted to it, with a frame slider).
   anatomy::AnatomyModel model;
-  TrackedTake take;  // empty for a model
+  TrackedTake take;  // a skeleton-only input (or --model-view)
   const std::vector<track::TrackedFrame>& tracked = take.frames;
+  std::unique_ptr<io::FrameSource> mirror_source;  // an input with images
+  std::optional<anatomy::AnatomyModel> user;      // --user: the calibrated user's anatomy
   double fps = 30;
   const std::string ext = fs::path(a.input).extension().string();
   anatomy::BodyParameters body;
@@ -240,22 +266,28 @@ int run_view(const ViewArgs& a) {
     model = std::move(*m);
   } else {
     // A user's model (--user) brings the calibrated skeleton the tracker keeps.
-    std::optional<anatomy::AnatomyModel> user;
     if (!a.user.empty()) {
       auto m = anatomy::read_gltf(a.user);
       if (!m) return fail(m.error().message);
       user = std::move(*m);
     }
-    auto tracked = track_take(a.input, track::TrackerOptions{}, 0, true, user ? &user->skeleton : nullptr);
-    if (!tracked) return fail(tracked.error().message);
-    take = std::move(*tracked);
-    fps = take.input.nominal_fps > 0 ? take.input.nominal_fps : 30.0;
-    if (user) {
-      model = std::move(*user);
+    auto source = open_input(a.input);
+    if (!source) return fail(source.error().message);
+    const io::SourceInfo& info = (*source)->info();
+    if ((info.has_colour || info.has_depth) && !a.model_view) {
+      mirror_source = std::move(*source);
     } else {
-      auto m = anatomy::generate_anatomy(body, go, take.skeleton);
-      if (!m) return fail(m.error().message);
-      model = std::move(*m);
+      auto t = track_take(std::move(*source), track::TrackerOptions{}, 0, true, user ? &user->skeleton : nullptr);
+      if (!t) return fail(t.error().message);
+      take = std::move(*t);
+      fps = take.input.nominal_fps > 0 ? take.input.nominal_fps : 30.0;
+      if (user) {
+        model = std::move(*user);
+      } else {
+        auto m = anatomy::generate_anatomy(body, go, take.skeleton);
+        if (!m) return fail(m.error().message);
+        model = std::move(*m);
+      }
     }
   }
 
@@ -264,23 +296,27 @@ int run_view(const ViewArgs& a) {
   GLFWwindow* window = (*context)->window();
   int fb_w = 0, fb_h = 0;
   glfwGetFramebufferSize(window, &fb_w, &fb_h);
-  auto renderer = render::AnatomyRenderer::create(model, fb_w, fb_h);
-  if (!renderer) return fail(renderer.error().message);
 
   // An input with images is shown as the mirror: its colour frames and the pipeline's overlay.
   std::unique_ptr<MirrorPlayer> mirror_player;
-  if (!tracked.empty() && !a.model_view) {
-    const io::SourceInfo& info = take.source->info();
-    if (info.has_colour || info.has_depth) {
-      const core::CameraModel cc = info.has_colour ? info.colour_camera : core::kinect_v2_color();
-      const double s = std::min(static_cast<double>(fb_w) / cc.width, static_cast<double>(fb_h) / cc.height);
-      const int w = std::max(16, static_cast<int>(std::lround(cc.width * s)) / 2 * 2);
-      const int h = std::max(16, static_cast<int>(std::lround(cc.height * s)) / 2 * 2);
-      if (auto r = take.source->rewind(); !r) return fail(r.error().message);
-      auto p = MirrorPlayer::create(model, info, w, h);
-      if (!p) return fail(p.error().message);
-      mirror_player = std::move(*p);
-    }
+  std::optional<render::AnatomyRenderer> renderer;  // the model view's
+  if (mirror_source) {
+    const io::SourceInfo& info = mirror_source->info();
+    const core::CameraModel cc = info.has_colour ? info.colour_camera : core::kinect_v2_color();
+    pipeline::PipelineOptions po;
+    po.body = body;
+    po.generate = go;
+    po.opacity = 1.0;
+    po.correct = !a.no_correct;
+    po.tracker.online_warmup_frames = a.warmup_frames;
+    po.scale = std::clamp(std::min(static_cast<double>(fb_w) / cc.width, static_cast<double>(fb_h) / cc.height), 0.1, 1.0);
+    auto p = MirrorPlayer::create(std::move(mirror_source), std::move(user), po, **context);
+    if (!p) return fail(p.error().message);
+    mirror_player = std::move(*p);
+  } else {
+    auto r = render::AnatomyRenderer::create(model, fb_w, fb_h);
+    if (!r) return fail(r.error().message);
+    renderer.emplace(std::move(*r));
   }
   bool correct_on = !a.no_correct;
 
@@ -313,15 +349,15 @@ int run_view(const ViewArgs& a) {
     t_last = now;
 
     glfwGetFramebufferSize(window, &fb_w, &fb_h);
-    const int W = renderer->width(), H = renderer->height();
+    const int W = renderer ? renderer->width() : fb_w, H = renderer ? renderer->height() : fb_h;
     const track::TrackedBody* tb = nullptr;
     if (mirror_player) {
       // The mirror: one sensor frame per window frame, in order (paused: the same one again).
-      if (auto s = mirror_player->step(take, **context, playing, correct_on, opacity, settings.systems); !s) {
+      if (auto s = mirror_player->step(playing, correct_on, opacity, settings.systems); !s) {
         return fail(s.error().message);
       }
       frame_index = static_cast<int>(mirror_player->frame_index());
-      tb = take.main_body(static_cast<std::size_t>(frame_index));
+      tb = mirror_player->frame_result() ? mirror_player->frame_result()->user_body : nullptr;
       glBindFramebuffer(GL_FRAMEBUFFER, 0);
       glViewport(0, 0, fb_w, fb_h);
       glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
@@ -373,7 +409,7 @@ int run_view(const ViewArgs& a) {
           // The structure drawn there before the correction.
           const auto uv = mirror_player->image_pixel(mx * fb_w / std::max(1, ww), my * fb_h / std::max(1, wh), fb_w,
                                                      fb_h, settings.mirror);
-          picked = uv ? mirror_player->renderer().pick(uv->first, uv->second) : -1;
+          picked = uv ? mirror_player->pick(uv->first, uv->second) : -1;
         } else {
           const int u = static_cast<int>(mx * W / std::max(1, ww));
           const int v = static_cast<int>(my * H / std::max(1, wh));
@@ -394,8 +430,13 @@ int run_view(const ViewArgs& a) {
     ImGui::Begin("anatomirror", nullptr, ImGuiWindowFlags_AlwaysAutoResize);
     ImGui::Text("%.1f fps (%.1f ms)  %s", io.Framerate, 1000.0f / std::max(io.Framerate, 1e-3f),
                 (*context)->renderer_name().c_str());
-    ImGui::Text("%zu structures, %zu vertices, %zu triangles", model.structures.size(), model.vertex_count(),
-                model.triangle_count());
+    const anatomy::AnatomyModel* shown = mirror_player ? mirror_player->anatomy() : &model;
+    if (shown != nullptr) {
+      ImGui::Text("%zu structures, %zu vertices, %zu triangles", shown->structures.size(), shown->vertex_count(),
+                  shown->triangle_count());
+    } else {
+      ImGui::Text("the anatomy appears once the user's skeleton is measured");
+    }
     ImGui::Separator();
     ImGui::Text("Systems");
     for (int k = 0; k < anatomy::kSystemCount; ++k) {
@@ -414,7 +455,15 @@ int run_view(const ViewArgs& a) {
     if (mirror_player) {
       ImGui::SameLine();
       ImGui::Checkbox("play", &playing);
-      ImGui::Text("frame %d of %zu, %s", frame_index, tracked.size(), tb ? "body tracked" : "no body in this frame");
+      const pipeline::FrameResult* fr = mirror_player->frame_result();
+      if (mirror_player->frame_count() >= 0) {
+        ImGui::Text("frame %d of %lld, %s", frame_index, static_cast<long long>(mirror_player->frame_count()),
+                    tb ? "body tracked" : fr ? std::string(pipeline::describe(fr->why)).c_str() : "no frame yet");
+      } else {
+        ImGui::Text("frame %d (live, %lld dropped), %s", frame_index, static_cast<long long>(mirror_player->dropped()),
+                    tb ? "body tracked" : fr ? std::string(pipeline::describe(fr->why)).c_str() : "no frame yet");
+      }
+      if (!mirror_player->stopped().empty()) ImGui::TextColored(ImVec4(1, 0.5f, 0.3f, 1), "%s", mirror_player->stopped().c_str());
       ImGui::Separator();
       if (mirror_player->can_correct()) {
         ImGui::Checkbox("image-space correction (paper 5)", &correct_on);
@@ -422,7 +471,7 @@ int run_view(const ViewArgs& a) {
         ImGui::TextDisabled("image-space correction: the input has no depth or body index");
       }
       const correct::CorrectionResult& cr = mirror_player->result();
-      const correct::StageTimes& st = mirror_player->times();
+      const pipeline::StageMs st = mirror_player->frame_result() ? mirror_player->frame_result()->ms : pipeline::StageMs{};
       if (mirror_player->body_shown()) {
         ImGui::Text("eta %.4f -> %.4f   coverage %.3f -> %.3f", cr.eta_before.eta_all, cr.eta_after.eta_all,
                     cr.eta_before.coverage, cr.eta_after.coverage);
@@ -443,8 +492,8 @@ int run_view(const ViewArgs& a) {
           }
           ImGui::EndTable();
         }
-        ImGui::Text("ms: skin+render %.1f, correct %.1f, composite %.1f, frame %.1f", st.skin_render_ms, st.correct_ms,
-                    st.composite_ms, st.frame_ms);
+        ImGui::Text("ms: track %.1f, skin+render %.1f, correct %.1f, composite %.1f, frame %.1f", st.track,
+                    st.skin_render, st.correct, st.composite, st.total);
       } else {
         ImGui::Text("eta: no body tracked in this frame");
       }
@@ -461,8 +510,8 @@ int run_view(const ViewArgs& a) {
       ImGui::Text("drag: orbit, wheel: zoom");
     }
     ImGui::Separator();
-    if (picked >= 0 && picked < static_cast<int>(model.structures.size())) {
-      const auto& s = model.structures[picked];
+    if (shown != nullptr && picked >= 0 && picked < static_cast<int>(shown->structures.size())) {
+      const auto& s = shown->structures[picked];
       ImGui::Text("picked: %s", s.name.c_str());
       ImGui::Text("system %s, side %s, region %s", std::string(anatomy::name(s.system)).c_str(),
                   std::string(anatomy::name(s.side)).c_str(), std::string(anatomy::name(s.region)).c_str());
@@ -517,6 +566,9 @@ void register_view(CLI::App& app, int* exit_code) {
   cmd->add_option("--frames", args->frames, "frames before the screenshot")->capture_default_str();
   cmd->add_flag("--no-correct", args->no_correct,
                 "start with the image-space correction off (a switch in the window turns it on)");
+  cmd->add_option("--warmup-frames", args->warmup_frames,
+                  "the mirror without --user: each body's skeleton is measured from its first this many frames")
+      ->capture_default_str();
   cmd->add_flag("--model-view", args->model_view,
                 "an input with images: show the renderer's own view (orbit camera) instead of the mirror");
   cmd->add_option("--user", args->user,

@@ -506,6 +506,7 @@ class SessionSource final : public io::FrameSource {
     info_.has_colour = session_.options.sensor.colour;
     info_.depth_camera = session_.options.sensor.depth_camera;
     info_.colour_camera = session_.options.sensor.colour_camera;
+    info_.thread_bound = true;  // renders each frame with GL in its own context
   }
   ~SessionSource() override {
     // GL objects go before the context that owns them.

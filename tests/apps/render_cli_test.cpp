@@ -161,7 +161,7 @@ TEST(ViewCli, MirrorShowsTheCorrectedOverlayAndItsEta) {
   const std::string input = "'builtin:seed=3;motion=squat;detail=light;clothing=loose'";
   auto view = [&](const std::string& extra, const fs::path& png) {
     return run_shell("xvfb-run -a -s '-screen 0 1280x800x24' " + std::string(ANATOMIRROR_BINARY) + " view " + input +
-                     " --detail light --width 640 --height 360 --frames 4 --screenshot " + png.string() + extra);
+                     " --detail light --width 640 --height 360 --frames 14 --warmup-frames 8 --screenshot " + png.string() + extra);
   };
   const CommandResult on = view("", dir / "on.png");
   ASSERT_EQ(on.exit_code, 0) << on.output;

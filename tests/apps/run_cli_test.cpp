@@ -28,7 +28,7 @@ json read_json(const fs::path& p) {
 
 TEST(RunCli, CorrectsTheVirtualKinectAndReportsEveryStage) {
   const fs::path dir = scratch_dir("run_builtin");
-  const CommandResult r = run(std::string("run ") + kInput + " --max-frames 45 --scale 0.25 --detail light -q --out " +
+  const CommandResult r = run(std::string("run ") + kInput + " --max-frames 45 --warmup-frames 10 --scale 0.25 --detail light -q --out " +
                               (dir / "overlay.mp4").string() + " --report " + (dir / "run.json").string() +
                               " --html " + (dir / "run.html").string());
   if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
@@ -104,7 +104,7 @@ TEST(RunCli, AVirtualKinectRecordingIsMeasuredAgainstItsTrueJoints) {
                               "--no-anatomy --no-silhouettes -q");
   if (s.output.find("EGL") != std::string::npos && s.exit_code != 0) GTEST_SKIP() << "no GL here: " << s.output;
   ASSERT_EQ(s.exit_code, 0) << s.output;
-  const std::string args = " --max-frames 40 --detail light -q --no-video --report ";
+  const std::string args = " --max-frames 40 --warmup-frames 10 --detail light -q --no-video --report ";
   CommandResult r = run("run " + rec + args + (dir / "run.json").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json j = read_json(dir / "run.json");
@@ -142,6 +142,22 @@ TEST(RunCli, AVirtualKinectRecordingIsMeasuredAgainstItsTrueJoints) {
   EXPECT_NE(r.output.find("ground_truth.json: frame 7: true_anatomy_eta.body_index"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "bad.json"));
 
+  // A recording that breaks mid-take (a depth image unreadable at frame 25): the run stops
+  // there with a clear message, naming the file, and keeps the frames done (report and tracked).
+  std::ofstream(fs::path(rec) / "ground_truth.json") << good.dump();
+  {
+    std::ofstream(fs::path(rec) / "depth" / "000025.png", std::ios::binary | std::ios::trunc) << "not a png";
+    r = run("run " + rec + args + (dir / "cut.json").string() + " --tracked " + (dir / "cut_tracked.json").string());
+    EXPECT_EQ(r.exit_code, 1) << r.output;
+    EXPECT_NE(r.output.find("000025.png"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("keeping the 25 frames done"), std::string::npos) << r.output;
+    const json cut = read_json(dir / "cut.json");
+    EXPECT_EQ(cut["frames"].get<int>(), 25);
+    EXPECT_TRUE(cut["interrupted"].get<bool>());
+    EXPECT_NE(cut["stopped"].get<std::string>().find("000025.png"), std::string::npos);
+    EXPECT_EQ(read_json(dir / "cut_tracked.json")["frames"].size(), 25u);
+  }
+
   // The ground truth cut short: the run stops, naming it.
   gt = good;
   gt["frames"].erase(gt["frames"].size() - 1);
@@ -152,9 +168,55 @@ TEST(RunCli, AVirtualKinectRecordingIsMeasuredAgainstItsTrueJoints) {
   EXPECT_FALSE(fs::exists(dir / "bad.json"));
 }
 
+TEST(RunCli, TheTrackedSkeletonIsCausalOnARealNtuFile) {
+  // Cutting the input's end changes no earlier frame's tracked joints: nothing reads ahead.
+  const fs::path file = shared_data() / "ntu_skeleton" / "S001C001P002R001A008.skeleton";
+  ANATOMIRROR_REQUIRE_DATA(file);
+  const fs::path dir = scratch_dir("run_causal");
+  const std::string args = " --no-correct --no-video --scale 0.1 --detail light -q --report " + (dir / "r.json").string();
+  CommandResult r = run("run " + file.string() + args + " --tracked " + (dir / "whole.json").string());
+  if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json whole = read_json(dir / "whole.json");
+  const std::size_t n = whole["frames"].size();
+  ASSERT_GT(n, 60u);
+  r = run("run " + file.string() + args + " --max-frames " + std::to_string(n / 2) + " --tracked " + (dir / "half.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json half = read_json(dir / "half.json");
+  ASSERT_EQ(half["frames"].size(), n / 2);
+  int bodies = 0;
+  for (std::size_t i = 0; i < n / 2; ++i) {
+    ASSERT_EQ(half["frames"][i], whole["frames"][i]) << "frame " << i;
+    bodies += static_cast<int>(half["frames"][i]["bodies"].size());
+  }
+  EXPECT_GT(bodies, 0);
+  EXPECT_EQ(half["format"], "anatomirror-tracked");
+  EXPECT_TRUE(half["causal"].get<bool>());
+}
+
+TEST(RunCli, RealTimeReportsLatencyAndDroppedFrames) {
+  // Played at its timestamps (here twice as fast): every frame that arrives while the
+  // pipeline is busy with the one before is dropped; the latency runs from arrival to image.
+  const fs::path dir = scratch_dir("run_realtime");
+  const CommandResult r = run("run scripted --no-correct --no-video --scale 0.25 --detail light -q --realtime --speed 2 "
+                              "--max-frames 90 --report " + (dir / "r.json").string());
+  if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json j = read_json(dir / "r.json");
+  EXPECT_TRUE(j["realtime"].get<bool>());
+  EXPECT_EQ(j["frames_read"].get<int>(), 90);
+  EXPECT_EQ(j["frames"].get<int>() + j["dropped_frames"].get<int>(), 90);
+  const json& l = j["latency_ms"];
+  for (const char* k : {"p50", "p95", "max"}) ASSERT_TRUE(l[k].is_number()) << k;
+  EXPECT_LE(l["p50"].get<double>(), l["p95"].get<double>());
+  EXPECT_LE(l["p95"].get<double>(), l["max"].get<double>());
+  EXPECT_GT(l["p50"].get<double>(), 0.0);
+  EXPECT_NE(r.output.find("dropped (real time)"), std::string::npos) << r.output;
+}
+
 TEST(RunCli, NoCorrectMeasuresEtaAndWarpsNothing) {
   const fs::path dir = scratch_dir("run_nocorrect");
-  const CommandResult r = run(std::string("run ") + kInput + " --max-frames 30 --scale 0.25 --detail light -q --no-video --no-correct --report " +
+  const CommandResult r = run(std::string("run ") + kInput + " --max-frames 30 --warmup-frames 10 --scale 0.25 --detail light -q --no-video --no-correct --report " +
                               (dir / "run.json").string());
   if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -169,7 +231,7 @@ TEST(RunCli, SameInputSameReport) {
   std::string eta[2];
   for (int k = 0; k < 2; ++k) {
     const fs::path rep = dir / ("run" + std::to_string(k) + ".json");
-    const CommandResult r = run(std::string("run ") + kInput + " --max-frames 30 --scale 0.25 --detail light -q --no-video --report " +
+    const CommandResult r = run(std::string("run ") + kInput + " --max-frames 30 --warmup-frames 10 --scale 0.25 --detail light -q --no-video --report " +
                                 rep.string());
     if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
     ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -179,6 +241,8 @@ TEST(RunCli, SameInputSameReport) {
     j.erase("pipeline_fps");
     j.erase("wall_s");
     j.erase("memory");
+    j.erase("latency_ms");
+    j.erase("anatomy_ms");
     for (auto& f : j["per_frame"]) f.erase("ms");
     eta[k] = j.dump();
   }

@@ -36,6 +36,12 @@ struct SourceInfo {
   /// well, and what was held fixed or why it fell back; nullopt for cameras read or assumed.
   std::optional<CameraFit> depth_fit;
   std::optional<CameraFit> colour_fit;
+  /// A sensor running by itself (a device, a network stream): always played in real time
+  /// (pipeline::Feed), its frames dropped when the mirror falls behind.
+  bool live = false;
+  /// next() must be called on the thread that opened the source (the virtual Kinect renders
+  /// each frame with GL in its own context).
+  bool thread_bound = false;
 };
 
 class FrameSource {
