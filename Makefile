@@ -56,7 +56,7 @@ bench: build
 # libFuzzer on every reader: each target for FUZZ_SECONDS with its own corpus (needs clang; not
 # part of `make test`, but .ci/run runs it for 60 s a target). Seeds from fuzz_seeds; undefined
 # behaviour stops a run like a crash; crashing inputs land in $(FUZZ_BUILD)/artifacts/.
-FUZZ_TARGETS ?= reader_fuzz recording_fuzz anatomy_fuzz ground_truth_fuzz mkv_fuzz k4abt_fuzz
+FUZZ_TARGETS ?= reader_fuzz recording_fuzz anatomy_fuzz ground_truth_fuzz mkv_fuzz k4abt_fuzz osc_fuzz
 fuzz:
 	@scripts/install-deps.sh fuzz
 	CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DANATOMIRROR_FUZZ=ON -DANATOMIRROR_BUILD_TESTS=OFF -DANATOMIRROR_BUILD_BENCH=OFF

@@ -8,7 +8,8 @@ function(anatomirror_fuzzer name)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
 endfunction()
 
-anatomirror_fuzzer(reader_fuzz anatomirror_io)         # NTU, BVH, Azure CSV, recording v1, ANSUR
+anatomirror_fuzzer(reader_fuzz anatomirror_io)
+anatomirror_fuzzer(osc_fuzz anatomirror_io)            # OSC datagrams: liblo decoding, the three schemas, frames         # NTU, BVH, Azure CSV, recording v1, ANSUR
 anatomirror_fuzzer(recording_fuzz anatomirror_io)      # recording v2 folder with its images
 anatomirror_fuzzer(anatomy_fuzz anatomirror_anatomy)   # OBJ, STL, glTF meshes and models, mappings
 # read_ground_truth lives in kinect, which links render (GL, EGL, GLFW); it never calls GL.

@@ -22,6 +22,7 @@
 #include "anatomirror/io/ansur.hpp"
 #include "anatomirror/io/frame_source.hpp"
 #include "anatomirror/io/mkv.hpp"
+#include "anatomirror/io/osc.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/io/recording.hpp"
 #include "anatomirror/kinect/session.hpp"
@@ -578,6 +579,47 @@ void k4a_seeds(Seeds& seeds) {
   seeds.add("k4abt_fuzz", "two_frames", text, io::parse_k4abt_json(text, "body_tracking.json"));
 }
 
+// osc_fuzz: datagrams, each after a 2-byte big-endian length, as the receiver gets them.
+void osc_seeds(Seeds& seeds) {
+  core::BodyFrame frame;
+  frame.timestamp_us = 33333;
+  core::Body body;
+  body.id = 72057594037931101ull;
+  for (int j = 0; j < core::kJointCount; ++j) {
+    body.joints[j].p_D = {0.01 * j, 0.3 - 0.02 * j, 2.5};
+    body.joints[j].state = core::TrackingState::Tracked;
+  }
+  frame.bodies = {body};
+  auto pack = [](const std::vector<std::vector<std::uint8_t>>& datagrams) {
+    std::string out;
+    for (const auto& d : datagrams) {
+      out += static_cast<char>(d.size() >> 8);
+      out += static_cast<char>(d.size() & 0xff);
+      out.append(d.begin(), d.end());
+    }
+    return out;
+  };
+  // Each seed is taken whole by the parser: every datagram decodes and every message parses.
+  auto accepted = [](const std::vector<std::vector<std::uint8_t>>& datagrams) {
+    for (const auto& d : datagrams) {
+      auto ms = io::decode_osc_packet(d.data(), d.size());
+      if (!ms) return false;
+      for (const auto& m : *ms) {
+        if (std::holds_alternative<io::OscParseError>(io::parse_osc_message(m, io::OscSchema::Auto))) return false;
+      }
+    }
+    return true;
+  };
+  auto kinect = io::encode_kinectv2_frame(frame);
+  auto compact = io::encode_compact_frame(frame, 1);
+  compact.insert(compact.begin(), io::encode_compact_camera(core::kinect_v2_depth(), false));
+  io::OscMessage joint{"/joint", "sifff", {{'s', 0, 0, "head"}, {'i', 1, 0, {}}, {'f', 0, 0.5, {}}, {'f', 0, 0.4, {}}, {'f', 0, 1.5, {}}}, 0};
+  std::vector<std::vector<std::uint8_t>> osceleton = {*io::encode_osc_message(joint)};
+  seeds.add("osc_fuzz", "kinectv2_frame", pack(kinect), accepted(kinect));
+  seeds.add("osc_fuzz", "compact_frame", pack(compact), accepted(compact));
+  seeds.add("osc_fuzz", "osceleton_joint", pack(osceleton), accepted(osceleton));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -594,6 +636,7 @@ int main(int argc, char** argv) {
   anatomy_seeds(seeds);
   ground_truth_seeds(seeds);
   k4a_seeds(seeds);
+  osc_seeds(seeds);
   if (!seeds.ok()) {
     std::fprintf(stderr, "fuzz_seeds: a seed is not read by its reader (see above)\n");
     return 1;
