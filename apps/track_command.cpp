@@ -59,9 +59,9 @@ struct TrackArgs {
   bool no_constraints = false;
   bool no_fixed_lengths = false;
   bool no_swap_repair = false;
-  bool no_pre_constrain = false;
+  bool no_pre_constrain = true;  // the default (TrackerOptions::pre_constrain); --pre-constrain turns it on
   bool online = false;
-  std::string kalman_preset = "smooth";
+  std::string kalman_preset = "balanced";
   bool add_noise = false;
   std::uint64_t noise_seed = 1;
   bool quiet = false;
@@ -182,8 +182,8 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
   core::BodyStream input = truth;
   // Ground truth: --add-noise makes the input the truth; a virtual-Kinect recording brings its own.
   std::optional<kinect::GroundTruth> ground_truth;
-  if (!a.add_noise && !(*source)->ground_truth_file().empty()) {
-    auto gt = kinect::read_ground_truth((*source)->ground_truth_file());
+  if (const fs::path gt_file = kinect::ground_truth_beside(input_name); !a.add_noise && !gt_file.empty()) {
+    auto gt = kinect::read_ground_truth(gt_file);
     if (!gt) return fail(gt.error().message);
     if (gt->joints.frames.size() != input.frames.size()) {
       return fail(gt->joints.source + ": " + std::to_string(gt->joints.frames.size()) + " frames, the recording " +
@@ -195,8 +195,8 @@ TrackOutcome track_one(const TrackArgs& a, const track::TrackerOptions& options,
   // The virtual Kinect played live ("builtin…") holds its true joints (not its bone lengths).
   bool live_truth = false;
   if (!a.add_noise && !ground_truth) {
-    if (auto tj = (*source)->true_joints(); tj && tj->frames.size() == input.frames.size()) {
-      truth = std::move(*tj);
+    if (auto live = kinect::live_ground_truth(**source); live && live->joints.frames.size() == input.frames.size()) {
+      truth = std::move(live->joints);
       live_truth = true;
     }
   }
@@ -581,8 +581,10 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-constraints", args->no_constraints, "skip the anatomical joint limits (§3.2)");
   cmd->add_flag("--no-fixed-lengths", args->no_fixed_lengths, "filter positions only (no hierarchical skeleton)");
   cmd->add_flag("--no-swap-repair", args->no_swap_repair, "keep left/right as measured");
-  cmd->add_flag("--no-pre-constrain", args->no_pre_constrain,
-                "constrain only after the filter, as the paper does (default: before and after)");
+  cmd->add_flag("--no-pre-constrain{true}", args->no_pre_constrain,
+                "constrain only after the filter, as the paper does (the default)");
+  cmd->add_flag("--pre-constrain{false}", args->no_pre_constrain,
+                "also constrain the measurement before the filter (more joint error on the CMU clips)");
   cmd->add_flag("--add-noise", args->add_noise,
                 "treat the input as ground truth, add Kinect v2 noise (anchors §2), track and compare");
   cmd->add_option("--noise-seed", args->noise_seed, "seed of --add-noise");
@@ -591,7 +593,7 @@ void register_track(CLI::App& app, int* exit_code) {
   cmd->add_option("--noise-swap-rate", args->noise_swap_rate,
                   "per-frame chance that --add-noise starts a left/right swap (default 0.003)");
   cmd->add_option("--kalman-preset", args->kalman_preset,
-                  "Kalman: smooth (default), balanced or responsive (less lag, more jitter)");
+                  "Kalman: smooth, balanced (default) or responsive (less lag, more jitter)");
   cmd->add_option("--kalman-lead-ms", args->kalman_lead_ms,
                   "Kalman: report the state this many ms ahead (latency compensation)");
   cmd->add_option("--oneeuro-min-cutoff", args->oneeuro_min_cutoff, "One Euro: minimum cutoff, Hz");

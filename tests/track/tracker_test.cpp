@@ -48,15 +48,24 @@ TEST(TrackerOnNtu, FixedBonesNoViolationsLessJitter) {
     auto in = io::read_ntu_skeleton(e.path());
     ASSERT_TRUE(in.ok()) << in.error().message;
     auto run = track_stream(*in);
+    // Jitter is the smooth preset's figure: the default (balanced) is chosen by joint error
+    // against the truth (issue 23, scripts/tracker_table.py), not by jitter.
+    TrackerOptions smooth;
+    smooth.filter.kalman.accel_scale = 0.3;
+    smooth.pre_constrain = true;
+    auto steady = track_stream(*in, smooth);
     for (const auto& [id, bt] : run->tracker.bodies()) {
       const auto raw = metrics::measure_quality(metrics::series_of(*in, id), bt.model());
       const auto out = metrics::measure_quality(metrics::series_of(run->out, id), bt.model());
+      const auto out_smooth = metrics::measure_quality(metrics::series_of(steady->out, id), bt.model());
       SCOPED_TRACE(e.path().filename().string() + " body " + std::to_string(id));
       EXPECT_GT(raw.bone_length_cv_max, 0.02);
       EXPECT_LE(out.bone_length_cv_max, 1e-6);
       EXPECT_EQ(out.limit_violations, 0);
-      EXPECT_GT(raw.jitter_mm_median, 1.2 * out.jitter_mm_median);
-      ratios.push_back(raw.jitter_mm_median / out.jitter_mm_median);
+      EXPECT_LE(out_smooth.bone_length_cv_max, 1e-6);
+      EXPECT_EQ(out_smooth.limit_violations, 0);
+      EXPECT_GT(raw.jitter_mm_median, 1.2 * out_smooth.jitter_mm_median);
+      ratios.push_back(raw.jitter_mm_median / out_smooth.jitter_mm_median);
     }
   }
   EXPECT_GE(files, 8);

@@ -17,8 +17,10 @@ namespace anatomirror::track {
 
 /// Constant-velocity Kalman filter per joint (state: position, velocity; isotropic).
 struct KalmanOptions {
-  double accel_scale = 0.3;           ///< × per-joint white-acceleration σ (1–6 m/s² by joint group);
-                                      ///< presets: smooth 0.3 (default), balanced 1, responsive 4
+  double accel_scale = 1.0;           ///< × per-joint white-acceleration σ (1–6 m/s² by joint group);
+                                      ///< presets: smooth 0.3, balanced 1 (default: least joint error
+                                      ///< against the truth over the CMU clips with Kinect noise,
+                                      ///< scripts/tracker_table.py), responsive 4
   double noise_scale = 1.0;           ///< × per-joint measurement σ at 2 m (3–15 mm by joint group)
   double inferred_noise_factor = 4.0; ///< Inferred joints: measurement σ × this (anchors §2: ×3–5)
   double gate_chi2 = 16.27;           ///< a measurement whose squared Mahalanobis distance exceeds

@@ -49,7 +49,10 @@ struct TrackerOptions {
   FilterOptions filter;
   bool fixed_lengths = true;  ///< hierarchical skeleton with fixed bone lengths (§3.1)
   bool joint_limits = true;   ///< anatomical constraints (§3.2); needs fixed_lengths
-  bool pre_constrain = true;  ///< also constrain the measurement before the filter (beyond §3)
+  /// Also constrain the measurement before the filter (beyond §3). Off by default: on the CMU
+  /// clips with Kinect noise it adds joint error (47.3 against 48.0 mm, scripts/tracker_table.py),
+  /// because the hard limits and fixed lengths then act on every noisy measurement.
+  bool pre_constrain = false;
   /// A Tracked joint whose bones to its parent and to all its children are off their model
   /// length by more than max(tolerance, fraction × length) is demoted to Inferred (0: off).
   double outlier_bone_tolerance_m = 0.05;
