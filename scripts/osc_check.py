@@ -36,6 +36,7 @@ def compare(file, ref, got):
     if not with_body or not got:
         return 0.0, []
     # The receiver stamps arrival times: match on time since the first frame sent, within half a frame.
+    # Re-anchored at each match, so a late sender drifts without losing the alignment.
     t0r, t0g = ref[with_body[0]][0], got[0][0]
     dists, arrived, j = [], 0, 0
     for i in with_body:
@@ -44,6 +45,7 @@ def compare(file, ref, got):
             j += 1
         if abs(got[j][0] - t0g - (tr - t0r)) > 16667:
             continue
+        t0r, t0g = tr, got[j][0]
         arrived += 1
         for bid, pos in bodies.items():
             if bid not in got[j][1]:
