@@ -554,7 +554,7 @@ int calibrate_command(const CalibrateArgs& a) {
   std::optional<kinect::GroundTruth> truth;
   std::optional<anatomy::AnatomyModel> true_model_read;
   const anatomy::AnatomyModel* true_model = nullptr;
-  if (const fs::path gt = source.ground_truth_file(); !gt.empty()) {
+  if (const fs::path gt = kinect::ground_truth_beside(a.input); !gt.empty()) {
     auto t = kinect::read_ground_truth(gt);
     if (!t) return fail(t.error().message);
     truth = std::move(*t);

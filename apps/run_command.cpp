@@ -189,14 +189,14 @@ struct InputTruth {
   std::vector<kinect::TrueAnatomyEta> true_eta;  ///< per frame (a recording's)
   std::string file;                              ///< for messages
 };
-Result<InputTruth> truth_of(io::FrameSource& source) {
+Result<InputTruth> truth_of(const std::string& input, io::FrameSource& source) {
   InputTruth t;
-  if (!source.ground_truth_file().empty()) {
-    auto gt = kinect::read_ground_truth(source.ground_truth_file());
+  if (const fs::path file = kinect::ground_truth_beside(input); !file.empty()) {
+    auto gt = kinect::read_ground_truth(file);
     if (!gt) return gt.error();
     t.joints = std::move(gt->joints);
     t.true_eta = std::move(gt->true_anatomy_eta);
-    t.file = source.ground_truth_file().string();
+    t.file = file.string();
     const std::int64_t n = source.info().frame_count;
     if (n >= 0 && static_cast<std::int64_t>(t.joints->frames.size()) != n) {
       return make_error(t.file, ": ", t.joints->frames.size(), " frames of true joints, the recording ", n);
@@ -442,7 +442,7 @@ int run_pipeline(const RunArgs& a) {
                 " images: the image-space correction needs both (a recording of the virtual Kinect or a sensor); "
                 "run it with --no-correct");
   }
-  auto truth_r = truth_of(source);
+  auto truth_r = truth_of(a.input, source);
   if (!truth_r) return fail(truth_r.error().message);
   InputTruth& truth = *truth_r;
   // The true anatomy's η is comparable only when the same systems are drawn as the virtual

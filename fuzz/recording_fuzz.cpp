@@ -63,7 +63,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   io::FrameSource& src = **source;
   (void)src.info();
   (void)src.body_stream();
-  (void)src.ground_truth_file();
   // frame_count is bounded by the rows of bodies.csv, so by the input's size.
   const int limit = static_cast<int>(std::min<std::int64_t>(src.info().frame_count, 1 << 16)) + 1;
   core::SensorFrame frame;

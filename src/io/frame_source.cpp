@@ -292,11 +292,6 @@ class RecordingSource final : public FrameSource {
   const core::BodyStream& bodies() const { return bodies_; }
   const SourceInfo& info() const override { return info_; }
   std::optional<core::BodyStream> body_stream() const override { return bodies_; }
-  fs::path ground_truth_file() const override {
-    std::error_code ec;
-    const fs::path f = folder_ / "ground_truth.json";
-    return fs::is_regular_file(f, ec) ? f : fs::path();
-  }
 
   Status open_video() {
     if (video_file_.empty()) return {};

@@ -533,7 +533,6 @@ class SessionSource final : public io::FrameSource {
     return {};
   }
   std::optional<core::BodyStream> body_stream() const override { return session_.measured; }
-  std::optional<core::BodyStream> true_joints() const override { return session_.truth; }
   Status enable_true_anatomy_eta() {
     if (context_) {
       if (Status s = context_->make_current(); !s) return s;
@@ -674,6 +673,13 @@ Result<std::unique_ptr<io::FrameSource>> open_any_source(const std::string& inpu
     return open_session_source(o.value());
   }
   return io::open_source(input);
+}
+
+std::filesystem::path ground_truth_beside(const std::string& input) {
+  std::error_code ec;
+  const std::filesystem::path f = std::filesystem::path(input) / "ground_truth.json";
+  return std::filesystem::is_directory(input, ec) && std::filesystem::is_regular_file(f, ec) ? f
+                                                                                             : std::filesystem::path();
 }
 
 }  // namespace anatomirror::kinect

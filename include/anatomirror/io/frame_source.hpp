@@ -56,11 +56,6 @@ class FrameSource {
   /// The whole body stream at once, when the source holds it without decoding images
   /// (recordings, skeleton files, the virtual Kinect); nullopt otherwise. read_bodies uses it.
   virtual std::optional<core::BodyStream> body_stream() const { return std::nullopt; }
-  /// The ground_truth.json beside a recording (the virtual Kinect writes one); empty if none.
-  virtual std::filesystem::path ground_truth_file() const { return {}; }
-  /// The true joints per frame where the source holds them in memory (the virtual Kinect played
-  /// live); nullopt otherwise (a recording's are in ground_truth_file()).
-  virtual std::optional<core::BodyStream> true_joints() const { return std::nullopt; }
 };
 
 /// A skeleton-only source over a stream already in memory (frames numbered from 0).

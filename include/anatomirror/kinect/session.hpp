@@ -120,6 +120,11 @@ std::string bone_name(const core::Bone& bone);
 /// headless GL context when none is current at open; it must stay on the opening thread.
 Result<std::unique_ptr<io::FrameSource>> open_session_source(const SessionOptions& options);
 
+/// A recording's ground_truth.json (what `synth` writes beside it): `input`/ground_truth.json
+/// when `input` is a folder holding one; empty otherwise. The truth is evaluation, not sensor
+/// data: it is found beside the input, never delivered by io::FrameSource.
+std::filesystem::path ground_truth_beside(const std::string& input);
+
 /// The ground truth of a live session source (open_session_source), as read_ground_truth
 /// gives a recording's (without the true anatomy's η); nullopt for any other source.
 std::optional<GroundTruth> live_ground_truth(const io::FrameSource& source);
