@@ -105,6 +105,9 @@ target_link_libraries(anatomirror_preview PRIVATE anatomirror_anatomy CLI11::CLI
 # Developer tool: the NTU files' fitted cameras against the fixed Kinect v2 models (docs/BENCHMARKS.md).
 add_executable(anatomirror_ntu_cameras tools/ntu_cameras.cpp)
 target_link_libraries(anatomirror_ntu_cameras PRIVATE anatomirror_io opencv::core opencv::imgproc opencv::imgcodecs)
+# Developer tool: the silhouette from depth against the virtual Kinect's truth (docs/BENCHMARKS.md).
+add_executable(anatomirror_silhouette_check tools/silhouette_check.cpp)
+target_link_libraries(anatomirror_silhouette_check PRIVATE anatomirror_io opencv::core opencv::imgcodecs)
 
 if(ANATOMIRROR_BUILD_TESTS)
   enable_testing()
