@@ -21,6 +21,7 @@
 #include "anatomirror/calibrate/anatomy_transfer.hpp"
 #include "anatomirror/calibrate/bone_check.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
+#include "anatomirror/calibrate/user_calibration.hpp"
 #include "anatomirror/calibrate/skin_registration.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/track/joint_limits.hpp"
@@ -313,61 +314,28 @@ int calibrate_command(const CalibrateArgs& a) {
     }
     if (show) std::fprintf(stderr, "\rcalibrate: %s %3.0f%%", stage.c_str(), 100.0 * f);
   };
-  auto cal_r = calibrate::calibrate_body(source, stream, user, opt, progress_fn);
+  // The whole of paper §2 in the library: size, anatomy, limbs, skin registration, transfer, checks.
+  calibrate::UserCalibrationOptions uo;
+  uo.calibration = opt;
+  uo.generate.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
+  uo.generate.systems = systems;
+  uo.skin_registration = a.skin_registration == "on";
+  auto user_r = calibrate::calibrate_user(source, stream, user, uo, progress_fn);
   if (!a.quiet && !shown.empty()) std::fprintf(stderr, "\n");
-  if (!cal_r) return fail(cal_r.error().message);
-  calibrate::Calibration& cal = *cal_r;
+  if (!user_r) return fail(user_r.error().message);
+  calibrate::UserCalibration& uc = *user_r;
+  calibrate::Calibration& cal = uc.calibration;
   const calibrate::BodySize& size = cal.size;
-
-  // The user's anatomy: the generic model built around the calibrated skeleton and widths.
+  anatomy::AnatomyModel* model = &uc.anatomy;
+  const calibrate::LimbFit& limbs = uc.limbs;
+  const auto& radius_before = uc.radius_before;
+  const auto& radius_after = uc.radius_after;
+  const auto& radius_registered = uc.radius_registered;
+  const calibrate::TorsoBreadths& breadths_before = uc.breadths_before;
+  const calibrate::TorsoBreadths& breadths_after = uc.breadths_after;
+  const std::optional<calibrate::SkinRegistration>& registration = uc.registration;
+  const std::optional<calibrate::TransferReport>& transfer = uc.transfer;
   auto t0 = std::chrono::steady_clock::now();
-  if (!a.quiet) std::fprintf(stderr, "calibrate: anatomy (%s)\n", a.detail.c_str());
-  anatomy::GenerateOptions go;
-  go.detail = a.detail == "light" ? anatomy::Detail::Light : anatomy::Detail::Standard;
-  go.systems = systems;
-  auto model = anatomy::generate_anatomy(size.body, go, size.skeleton);
-  if (!model) return fail("building the user's anatomy: " + model.error().message);
-  cal.stage_s.emplace_back("anatomy", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  // The limbs' thickness from the key points.
-  std::array<double, calibrate::kLimbCount> radius_before{}, radius_after{};
-  for (int l = 0; l < calibrate::kLimbCount; ++l) radius_before[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
-  const calibrate::LimbFit limbs = calibrate::fit_limbs(*model, size, opt);
-  for (int l = 0; l < calibrate::kLimbCount; ++l) radius_after[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
-  // The skin registered to the key frame's point cloud and key points (paper §2.2).
-  const calibrate::TorsoBreadths breadths_before = calibrate::torso_breadths(*model);
-  std::optional<calibrate::SkinRegistration> registration;
-  std::optional<calibrate::TransferReport> transfer;
-  std::array<double, calibrate::kLimbCount> radius_registered = radius_after;
-  if (a.skin_registration == "on") {
-    t0 = std::chrono::steady_clock::now();
-    if (!a.quiet) std::fprintf(stderr, "calibrate: skin registration\n");
-    const std::string where = source.info().source + ", frame " + std::to_string(cal.key_frame) + ": ";
-    auto target = calibrate::skin_target(cal.key_depth, cal.key_body_index, cal.key_slot, source.info().depth_camera,
-                                         cal.key_body, cal.key_sample.key_points);
-    if (!target) return fail(where + target.error().message);
-    calibrate::SkinRegistrationOptions ro;
-    ro.shirt_allowance_m = opt.shirt_allowance_m;
-    ro.trousers_allowance_m = opt.trousers_allowance_m;
-    auto reg = calibrate::register_skin(*model, *target, ro);
-    if (!reg) return fail(where + reg.error().message);
-    registration = std::move(*reg);
-    cal.stage_s.emplace_back("skin_registration", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    // The inner anatomy follows the skin (paper §2.3); a model of skin alone just takes it.
-    t0 = std::chrono::steady_clock::now();
-    const bool inner = std::any_of(model->structures.begin(), model->structures.end(),
-                                   [](const anatomy::Structure& st) { return st.system != anatomy::System::Skin; });
-    if (inner) {
-      if (!a.quiet) std::fprintf(stderr, "calibrate: anatomy transfer\n");
-      auto tr = calibrate::transfer_anatomy(*model, registration->skin_A);
-      if (!tr) return fail("the anatomy transfer: " + tr.error().message);
-      transfer = *tr;
-    } else if (Status st = calibrate::apply_skin(*model, registration->skin_A); !st) {
-      return fail(st.error().message);
-    }
-    cal.stage_s.emplace_back("anatomy_transfer", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    for (int l = 0; l < calibrate::kLimbCount; ++l) radius_registered[l] = calibrate::limb_radius(*model, static_cast<calibrate::Limb>(l));
-  }
-  const calibrate::TorsoBreadths breadths_after = calibrate::torso_breadths(*model);
   // The fit of the silhouette after each stage (paper Fig. 5), on light skins of the same
   // frame: the template at the stature alone, the calibrated skeleton, and with the girth
   // and the forearms.
@@ -411,10 +379,7 @@ int calibrate_command(const CalibrateArgs& a) {
   std::vector<cv::Mat> panels;
   for (auto& st : stage_fits) panels.push_back(fit_panel(cal, st.mask, crop, &st.iou));
   cal.stage_s.emplace_back("fit_images", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  // Rules R04–R05 of paper §2.3 on the result: bone heads connected, no bone through another.
-  t0 = std::chrono::steady_clock::now();
-  const calibrate::BoneCheck check = calibrate::check_bones(*model);
-  cal.stage_s.emplace_back("bone_check", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  const calibrate::BoneCheck& check = uc.check;  // rules R04–R05 of paper §2.3
   const fs::path tmp_glb = out_path.parent_path() / (out_path.stem().string() + ".part.glb");
   if (Status s = anatomy::write_gltf(*model, tmp_glb.string()); !s) return fail(s.error().message);
 

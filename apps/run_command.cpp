@@ -25,6 +25,7 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/calibrate/user_calibration.hpp"
 #include "anatomirror/correct/overlay_pipeline.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/metrics/truth_observer.hpp"
@@ -81,6 +82,8 @@ struct RunArgs {
   double speed = 1.0;
   std::string tracked;     // tracked.json of every frame (track's format); empty: none
   int warmup_frames = track::TrackerOptions{}.online_warmup_frames;
+  bool calibrate = false;  // calibrate the user in the session (paper §2) and switch to their anatomy
+  std::string user_out;    // with --calibrate: write the user's anatomy (.glb) here
   bool quiet = false;
   bool no_per_frame = false;  // a long session: keep no per-frame records
   int debug_frame = -1;    // frame whose correction is drawn into debug_out
@@ -425,6 +428,9 @@ int run_pipeline(const RunArgs& a) {
       return fail(p.string() + ": folder " + p.parent_path().string() + " does not exist");
     }
   }
+  if (a.calibrate && !a.user.empty()) return fail("--calibrate and --user: the session calibrates the user itself");
+  if (!a.user_out.empty() && !a.calibrate) return fail("--user-out needs --calibrate");
+  if (!a.user_out.empty() && fs::path(a.user_out).extension() != ".glb") return fail("--user-out " + a.user_out + ": expected a .glb file name");
   std::optional<anatomy::AnatomyModel> user;
   if (!a.user.empty()) {
     auto m = anatomy::read_gltf(a.user);
@@ -488,6 +494,16 @@ int run_pipeline(const RunArgs& a) {
   stats.plot = !a.html.empty();
   stats.keep_per_frame = !a.no_per_frame;
   TrackedWriter tracked;
+  // The calibration inside the session (paper §2, as the paper's mirror did it): the frames
+  // are watched as they come; once every pose has been held, the user is calibrated and the
+  // mirror switches to their anatomy.
+  calibrate::UserCalibrationOptions calib_options;
+  calib_options.generate = options.generate;
+  calib_options.generate.systems = {true, true, true, true};  // the skin is registered (§2.2); --systems picks what is drawn
+  std::optional<calibrate::SessionCalibrator> session_calibrator;
+  if (a.calibrate) session_calibrator.emplace(calib_options);
+  json session_calibration;
+  int guide_shown = -2;  // the pose last announced on the console
   std::optional<std::int64_t> t0_us;
   std::int64_t n = 0;
   double t_s = 0;
@@ -555,6 +571,40 @@ int run_pipeline(const RunArgs& a) {
       fr["reason"] = std::string(pipeline::describe(r.why));
       ++stats.reasons[r.why == pipeline::NoAnatomy::WarmingUp ? "warming_up" : "no_body"];
     }
+    if (session_calibrator && session_calibration.empty()) {
+      const calibrate::PoseGuide& g = session_calibrator->add(frame, r.user);
+      const int next = g.next ? static_cast<int>(*g.next) : -1;
+      if (next != guide_shown && !a.quiet) {
+        if (g.next) std::fprintf(stderr, "calibration: hold the %s (frame %lld)\n", calibrate::pose_label(*g.next).c_str(), static_cast<long long>(r.index));
+        guide_shown = next;
+      }
+      if (g.complete()) {
+        if (!a.quiet) std::fprintf(stderr, "calibration: every pose held; calibrating (frame %lld)\n", static_cast<long long>(r.index));
+        const auto tc = Clock::now();
+        auto uc = session_calibrator->calibrate(info);
+        const double secs = std::chrono::duration<double>(Clock::now() - tc).count();
+        if (!uc) {
+          session_calibration = {{"complete", false}, {"frame", r.index}, {"error", uc.error().message}};
+          std::fprintf(stderr, "anatomirror run: the session's calibration failed: %s; the generic anatomy stays\n",
+                       uc.error().message.c_str());
+        } else {
+          const calibrate::BodySize& size = uc->calibration.size;
+          session_calibration = {{"complete", true}, {"frame", r.index}, {"seconds", secs},
+                                 {"stature_m", size.stature_m}, {"shoulder_width_m", size.shoulder_width_m},
+                                 {"hip_width_m", size.hip_width_m}, {"frames_with_images", session_calibrator->frames_with_images()}};
+          if (!a.user_out.empty()) {
+            const fs::path out(a.user_out), part = out.parent_path() / (out.stem().string() + ".part.glb");
+            if (Status s = anatomy::write_gltf(uc->anatomy, part.string()); !s) return fail(s.error().message);
+            std::error_code ec;
+            fs::rename(part, out, ec);
+            if (ec) return fail(a.user_out + ": cannot move it into place: " + ec.message());
+          }
+          if (Status s = mirror.set_user(std::move(uc->anatomy)); !s) return fail(s.error().message);
+          fr["calibrated"] = true;
+          if (!a.quiet) std::fprintf(stderr, "calibration: done in %.1f s; the mirror shows the user's anatomy\n", secs);
+        }
+      }
+    }
     if (stats.keep_per_frame) stats.per_frame.push_back(std::move(fr));
     ++n;
     if (n % 1800 == 0) stats.add_memory_record(n, t_s);
@@ -607,6 +657,13 @@ int run_pipeline(const RunArgs& a) {
                     {"triangles", model->triangle_count()}};
   }
   if (stats.t_anatomy.n > 0) rep["anatomy_ms"] = stats.t_anatomy.mean();
+  if (session_calibrator) {
+    if (session_calibration.empty()) {
+      const calibrate::PoseGuide& g = session_calibrator->guide();
+      session_calibration = {{"complete", false}, {"missing", g.missing}};
+    }
+    rep["session_calibration"] = session_calibration;
+  }
   rep["output_size"] = {width, height};
   rep["options"] = {{"occlusion", a.occlusion}, {"skip_eta", options.correction.skip_eta},
                     {"lambda", options.correction.tps.lambda}, {"subdivisions", options.correction.subdivisions},
@@ -879,6 +936,10 @@ void register_run(CLI::App& app, int* exit_code) {
                   "without --user: each body's skeleton is measured from its first this many frames, which show no "
                   "anatomy (the pipeline is causal: nothing reads ahead)")
       ->capture_default_str();
+  cmd->add_flag("--calibrate", args->calibrate,
+                "calibrate the user inside the session (paper 2): once the T-pose, the elbow flexion and each knee "
+                "flexion have been held, switch to the user's anatomy");
+  cmd->add_option("--user-out", args->user_out, "with --calibrate: also write the user's anatomy (.glb)");
   cmd->add_option("--tracked", args->tracked, "also write the tracked skeletons (track's tracked.json format)");
   cmd->add_flag("--no-per-frame", args->no_per_frame, "no per-frame records in the report (long sessions)");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");

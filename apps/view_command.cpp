@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <future>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -30,6 +31,7 @@
 
 #include "anatomirror/anatomy/generate.hpp"
 #include "anatomirror/anatomy/gltf.hpp"
+#include "anatomirror/calibrate/user_calibration.hpp"
 #include "anatomirror/correct/overlay_pipeline.hpp"
 #include "anatomirror/pipeline/feed.hpp"
 #include "anatomirror/pipeline/mirror_pipeline.hpp"
@@ -57,6 +59,8 @@ struct ViewArgs {
   bool model_view = false;  ///< show the renderer's own view even when the input has images
   std::string user;         ///< the user's model (.glb from `calibrate`) for a recording; empty: fitted generic
   int warmup_frames = track::TrackerOptions{}.online_warmup_frames;  ///< the mirror's skeleton warm-up
+  bool calibrate = false;   ///< calibrate the user in the session (the pose guide), then show their anatomy
+  bool after_calibration = false;  ///< --frames counts from the end of the session's calibration
 };
 
 /// The mirror of an input with images: each loop step takes the next sensor frame (a
@@ -116,6 +120,18 @@ class MirrorPlayer {
   /// The source stopped (a live stream, or an error): why; empty while it plays.
   const std::string& stopped() const { return stopped_; }
 
+  /// The calibration inside the session (paper §2): the frames are watched for the poses;
+  /// once all are held the user is calibrated on a second thread (the window stays live) and
+  /// the mirror switches to their anatomy.
+  void start_calibration(const calibrate::UserCalibrationOptions& options) { calibrator_.emplace(options); }
+  enum class Calibration { Off, Guiding, Calibrating, Done, Failed };
+  Calibration calibration() const { return calibration_; }
+  const calibrate::PoseGuide* guide() const { return calibrator_ ? &calibrator_->guide() : nullptr; }
+  const std::string& calibration_message() const { return calibration_message_; }
+  double calibrating_s() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - calibration_started_).count();
+  }
+
   /// Takes the next frame (`advance`; otherwise redraws the current one with the current
   /// switches, when they changed) and draws the composited mirror image into the texture.
   Status step(bool advance, bool correct_on, float opacity, const std::array<bool, anatomy::kSystemCount>& systems) {
@@ -157,6 +173,7 @@ class MirrorPlayer {
     if (!r) return r.error();
     feed_->done();
     result_ = *r;
+    if (Status s = step_calibration(advance); !s) return s;
     glBindTexture(GL_TEXTURE_2D, texture_);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, result_->image->width, result_->image->height, GL_RGB, GL_UNSIGNED_BYTE,
@@ -209,6 +226,43 @@ class MirrorPlayer {
   std::array<bool, anatomy::kSystemCount> systems_{};
   std::string stopped_;
   GLuint texture_ = 0, fbo_ = 0;
+  std::optional<calibrate::SessionCalibrator> calibrator_;
+  Calibration calibration_ = Calibration::Off;
+  std::future<Result<calibrate::UserCalibration>> calibrating_;
+  std::chrono::steady_clock::time_point calibration_started_;
+  std::string calibration_message_;
+
+  Status step_calibration(bool new_frame) {
+    if (!calibrator_) return {};
+    if (calibration_ == Calibration::Off) calibration_ = Calibration::Guiding;
+    if (calibration_ == Calibration::Guiding && new_frame) {
+      if (calibrator_->add(frame_, result_->user).complete()) {
+        calibration_ = Calibration::Calibrating;
+        calibration_started_ = std::chrono::steady_clock::now();
+        const io::SourceInfo info = source_->info();
+        calibrating_ = std::async(std::launch::async, [this, info] { return calibrator_->calibrate(info); });
+      }
+    } else if (calibration_ == Calibration::Calibrating &&
+               calibrating_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
+      auto uc = calibrating_.get();
+      if (!uc) {
+        calibration_ = Calibration::Failed;
+        calibration_message_ = uc.error().message;
+        std::fprintf(stderr, "anatomirror view: the calibration failed: %s\n", calibration_message_.c_str());
+        return {};
+      }
+      char msg[160];
+      std::snprintf(msg, sizeof msg, "calibrated in %.1f s: stature %.3f m, shoulders %.3f m, hips %.3f m",
+                    calibrating_s(), uc->calibration.size.stature_m, uc->calibration.size.shoulder_width_m,
+                    uc->calibration.size.hip_width_m);
+      calibration_message_ = msg;
+      std::printf("%s\n", msg);
+      std::fflush(stdout);
+      if (Status s = pipeline_->set_user(std::move(uc->anatomy)); !s) return s;
+      calibration_ = Calibration::Done;
+    }
+    return {};
+  }
 };
 
 /// An orbit camera around `target` (frame D = A for a model in its bind pose): yaw about +y,
@@ -229,6 +283,49 @@ core::CameraModel orbit_camera(int w, int h, const Eigen::Vector3d& target, doub
   return c;
 }
 
+/// The calibration's panel (paper §2 in the session): the pose to hold, its hold bar, the poses
+/// held, what is missing; then the calibration's progress and its result.
+void draw_pose_guide(const MirrorPlayer& player) {
+  const ImGuiIO& io = ImGui::GetIO();
+  ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - 10, 10), ImGuiCond_Always, ImVec2(1, 0));
+  ImGui::SetNextWindowBgAlpha(0.8f);
+  ImGui::Begin("Calibration", nullptr, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoMove);
+  const calibrate::PoseGuide* g = player.guide();
+  switch (player.calibration()) {
+    case MirrorPlayer::Calibration::Off:
+    case MirrorPlayer::Calibration::Guiding:
+      if (g != nullptr && g->next) {
+        ImGui::Text("Hold the %s still", calibrate::pose_label(*g->next).c_str());
+        char bar[32];
+        std::snprintf(bar, sizeof bar, "%.1f / %.1f s", g->held_s, g->needed_s);
+        ImGui::ProgressBar(static_cast<float>(std::min(1.0, g->held_s / std::max(1e-6, g->needed_s))), ImVec2(260, 0), bar);
+      } else {
+        ImGui::Text("Step in front of the camera");
+      }
+      break;
+    case MirrorPlayer::Calibration::Calibrating:
+      ImGui::Text("Every pose held: calibrating (%.0f s)", player.calibrating_s());
+      break;
+    case MirrorPlayer::Calibration::Done:
+      ImGui::TextColored(ImVec4(0.5f, 1.0f, 0.5f, 1), "Showing your anatomy");
+      ImGui::TextUnformatted(player.calibration_message().c_str());
+      break;
+    case MirrorPlayer::Calibration::Failed:
+      ImGui::TextColored(ImVec4(1, 0.5f, 0.3f, 1), "The calibration failed; the generic anatomy stays");
+      ImGui::TextWrapped("%s", player.calibration_message().c_str());
+      break;
+  }
+  if (g != nullptr && player.calibration() == MirrorPlayer::Calibration::Guiding) {
+    ImGui::Separator();
+    for (int p = 0; p < calibrate::kCalibrationPoseCount; ++p) {
+      const auto pose = static_cast<calibrate::CalibrationPose>(p);
+      ImGui::Text("%s %s", g->done[p] ? "[x]" : (g->next == pose ? "[>]" : "[ ]"), calibrate::pose_label(pose).c_str());
+    }
+    ImGui::Text("%lld frames of you seen", static_cast<long long>(g->frames));
+  }
+  ImGui::End();
+}
+
 int run_view(const ViewArgs& a) {
   auto fail = [](const std::string& msg) {
     std::cerr << "anatomirror view: error: " << msg << "\n";
@@ -241,6 +338,7 @@ int run_view(const ViewArgs& a) {
   }
   if (a.frames < 1) return fail("--frames must be at least 1");
   if (a.warmup_frames < 1) return fail("--warmup-frames must be at least 1");
+  if (a.calibrate && !a.user.empty()) return fail("--calibrate and --user: the session calibrates the user itself");
 
   // What to show: a model file, the generic model, an input with images as the mirror (the
   // library's causal per-frame pipeline, as `run`), or a skeleton-only input (tracked, on the
@@ -313,6 +411,11 @@ int run_view(const ViewArgs& a) {
     auto p = MirrorPlayer::create(std::move(mirror_source), std::move(user), po, **context);
     if (!p) return fail(p.error().message);
     mirror_player = std::move(*p);
+    if (a.calibrate) {
+      calibrate::UserCalibrationOptions co;
+      co.generate = go;
+      mirror_player->start_calibration(co);
+    }
   } else {
     auto r = render::AnatomyRenderer::create(model, fb_w, fb_h);
     if (!r) return fail(r.error().message);
@@ -519,10 +622,15 @@ int run_view(const ViewArgs& a) {
       ImGui::Text("click a structure to see its name");
     }
     ImGui::End();
+    if (mirror_player && mirror_player->calibration() != MirrorPlayer::Calibration::Off) draw_pose_guide(*mirror_player);
     ImGui::Render();
     ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
     ++rendered;
 
+    if (a.after_calibration && mirror_player && mirror_player->calibration() != MirrorPlayer::Calibration::Done &&
+        mirror_player->calibration() != MirrorPlayer::Calibration::Failed) {
+      rendered = 0;  // counting starts once the calibration has finished
+    }
     if (!a.screenshot.empty() && rendered >= a.frames) {
       cv::Mat rgba(fb_h, fb_w, CV_8UC4);
       glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -534,6 +642,10 @@ int run_view(const ViewArgs& a) {
                 << io.Framerate << " fps)\n";
       if (mirror_player && mirror_player->body_shown()) {
         const correct::CorrectionResult& cr = mirror_player->result();
+        if (mirror_player->calibration() != MirrorPlayer::Calibration::Off) {
+          static const char* names[] = {"off", "guiding", "calibrating", "done", "failed"};
+          std::printf("calibration: %s\n", names[static_cast<int>(mirror_player->calibration())]);
+        }
         std::printf("mirror: frame %d, correction %s, eta %.4f -> %.4f, regions warped %d\n", frame_index,
                     correct_on && mirror_player->can_correct() ? "on" : "off", cr.eta_before.eta_all,
                     cr.eta_after.eta_all, cr.regions_warped);
@@ -569,6 +681,11 @@ void register_view(CLI::App& app, int* exit_code) {
   cmd->add_option("--warmup-frames", args->warmup_frames,
                   "the mirror without --user: each body's skeleton is measured from its first this many frames")
       ->capture_default_str();
+  cmd->add_flag("--calibrate", args->calibrate,
+                "the mirror: guide the user through the calibration poses (paper 2), calibrate, then show the user's "
+                "anatomy without a restart");
+  cmd->add_flag("--after-calibration", args->after_calibration,
+                "with --calibrate and --screenshot: --frames counts from the end of the calibration");
   cmd->add_flag("--model-view", args->model_view,
                 "an input with images: show the renderer's own view (orbit camera) instead of the mirror");
   cmd->add_option("--user", args->user,

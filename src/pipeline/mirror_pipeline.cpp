@@ -252,6 +252,20 @@ void MirrorPipeline::set_systems(const std::array<bool, anatomy::kSystemCount>& 
   impl_->settings.systems = systems;
   if (impl_->overlay) impl_->overlay->set_systems(systems);
 }
+Status MirrorPipeline::set_user(anatomy::AnatomyModel user) {
+  Impl& m = *impl_;
+  if (user.structures.empty()) return make_error(user.source, ": the user's model has no structures");
+  if (m.context != nullptr) {
+    if (Status s = m.context->make_current(); !s) return s;
+  }
+  m.overlay.reset();  // its GL objects go while the context is current
+  m.model = std::move(user);
+  m.calibrated = true;
+  if (const auto u = m.users.user()) m.tracker.replace_model(*u, m.model->skeleton);
+  if (m.options.render) return m.make_overlay();
+  return {};
+}
+
 void MirrorPipeline::set_opacity(double opacity) { impl_->options.opacity = std::clamp(opacity, 0.0, 1.0); }
 
 }  // namespace anatomirror::pipeline

@@ -299,6 +299,13 @@ Tracker::Tracker(const TrackerOptions& options, const JointLimits& limits) : opt
 
 void Tracker::set_model(std::uint64_t id, const SkeletonModel& model) { models_[id] = model; }
 
+void Tracker::replace_model(std::uint64_t id, const SkeletonModel& model) {
+  models_[id] = model;
+  models_as_given_.erase(id);
+  trackers_.erase(id);  // the next update starts a BodyTracker with the new model
+  warmup_.erase(id);
+}
+
 core::Body mirrored_labels(const core::Body& b) {
   core::Body m = b;
   for (int i = 0; i < core::kJointCount; ++i) m.joints[core::index(core::mirror(core::joint_at(i)))] = b.joints[i];

@@ -9,6 +9,7 @@
 #include "anatomirror/calibrate/body_size.hpp"
 #include "anatomirror/calibrate/calibration.hpp"
 #include "anatomirror/calibrate/poses.hpp"
+#include "anatomirror/calibrate/user_calibration.hpp"
 #include "anatomirror/core/camera.hpp"
 #include "anatomirror/track/pose.hpp"
 
@@ -411,6 +412,80 @@ TEST(LimbGirth, ScalingALimbThickensItsSoftTissueAndLeavesTheBones) {
   ASSERT_GT(skin_max, 0);
   ASSERT_GT(muscle_max, 0);
   EXPECT_LT(muscle_max, skin_max);
+}
+
+}  // namespace
+}  // namespace anatomirror::calibrate
+
+namespace anatomirror::calibrate {
+namespace {
+
+// The calibration inside a live session (user_calibration.hpp): the guide walks through the
+// poses in order as they are held, only the T-pose's images are kept, another user starts
+// over, and calibrating before every pose is held says what is missing.
+TEST(SessionCalibrator, GuidesThroughThePosesAndKeepsOnlyTheTPosesImages) {
+  const auto s = stream_of({{Arms::Down, Knee::None, 30},
+                            {Arms::T, Knee::None, 45},
+                            {Arms::Flexed, Knee::None, 45},
+                            {Arms::Down, Knee::Left, 45},
+                            {Arms::Down, Knee::Right, 45},
+                            {Arms::Down, Knee::None, 30}});
+  SessionCalibrator sc;
+  EXPECT_FALSE(sc.guide().complete());
+  ASSERT_TRUE(sc.guide().next.has_value());
+  EXPECT_EQ(*sc.guide().next, CalibrationPose::TPose);
+  std::vector<CalibrationPose> asked;
+  core::SensorFrame f;
+  f.depth.resize(8, 8);  // stand-in images: what is kept, not what they show
+  f.body_index.resize(8, 8);
+  for (std::size_t i = 0; i < s.frames.size(); ++i) {
+    f.index = static_cast<std::int64_t>(i);
+    f.bodies = s.frames[i];
+    f.body_slot = {0};
+    const PoseGuide& g = sc.add(f, std::uint64_t{7});
+    if (g.next && (asked.empty() || asked.back() != *g.next)) asked.push_back(*g.next);
+    if (i == 60) {
+      EXPECT_EQ(*g.next, CalibrationPose::TPose);
+      EXPECT_GT(g.held_s, 0.3);
+      EXPECT_LT(g.held_s, g.needed_s);
+      ASSERT_FALSE(sc.calibrate(io::SourceInfo{}).ok());  // not every pose held yet
+    }
+  }
+  EXPECT_TRUE(sc.guide().complete());
+  EXPECT_EQ(asked, (std::vector<CalibrationPose>{CalibrationPose::TPose, CalibrationPose::ElbowFlexion,
+                                                 CalibrationPose::KneeFlexionLeft, CalibrationPose::KneeFlexionRight}));
+  for (bool d : sc.guide().done) EXPECT_TRUE(d);
+  EXPECT_TRUE(sc.guide().missing.empty());
+  // The T-pose was held for 45 frames: its frames' images are kept, and those of the last
+  // frames, whose pose is not settled yet (53 frames: 1.5 s of hold and 8 neighbours).
+  EXPECT_GT(sc.frames_with_images(), 30u + 53u);
+  EXPECT_LT(sc.frames_with_images(), 45u + 53u + 1u);
+  // Another user in view starts over.
+  f.bodies.bodies[0].id = 8;
+  sc.add(f, std::uint64_t{8});
+  EXPECT_FALSE(sc.guide().complete());
+  EXPECT_EQ(sc.guide().frames, 1);
+  // No user: nothing is collected.
+  sc.add(f, std::nullopt);
+  EXPECT_EQ(sc.guide().frames, 1);
+}
+
+TEST(SessionCalibrator, CalibratingWithoutAUserOrPosesSaysWhatIsMissing) {
+  SessionCalibrator sc;
+  io::SourceInfo info;
+  info.source = "the test";
+  auto r = sc.calibrate(info);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("no user"), std::string::npos) << r.error().message;
+  const auto s = stream_of({{Arms::T, Knee::None, 45}});
+  core::SensorFrame f;
+  for (const auto& bf : s.frames) {
+    f.bodies = bf;
+    sc.add(f, std::uint64_t{7});
+  }
+  r = sc.calibrate(info);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("elbow flexion"), std::string::npos) << r.error().message;
 }
 
 }  // namespace

@@ -135,6 +135,10 @@ class MirrorPipeline {
   void set_correct(bool on);
   void set_systems(const std::array<bool, anatomy::kSystemCount>& systems);
   void set_opacity(double opacity);
+  /// Replaces the anatomy with the user's calibrated one (a calibration finished in the
+  /// session): from the next frame on, the tracker keeps its skeleton for the user (and for
+  /// bodies seen later) and it is drawn. Needs the GL context current (or given at create).
+  Status set_user(anatomy::AnatomyModel user);
 
   struct Impl;
 

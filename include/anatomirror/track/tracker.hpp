@@ -176,6 +176,9 @@ class Tracker {
   explicit Tracker(const TrackerOptions& options, const JointLimits& limits = default_joint_limits());
   /// Uses `model` for body `id` instead of an estimate.
   void set_model(std::uint64_t id, const SkeletonModel& model);
+  /// Tracks body `id` with `model` from its next frame on (a calibration finished in the
+  /// session): its filter restarts there; frames already tracked are unchanged.
+  void replace_model(std::uint64_t id, const SkeletonModel& model);
   /// Estimates a model for every body id in `stream` that has none yet, and detects bodies
   /// labelled mirror-wise for the whole take (back to the sensor). Bodies with too few
   /// frames are left out (their frames are passed through untracked) and listed in the error
