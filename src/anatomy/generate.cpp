@@ -8,6 +8,7 @@
 
 #include "anatomirror/anatomy/rig.hpp"
 #include "builder.hpp"
+#include "muscle_attach.hpp"
 
 namespace anatomirror::anatomy {
 
@@ -248,7 +249,19 @@ Result<AnatomyModel> generate_anatomy(const BodyParameters& body, const Generate
 
   detail::Builder b(fitted, options, model.joints_A, model.bind_pose.q_world);
   if (b.wants(System::Bone)) detail::add_bones(b);
-  if (b.wants(System::Muscle)) detail::add_muscles(b);
+  if (b.wants(System::Muscle)) {
+    if (b.wants(System::Bone)) {
+      detail::add_muscles(b);
+    } else {
+      // The muscles attach to the bones: build them aside when the bones are not wanted.
+      GenerateOptions bones_only = options;
+      bones_only.systems.fill(false);
+      bones_only.systems[static_cast<int>(System::Bone)] = true;
+      detail::Builder bones(fitted, bones_only, model.joints_A, model.bind_pose.q_world);
+      detail::add_bones(bones);
+      detail::add_muscles(b, bones.structures());
+    }
+  }
   if (b.wants(System::Organ)) detail::add_organs(b);
   if (b.wants(System::Skin)) detail::add_skin(b);
   model.structures = std::move(b.structures());

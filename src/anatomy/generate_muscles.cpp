@@ -13,6 +13,7 @@
 #include <string>
 
 #include "builder.hpp"
+#include "muscle_attach.hpp"
 #include "soft_body.hpp"
 #include "soft_decimate.hpp"
 #include "soft_shapes.hpp"
@@ -43,6 +44,9 @@ struct Context {
 /// Vertex budgets at Standard detail (≈ 16k for the whole musculature): a fusiform limb muscle,
 /// a flat sheet of the trunk, the diaphragm.
 constexpr std::size_t kLimbVertices = 230, kSheetVertices = 360, kDiaphragmVertices = 600;
+/// Vertex budgets of the muscles built from their attachments, by belly half thickness
+/// (< 4.5 mm, < 7.5 mm, larger): the small muscles of hand, foot, neck and face need few.
+constexpr std::size_t kSmallVertices = 60, kMidVertices = 90, kAttachedVertices = 120;
 /// Finest voxel for a muscle, m (reference man): the surface is simplified afterwards anyway.
 constexpr double kMaxVoxel = 0.006;
 
@@ -96,12 +100,7 @@ void add_arm_muscles(Context& c) {
   add_limb_muscle(c, "brachioradialis", true, JointId::ElbowRight,
                   {{0.68, 15, 0.007, 0.005, 0.008}, {0.92, 25, 0.015, 0.011, 0.005}, {1.20, 40, 0.017, 0.012, 0.004},
                    {1.50, 30, 0.010, 0.006, 0.004}, {1.93, 10, 0.005, 0.003, 0.006}});
-  add_limb_muscle(c, "flexor group of forearm", true, JointId::ElbowRight,
-                  {{0.98, 170, 0.011, 0.009, 0.008}, {1.20, 128, 0.028, 0.015, 0.004}, {1.50, 108, 0.024, 0.010, 0.004},
-                   {1.90, 92, 0.013, 0.004, 0.004}});
-  add_limb_muscle(c, "extensor group of forearm", true, JointId::ElbowRight,
-                  {{0.98, 5, 0.011, 0.009, 0.008}, {1.25, -32, 0.025, 0.014, 0.004}, {1.55, -62, 0.021, 0.009, 0.004},
-                   {1.92, -90, 0.013, 0.004, 0.004}});
+  // The forearm's flexors and extensors, one by one from their attachments: muscle_table.cpp.
 }
 
 /// Deltoid: a thick cap over the shoulder from the lateral clavicle, acromion and scapular spine
@@ -355,18 +354,49 @@ void add_diaphragm(Context& c) {
                        Region::HeadTorso);
 }
 
+/// The muscles of muscle_table.cpp, each from its attachments on the bones of `bones`, both sides
+/// (each side on its own bones, so the two follow their own joints).
+void add_attached_muscles(Context& c, const muscles::BoneIndex& bones) {
+  if (bones.empty()) return;
+  for (const muscles::MuscleSpec& m : muscles::attachment_table()) {
+    for (Side side : {Side::Right, Side::Left}) {
+      Shape shape;
+      double half = 0;
+      std::string error;
+      // A bone the table names is missing only if the bone generator changed: an internal
+      // invariant (tests/anatomy/muscle_test.cpp builds every muscle), so the muscle is skipped.
+      if (!muscles::muscle_shape(m, side, bones, c.scale, c.bulk, shape, half, error)) continue;
+      // Voxels: half the belly's half thickness (the tendons may thin out below it).
+      const double h = std::min(0.5 * half, kMaxVoxel * c.scale);
+      const std::size_t budget = half < 0.0045 * c.scale ? kSmallVertices : half < 0.0075 * c.scale ? kMidVertices
+                                                                                                   : kAttachedVertices;
+      soft::add_simplified(c.b, sided_name(side, m.name), System::Muscle, side, Builder::sided(m.segment_right, side),
+                           shape, h, budget, side == Side::Left ? m.fma_left : m.fma_right);
+    }
+  }
+}
+
 }  // namespace
 
-void add_muscles(Builder& b) {
+void add_muscles(Builder& b, const std::vector<Structure>& bone_source) {
   Context c{b, soft::body_form(b)};
   c.scale = b.stature() / 1.75;
   c.bulk = std::sqrt(b.body().muscle_bulk);
+  const muscles::BoneIndex bones(bone_source);  // copied first: b's structure list grows below
+  const std::size_t first = b.structures().size();
   add_deltoids(c);
   add_arm_muscles(c);
   add_trunk_muscles(c);
   add_gluteal_muscles(c);
   add_leg_muscles(c);
   add_diaphragm(c);
+  add_attached_muscles(c, bones);
+  for (std::size_t i = first; i < b.structures().size(); ++i) {
+    Structure& s = b.structures()[i];
+    if (s.system == System::Muscle && s.fma_id.empty()) s.fma_id = muscles::fma_id(s.name);
+  }
 }
+
+void add_muscles(Builder& b) { add_muscles(b, b.structures()); }
 
 }  // namespace anatomirror::anatomy::detail
