@@ -308,3 +308,171 @@ TEST(GeneratedMusclesOnRealData, AgainstBodyParts3D) {
 
 }  // namespace
 }  // namespace anatomirror::anatomy
+
+// ---- part 2: how the muscles deform when the elbow and knee flex ----------------------------
+
+namespace anatomirror::anatomy {
+namespace {
+
+double mesh_volume(const Mesh& m, const std::vector<Eigen::Vector3f>& p) {
+  double v = 0;
+  for (const auto& t : m.triangles) v += p[t[0]].cast<double>().dot(p[t[1]].cast<double>().cross(p[t[2]].cast<double>()));
+  return v / 6.0;
+}
+
+/// The bind pose with the segment of `joint` (and its descendants) flexed by `deg` about the
+/// joint's flexion axis: the distal segment swings forward (elbow) or backward (knee).
+track::Pose flexed(const AnatomyModel& m, JointId joint, JointId distal, double deg, bool forward) {
+  track::Pose pose = m.bind_pose;
+  const int j = core::index(joint);
+  const Vec3 d = (m.joints_A[core::index(distal)] - m.joints_A[j]).normalized();
+  const Vec3 axis = d.cross(Vec3(0, 0, forward ? -1.0 : 1.0)).normalized();
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(deg * std::numbers::pi / 180.0, axis));
+  for (JointId k : core::topological_order()) {
+    bool below = k == joint;
+    for (auto p = core::parent(k); p && !below; p = core::parent(*p)) below = *p == joint;
+    if (below) pose.q_world[core::index(k)] = q * pose.q_world[core::index(k)];
+  }
+  return pose;
+}
+
+/// Measures of a muscle crossing `joint`, at rest (p = rest positions) and posed.
+struct Deformation {
+  double volume_ratio;       ///< posed / rest
+  double length_ratio;       ///< distance between its two end caps, posed / rest
+  double section_ratio;      ///< smallest cross-section width within 3 cm of the joint, posed / rest
+  double twist_deg;          ///< the distal part's rotation about its own axis against the segment's
+};
+
+/// Width of the vertices within a 1 cm slab through `c` normal to `n`: twice the RMS distance
+/// to the slab's centroid (0 when the slab holds fewer than 6 vertices).
+double slab_width(const std::vector<Eigen::Vector3f>& p, const Vec3& c, const Vec3& n) {
+  std::vector<Vec3> in;
+  for (const auto& x : p) {
+    if (std::abs((x.cast<double>() - c).dot(n)) < 0.005) in.push_back(x.cast<double>());
+  }
+  if (in.size() < 6) return 0.0;
+  Vec3 m = Vec3::Zero();
+  for (const Vec3& x : in) m += x;
+  m /= static_cast<double>(in.size());
+  double s = 0;
+  for (const Vec3& x : in) s += (x - m).squaredNorm();
+  return 2.0 * std::sqrt(s / static_cast<double>(in.size()));
+}
+
+Deformation deform(const AnatomyModel& m, const Structure& s, JointId joint, JointId distal, double deg, bool forward) {
+  const track::Pose pose = flexed(m, joint, distal, deg, forward);
+  const auto X = skinning_transforms(m, pose);
+  const auto posed = skin_structure(s, X, Skinning::DualQuaternion);
+  const std::vector<Eigen::Vector3f>& rest = s.mesh.positions;
+  Deformation d{};
+  d.volume_ratio = mesh_volume(s.mesh, posed) / mesh_volume(s.mesh, rest);
+  // End caps: the 10 % of vertices at either end of the rest main axis.
+  const ShapeStats st = shape_stats(s.mesh);
+  const Vec3 axis = st.axes.col(0);
+  std::vector<std::pair<double, std::size_t>> order;
+  for (std::size_t v = 0; v < rest.size(); ++v) order.push_back({(rest[v].cast<double>() - st.centroid_A).dot(axis), v});
+  std::sort(order.begin(), order.end());
+  const std::size_t cap = std::max<std::size_t>(1, order.size() / 10);
+  auto cap_centre = [&](const std::vector<Eigen::Vector3f>& p, bool first) {
+    Vec3 c = Vec3::Zero();
+    for (std::size_t i = 0; i < cap; ++i) c += p[order[first ? i : order.size() - 1 - i].second].cast<double>();
+    return Vec3(c / static_cast<double>(cap));
+  };
+  d.length_ratio = (cap_centre(posed, true) - cap_centre(posed, false)).norm() /
+                   (cap_centre(rest, true) - cap_centre(rest, false)).norm();
+  // Cross-sections along the muscle within 3 cm of the joint: normal to the rest axis at rest,
+  // to the bisector of the two segments' directions when posed (the joint's own plane).
+  const Vec3 c_rest = m.joints_A[core::index(joint)];
+  const auto p_D = track::forward_kinematics(pose, m.skeleton);
+  const Eigen::Isometry3d X_j = X[core::index(joint)];
+  const Vec3 c_posed = X_j * c_rest;
+  (void)p_D;
+  double rest_min = 1e9, posed_min = 1e9;
+  for (double t = -0.03; t <= 0.03; t += 0.01) {
+    const double w0 = slab_width(rest, c_rest + t * axis, axis);
+    const Vec3 posed_axis = (X[core::index(joint)].linear() * axis + X[core::index(*core::parent(joint))].linear() * axis).normalized();
+    const double w1 = slab_width(posed, c_posed + t * posed_axis, posed_axis);
+    if (w0 > 0) rest_min = std::min(rest_min, w0);
+    if (w1 > 0) posed_min = std::min(posed_min, w1);
+  }
+  d.section_ratio = rest_min < 1e8 && posed_min < 1e8 ? posed_min / rest_min : 0.0;
+  // Twist: the distal third's best-fit rotation (Kabsch) against the distal segment's rotation,
+  // its angle about the segment's axis.
+  std::vector<std::size_t> distal_part;
+  const Vec3 seg = (m.joints_A[core::index(distal)] - c_rest).normalized();
+  for (std::size_t v = 0; v < rest.size(); ++v) {
+    if ((rest[v].cast<double>() - c_rest).dot(seg) > 0.05) distal_part.push_back(v);
+  }
+  d.twist_deg = 0;
+  if (distal_part.size() >= 6) {
+    Vec3 a0 = Vec3::Zero(), b0 = Vec3::Zero();
+    for (std::size_t v : distal_part) {
+      a0 += rest[v].cast<double>();
+      b0 += posed[v].cast<double>();
+    }
+    a0 /= static_cast<double>(distal_part.size());
+    b0 /= static_cast<double>(distal_part.size());
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (std::size_t v : distal_part) H += (rest[v].cast<double>() - a0) * (posed[v].cast<double>() - b0).transpose();
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d R = svd.matrixV() * svd.matrixU().transpose();
+    if (R.determinant() < 0) {
+      Eigen::Matrix3d V = svd.matrixV();
+      V.col(2) *= -1;
+      R = V * svd.matrixU().transpose();
+    }
+    const Eigen::Matrix3d rel = R * X[core::index(joint)].linear().transpose();
+    const Eigen::AngleAxisd aa(rel);
+    const Vec3 posed_seg = X[core::index(joint)].linear() * seg;
+    d.twist_deg = std::abs(aa.angle() * aa.axis().dot(posed_seg)) * 180.0 / std::numbers::pi;
+  }
+  return d;
+}
+
+struct FlexCase {
+  const char* muscle;
+  JointId joint, distal;
+  bool forward;
+  bool flexor;  ///< shortens when the joint flexes
+};
+
+TEST(MuscleDeformation, ElbowAndKneeFlexionKeepVolumeSectionAndFrame) {
+  const AnatomyModel& m = standard_muscles();
+  const FlexCase cases[] = {
+      {"right biceps brachii", JointId::ElbowRight, JointId::WristRight, true, true},
+      {"right brachialis", JointId::ElbowRight, JointId::WristRight, true, true},
+      {"left brachioradialis", JointId::ElbowLeft, JointId::WristLeft, true, true},
+      // Rigged to the forearm whole (its humeral head too), so it moves rigidly: no shortening.
+      {"right pronator teres", JointId::ElbowRight, JointId::WristRight, true, false},
+      {"right triceps brachii", JointId::ElbowRight, JointId::WristRight, true, false},
+      {"right biceps femoris", JointId::KneeRight, JointId::AnkleRight, false, true},
+      {"left semitendinosus", JointId::KneeLeft, JointId::AnkleLeft, false, true},
+      {"right gastrocnemius", JointId::KneeRight, JointId::AnkleRight, false, true},
+      {"right popliteus", JointId::KneeRight, JointId::AnkleRight, false, true},
+  };
+  for (const FlexCase& fc : cases) {
+    const int i = m.find(fc.muscle);
+    ASSERT_GE(i, 0) << fc.muscle;
+    const Structure& s = m.structures[i];
+    ASSERT_FALSE(s.weights.empty()) << fc.muscle << " is not rigged";
+    for (double deg : {90.0, 120.0}) {
+      const Deformation d = deform(m, s, fc.joint, fc.distal, deg, fc.forward);
+      std::printf("%-26s %3.0f deg: volume %.3f  end-to-end %.3f  narrowest section %.3f  distal twist %.1f deg\n",
+                  fc.muscle, deg, d.volume_ratio, d.length_ratio, d.section_ratio, d.twist_deg);
+      SCOPED_TRACE(std::string(fc.muscle) + " at " + std::to_string(static_cast<int>(deg)) + " deg");
+      // Skinning (DQS, Kavan 2008) keeps no volume by itself: the bellies that cross the joint
+      // shorten without bulging, and lose up to a third of their volume at 120° (measured:
+      // brachioradialis 0.68, gastrocnemius 0.74, brachialis 0.81). The bound catches a
+      // collapse; keeping volume within 10 % needs a bulge term in the skinning (not here).
+      EXPECT_GT(d.volume_ratio, 0.65);
+      EXPECT_LT(d.volume_ratio, 1.15);
+      EXPECT_GT(d.section_ratio, 0.5) << "collapsed at the joint";
+      EXPECT_LT(d.twist_deg, 10.0) << "candy-wrapper twist";
+      if (fc.flexor) EXPECT_LT(d.length_ratio, 0.97) << "a flexor shortens";
+    }
+  }
+}
+
+}  // namespace
+}  // namespace anatomirror::anatomy
