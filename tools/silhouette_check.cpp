@@ -60,10 +60,32 @@ struct Column {
 
 int main(int argc, char** argv) {
   int every = 1;
+  io::DepthSilhouetteOptions opt;
+  bool per_frame = false;
+  std::string dump;  // --dump DIR: per frame, estimated only red, true only green, both white
   std::vector<std::string> inputs;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--every" && i + 1 < argc) {
+    if (a == "--set" && i + 1 < argc) {  // --set key=value: an option to try
+      const std::string kv = argv[++i];
+      const auto eq = kv.find('=');
+      const std::string k = kv.substr(0, eq);
+      const double x = std::atof(kv.c_str() + eq + 1);
+      if (k == "capsule_margin_m") opt.capsule_margin_m = x;
+      else if (k == "floor_margin_m") opt.floor_margin_m = x;
+      else if (k == "edge_abs_m") opt.edge_abs_m = x;
+      else if (k == "edge_rel") opt.edge_rel = x;
+      else if (k == "rim_passes") opt.rim_passes = static_cast<int>(x);
+      else if (k == "seed_depth_window_m") opt.seed_depth_window_m = x;
+      else {
+        std::fprintf(stderr, "--set %s: unknown option\n", kv.c_str());
+        return 2;
+      }
+    } else if (a == "--dump" && i + 1 < argc) {
+      dump = argv[++i];
+    } else if (a == "--per-frame") {
+      per_frame = true;
+    } else if (a == "--every" && i + 1 < argc) {
       every = std::max(1, std::atoi(argv[++i]));
     } else {
       inputs.push_back(a);
@@ -86,7 +108,7 @@ int main(int argc, char** argv) {
       continue;
     }
     io::FrameSource& src = **source;
-    auto seg = io::DepthSilhouette::create(src.info().depth_camera);
+    auto seg = io::DepthSilhouette::create(src.info().depth_camera, opt);
     if (!seg) {
       std::fprintf(stderr, "%s: %s\n", input.c_str(), seg.error().message.c_str());
       status = 1;
@@ -97,6 +119,7 @@ int main(int argc, char** argv) {
     core::SensorFrame frame;
     core::BodyIndexImage mine, truth;
     std::vector<std::uint8_t> slots;
+    io::DepthSilhouetteStats stats;
     double seconds = 0;
     int frames = 0;
     while (true) {
@@ -107,7 +130,8 @@ int main(int argc, char** argv) {
         break;
       }
       if (!*more) break;
-      if (frame.index % every != 0 || frame.depth.empty()) continue;
+      // Frames without a skeleton (the first two: it lags the images) have nothing to grow from.
+      if (frame.index % every != 0 || frame.depth.empty() || frame.bodies.bodies.empty()) continue;
       char name[32];
       std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(frame.index));
       const cv::Mat t = cv::imread((dir / "truth" / "silhouette" / name).string(), cv::IMREAD_UNCHANGED);
@@ -122,7 +146,7 @@ int main(int argc, char** argv) {
       if (estimated_by_source) {
         mine = frame.body_index;
       } else {
-        if (Status s = seg->segment(frame.depth, frame.bodies, mine, slots); !s) {
+        if (Status s = seg->segment(frame.depth, frame.bodies, mine, slots, &stats); !s) {
           std::fprintf(stderr, "%s: frame %lld: %s\n", input.c_str(), static_cast<long long>(frame.index),
                        s.error().message.c_str());
           status = 1;
@@ -142,6 +166,53 @@ int main(int argc, char** argv) {
         break;
       }
       est.add(*a);
+      if (!dump.empty()) {
+        cv::Mat diff(truth.height, truth.width, CV_8UC3, cv::Scalar(0, 0, 0));
+        for (int v = 0; v < truth.height; ++v) {
+          for (int u = 0; u < truth.width; ++u) {
+            const bool e = mine.at(u, v) != core::BodyIndexImage::kNoBody, t = truth.at(u, v) != core::BodyIndexImage::kNoBody;
+            const int g = frame.depth.at(u, v) == 0 ? 0 : 40 + frame.depth.at(u, v) / 40;
+            diff.at<cv::Vec3b>(v, u) = e && t ? cv::Vec3b(255, 255, 255) : e ? cv::Vec3b(0, 0, 255)
+                                       : t    ? cv::Vec3b(0, 255, 0) : cv::Vec3b(static_cast<std::uint8_t>(std::min(g, 255)), 0, 0);
+          }
+        }
+        cv::imwrite(dump + "/" + name, diff);
+      }
+      if (per_frame && stats.floor) {
+        // Heights above the floor of the true-only pixels (missed), median.
+        std::vector<double> hm, he;
+        for (int v = 0; v < truth.height; ++v) {
+          for (int u = 0; u < truth.width; ++u) {
+            if (truth.at(u, v) == core::BodyIndexImage::kNoBody || mine.at(u, v) != core::BodyIndexImage::kNoBody) {
+              if (truth.at(u, v) == core::BodyIndexImage::kNoBody && mine.at(u, v) != core::BodyIndexImage::kNoBody && frame.depth.at(u, v) != 0) {
+                const Eigen::Vector3d p = src.info().depth_camera.unproject(Eigen::Vector2d(u, v), frame.depth.at(u, v) * 1e-3);
+                he.push_back(stats.floor->n.dot(p) + stats.floor->d);
+              }
+              continue;
+            }
+            if (frame.depth.at(u, v) == 0) continue;
+            const Eigen::Vector3d p = src.info().depth_camera.unproject(Eigen::Vector2d(u, v), frame.depth.at(u, v) * 1e-3);
+            hm.push_back(stats.floor->n.dot(p) + stats.floor->d);
+          }
+        }
+        std::fprintf(stderr, "  floor n %.3f %.3f %.3f d %.3f inliers %d; missed px with depth %zu, height above floor p10/p50/p90 %.3f %.3f %.3f\n",
+                     stats.floor->n.x(), stats.floor->n.y(), stats.floor->n.z(), stats.floor->d, stats.floor->inliers, hm.size(),
+                     quantile(hm, 0.1), quantile(hm, 0.5), quantile(hm, 0.9));
+        int ex0 = 0, shown = 0;
+        for (int v = 0; v < truth.height; ++v) for (int u = 0; u < truth.width; ++u) {
+          if (truth.at(u, v) == core::BodyIndexImage::kNoBody && mine.at(u, v) != core::BodyIndexImage::kNoBody) {
+            if (frame.depth.at(u, v) == 0) ++ex0;
+            if (std::getenv("SHOW") && shown++ < 10 && v > 280) std::fprintf(stderr, "   (%d,%d) depth %d mine %d truth %d\n", u, v, frame.depth.at(u, v), mine.at(u, v), truth.at(u, v));
+          }
+        }
+        std::fprintf(stderr, "  extra px with no depth %d\n", ex0);
+        std::fprintf(stderr, "  extra px %zu, height p10/p50/p90 %.3f %.3f %.3f\n", he.size(), quantile(he, 0.1), quantile(he, 0.5), quantile(he, 0.9));
+      }
+      if (per_frame) {
+        std::fprintf(stderr, "frame %lld: IoU %.4f, boundary %.2f / %.2f px, %d estimated, %d true px, %zu bodies\n",
+                     static_cast<long long>(frame.index), a->iou, a->boundary_mean_px, a->boundary_p95_px,
+                     a->estimated_pixels, a->true_pixels, frame.bodies.bodies.size());
+      }
       ++frames;
     }
     std::printf("| %s | %d | %s | %s | %.1f |\n", fs::path(input).filename().string().c_str(), frames, est.row().c_str(),

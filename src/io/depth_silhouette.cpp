@@ -25,6 +25,7 @@ namespace anatomirror::io {
 namespace {
 
 constexpr int kMaxSlots = 6;  // the Kinect's body-index slots
+constexpr double kFootBelowFloor_m = 0.15;  // the lowest joint may read this far under the floor
 
 struct Segment {
   Eigen::Vector3d a, b;
@@ -66,7 +67,7 @@ Status DepthSilhouetteOptions::validate() const {
                    range("floor_max_tilt_rad", floor_max_tilt_rad, 0.0, 1.5),
                    range("floor_foot_margin_m", floor_foot_margin_m, 0.0, 2.0),
                    range("floor_iterations", floor_iterations, 0, 100000),
-                   range("floor_stride_px", floor_stride_px, 1, 64)}) {
+                   range("floor_stride_px", floor_stride_px, 1, 64), range("rim_passes", rim_passes, 0, 8)}) {
     if (!s) return s;
   }
   return {};
@@ -188,9 +189,16 @@ std::optional<FloorPlane> DepthSilhouette::Impl::find_floor(const core::DepthIma
   auto admissible = [&](Eigen::Vector3d& n, double& d) {
     if (n.dot(up) < 0) n = -n, d = -d;
     if (std::acos(std::clamp(n.dot(up), -1.0, 1.0)) > o.floor_max_tilt_rad) return false;
-    // Signed height of the lowest joint above the plane, along the plane's normal.
-    const double foot_height = lowest + d;  // ≈ n·p_foot + d with n ≈ up
-    return foot_height >= -o.floor_inlier_m && foot_height <= o.floor_foot_margin_m;
+    // Signed height of the lowest joint above the plane, along the plane's normal (not along
+    // `up`: in a squat the feet-to-head line leans).
+    double foot_height = std::numeric_limits<double>::infinity();
+    for (const core::Body* b : bodies) {
+      for (const core::Joint& j : b->joints) {
+        if (usable(j)) foot_height = std::min(foot_height, n.dot(j.p_D) + d);
+      }
+    }
+    // A noisy or lagging skeleton puts a foot a little below the floor at times.
+    return foot_height >= -kFootBelowFloor_m && foot_height <= o.floor_foot_margin_m;
   };
   std::optional<FloorPlane> best;
   if (last_floor) {
@@ -340,6 +348,47 @@ Status DepthSilhouette::segment(const core::DepthImage16& depth, const core::Bod
       out.index[k] = b;
       queue.push_back(k);
     }
+  }
+  // The rim: an edge pixel whose depth is neither the body's nor the background's (a ToF
+  // "flying pixel", mixing both) joins a body that holds it on 2 of its 4 sides. On a straight
+  // edge a background pixel never has 2 body neighbours, a body pixel has its inner one and
+  // mostly one along the edge; only pixels with such a mixed depth (or none) are candidates.
+  for (int pass = 0; pass < o.rim_passes; ++pass) {
+    std::vector<std::size_t> fill;
+    std::vector<std::uint8_t> fill_slot;
+    for (int v = 1; v + 1 < h; ++v) {
+      for (int u = 1; u + 1 < w; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * w + u;
+        if (out.index[i] != core::BodyIndexImage::kNoBody || m.floor[i] != 0) continue;
+        std::array<int, kMaxSlots> votes{};
+        float z_body = 0, z_far = 0;
+        int nb_body = 0;
+        for (std::size_t k : {i - 1, i + 1, i - static_cast<std::size_t>(w), i + static_cast<std::size_t>(w)}) {
+          if (out.index[k] < kMaxSlots) {
+            ++votes[out.index[k]];
+            z_body += m.points[k].z();
+            ++nb_body;
+          } else {
+            z_far = std::max(z_far, m.points[k].z());
+          }
+        }
+        if (nb_body < 2) continue;
+        z_body /= static_cast<float>(nb_body);
+        const float zi = m.points[i].z();
+        const float thr = edge_abs + edge_rel * z_body;
+        // Mixed: behind the body by more than an edge, and in front of the far side by more than one.
+        const bool mixed = zi <= 0 || (zi > z_body && (z_far <= 0 || zi < z_far - thr));
+        if (!mixed) continue;
+        for (int s = 0; s < kMaxSlots; ++s) {
+          if (votes[static_cast<std::size_t>(s)] >= 2) {
+            fill.push_back(i);
+            fill_slot.push_back(static_cast<std::uint8_t>(s));
+            break;
+          }
+        }
+      }
+    }
+    for (std::size_t k = 0; k < fill.size(); ++k) out.index[fill[k]] = fill_slot[k];
   }
   // Holes: no reading, enclosed by one body on 3 of 4 sides.
   for (int pass = 0; pass < 2; ++pass) {

@@ -21,6 +21,8 @@
 ///    lies within the body's bone capsules: distance to the nearest bone segment at most that
 ///    bone's radius plus `capsule_margin_m`. Several bodies grow at once, one slot each; a
 ///    pixel belongs to the body that reaches it first.
+/// 4b. The rim: a pixel of mixed depth (a ToF flying pixel, between the body and what lies
+///    behind it) or none, held by a body on 2 of its 4 sides, joins it (`rim_passes` times).
 /// 5. Holes: pixels without a reading (0) enclosed by a body on at least 3 of 4 sides join it.
 /// The result is on the depth grid; pixels of no body are core::BodyIndexImage::kNoBody.
 
@@ -38,18 +40,21 @@
 
 namespace anatomirror::io {
 
+/// Defaults chosen on virtual-Kinect recordings of seeds 1–4 (squat, hand crossing, calibration;
+/// docs/BENCHMARKS.md, "Silhouette from depth") and checked on a held-out seed.
 struct DepthSilhouetteOptions {
   double edge_abs_m = 0.04;          ///< depth step always allowed between neighbours, m
   double edge_rel = 0.01;            ///< plus this fraction of the depth (noise grows with z)
-  double capsule_margin_m = 0.10;    ///< added to every bone's radius (skeleton lag, noise, clothing)
+  double capsule_margin_m = 0.15;    ///< added to every bone's radius (skeleton lag, noise, clothing)
   double seed_depth_window_m = 0.25; ///< a seed's depth within ± this of its joint's z, m
   int seed_search_px = 4;            ///< half-size of the window searched for a seed pixel
   double floor_inlier_m = 0.02;      ///< RANSAC inlier distance, m
-  double floor_margin_m = 0.02;      ///< points this close to the floor are removed, m
+  double floor_margin_m = 0.008;     ///< points this close to the floor are removed, m (the soles stay)
   double floor_max_tilt_rad = 0.5;   ///< floor normal vs the skeleton's up, rad
   double floor_foot_margin_m = 0.25; ///< floor at most this far below the lowest foot joint, m
   int floor_iterations = 200;        ///< RANSAC hypotheses per frame
   int floor_stride_px = 4;           ///< subsampling of the points RANSAC sees
+  int rim_passes = 2;                ///< passes of the rim step (4b in the file comment)
   std::uint64_t seed = 1;            ///< RANSAC's random seed (fixed: the same frame, the same result)
   /// Checks every field; the error names it, its value and the allowed range.
   Status validate() const;
