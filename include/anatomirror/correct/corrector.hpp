@@ -39,6 +39,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -119,9 +120,60 @@ struct CorrectionOptions {
   double end_search_px = 18.0;
   double skip_eta = 0.995;     ///< η before ≥ this: the region is not warped (paper: 0.9); > 1 warps all
   int canny_low = 20, canny_high = 40;  ///< Canny thresholds on the 8-bit user depth (8 mm per level)
-  double kalman_q_px2 = 0.3;   ///< process noise of the depth-feature filter, px² per frame
-  double kalman_r_px2 = 1.5;   ///< measurement noise, px²
-  double kalman_gate_px = 6.0; ///< innovation beyond this restarts the filter
+  double kalman_q_px2 = 0.3;   ///< process noise of the depth-feature filter, px² per frame (> 0)
+  double kalman_r_px2 = 1.5;   ///< measurement noise, px² (> 0)
+  double kalman_gate_px = 6.0; ///< innovation beyond this restarts the filter, px (> 0)
+  /// A depth feature unseen for more than this many frames restarts from its measurement (its
+  /// old estimate belongs to another pose). ≥ 0.
+  int kalman_max_gap_frames = 3;
+
+  // ---- the stages' finer constants (each with its unit and reason) ----
+  /// A landmark projecting farther than this many image widths (heights) from the image origin
+  /// is out of view: a joint near the camera plane projects to huge, meaningless px. ≥ 1.
+  double landmark_view_factor = 4.0;
+  /// The work box (every user and anatomy pixel) is grown by 2 cage cells plus this, px, so
+  /// that the warps' moves stay inside it. ≥ 0.
+  int work_box_pad_px = 4;
+  /// The user's depth for Canny: mm per 8-bit level about the torso's depth (8 mm: ±1 m fits
+  /// in 255 levels, a hand 5 cm in front of the chest is 6 levels, above canny_low). > 0.
+  double depth_level_mm = 8.0;
+  /// Median filter of the 8-bit depth before Canny, px: removes flying pixels and small holes.
+  /// Odd, 3 to 15.
+  int median_px = 5;
+  /// Step of the marches along the feature normals, px (half a pixel: no pixel skipped on a
+  /// diagonal). In (0, max_ray_px].
+  double ray_step_px = 0.5;
+  /// A feature link shorter than this in either skeleton gets no features: its normal is noise, px. ≥ 0.
+  double min_ray_link_px = 2.0;
+  /// A depth cross-section narrower than this has no target (the two contour points are one
+  /// edge seen twice), px. ≥ 0.
+  double min_silhouette_px = 2.0;
+  /// A cap's depth feature is kept within this many × max_feature_gap_px of its anatomy
+  /// feature: ends lie farther apart than sides when a limb is foreshortened (a squat's shank). ≥ 1.
+  double cap_gap_factor = 2.0;
+  /// κ of an anchor (a landmark without a usable Kinect landmark holds the map where it is) as a
+  /// fraction of landmark_weight: weak, so features win. In (0, 1].
+  double anchor_weight_factor = 0.1;
+  /// Fewer constraints (feature points + 2 per joint moved by the limb search): the region is
+  /// not warped (TooFewFeatures); a spline needs at least 3 points, a useful one more. ≥ 3.
+  int min_constraints = 4;
+  /// A feature pair narrower than this gives no sample of the scale across its link, px. > 0.
+  double min_pair_width_px = 1.0;
+  /// The limb search scores every n-th anatomy pixel each way (2: a quarter of them score a
+  /// turn as well as all of them). 1 to 8.
+  int limb_sample_stride = 2;
+  /// A limb with fewer (sampled) anatomy pixels than this is not searched: too few to score. ≥ 1.
+  int limb_min_pixels = 8;
+  /// Angle step of the limb search's turns, degrees. > 0.
+  double limb_search_step_deg = 2.0;
+  /// A turn, end move or limb shift is kept only if it puts at least this fraction of the
+  /// scored pixels more on the user (not to chase the silhouette's noise). In [0, 1).
+  double search_min_gain = 0.03;
+  /// The end search leaves a link shorter than this alone (no direction to stretch), px. > 0.
+  double end_search_min_link_px = 4.0;
+  /// The end search's coarse grid step, px; the fine pass covers ± (this − 1) px about the
+  /// coarse best in 1 px steps, so every offset in the disc can be reached. ≥ 1.
+  int end_search_coarse_px = 3;
   TpsOptions tps;
   CageOptions cage;
   Status validate() const;
@@ -202,6 +254,11 @@ class Corrector {
   /// `region_radius_m`: each region's largest cross-section radius (region_radii).
   Corrector(const core::CameraModel& depth_camera, const std::array<double, anatomy::kRegionCount>& region_radius_m,
             const CorrectionOptions& options = {});
+  ~Corrector();
+  Corrector(const Corrector& other);  ///< copies the filters' state too
+  Corrector& operator=(const Corrector& other);
+  Corrector(Corrector&&) noexcept;
+  Corrector& operator=(Corrector&&) noexcept;
 
   /// Corrects one frame: fills `out` (storage reused) and the warped layers (`warped[r]` is the
   /// layer itself, copied, where region r was not warped). Fails only on programming errors
@@ -218,26 +275,13 @@ class Corrector {
   const std::array<double, anatomy::kRegionCount>& region_radius_m() const { return radius_m_; }
 
  private:
-  struct Filter {
-    double s = 0, p = 0;
-    long last_frame = -1000;
-  };
+  // The stages' state between frames (the depth-feature filters) and their reused buffers
+  // (src/correct/corrector_stages.hpp).
+  struct Stages;
   core::CameraModel camera_;
   std::array<double, anatomy::kRegionCount> radius_m_;
   CorrectionOptions options_;
-  long frame_ = 0;
-  std::vector<Filter> filters_;
-  // Reused buffers.
-  std::vector<std::uint8_t> depth8_, blurred_, edges_, edge_region_;
-  std::vector<std::uint8_t> user_region_;  // per user pixel, a bit per region it is part of (0 off the user)
-  std::vector<float> label_best_;  // one row's nearest (distance / radius)² so far
-  std::vector<std::uint32_t> label_bits_, label_nearest_;  // its regions (a bit each), its nearest + 1
-  std::vector<std::uint8_t> mask_;
-  PixelBox roi_;  // this frame's user and anatomy pixels, with a margin
-  std::vector<Eigen::Vector2d> limb_px_;
-  std::vector<int> limb_link_;
-  std::vector<Eigen::Vector2d> shift_px_;  // the limb shift's pixels, as the turns placed them
-  std::vector<double> shift_z_max_mm_;     // and the farthest depth each may land on
+  std::unique_ptr<Stages> stages_;
 };
 
 /// Each region's largest cross-section radius, m: the 95th percentile over the region's
