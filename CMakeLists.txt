@@ -56,8 +56,9 @@ anatomirror_module(io      PUBLIC anatomirror_core PRIVATE nlohmann_json::nlohma
                    PkgConfig::LIBAV)
 anatomirror_module(track   PUBLIC anatomirror_core)
 anatomirror_module(synth   PUBLIC anatomirror_core anatomirror_io anatomirror_track)
-anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track anatomirror_correct)
-anatomirror_module(anatomy PUBLIC anatomirror_core anatomirror_track anatomirror_synth
+# The links follow the includes (docs/architecture.md draws this graph).
+anatomirror_module(metrics PUBLIC anatomirror_core anatomirror_track anatomirror_anatomy anatomirror_correct)
+anatomirror_module(anatomy PUBLIC anatomirror_core anatomirror_track anatomirror_io
                    PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 # Only render (and apps) include GL or window headers.
 anatomirror_module(render  PUBLIC anatomirror_anatomy PRIVATE OpenGL::OpenGL OpenGL::EGL glfw)
@@ -79,7 +80,7 @@ anatomirror_module(calibrate PUBLIC anatomirror_anatomy anatomirror_track anatom
                    PRIVATE nanoflann::nanoflann)
 # The virtual Kinect: subjects, sensor simulation (rendered depth, colour, body index), sessions.
 anatomirror_module(kinect  PUBLIC anatomirror_render anatomirror_anatomy anatomirror_synth anatomirror_io
-                   anatomirror_track anatomirror_metrics
+                   anatomirror_track
                    PRIVATE anatomirror_correct nlohmann_json::nlohmann_json opencv::core opencv::imgproc opencv::imgcodecs Threads::Threads)
 
 # The mirror's per-frame loop (track → anatomy → render → correct → composite) and how frames

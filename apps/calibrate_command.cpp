@@ -41,6 +41,7 @@ using core::JointId;
 struct CalibrateArgs {
   std::string input, out = "user.glb", report = "calib.json", html, sex, detail = "standard", systems = "all", clothing = "normal", fit_limbs = "auto";
   std::string skin_registration = "on";
+  std::string bodies;  // an .mkv's body-tracking JSON
   bool allow_missing_poses = false;
   bool quiet = false;
 };
@@ -294,7 +295,7 @@ int calibrate_command(const CalibrateArgs& a) {
     }
   }
 
-  auto source_r = open_input(a.input);
+  auto source_r = open_input(a.input, a.bodies);
   if (!source_r) return fail(source_r.error().message);
   io::FrameSource& source = **source_r;
   auto stream_r = bodies_of(source);
@@ -646,6 +647,7 @@ void register_calibrate(CLI::App& app, int* exit_code) {
   cmd->add_option("--out", args->out, "the user's anatomy (.glb, for render, view and run --user)")->capture_default_str();
   cmd->add_option("--report", args->report, "calibration report (JSON)")->capture_default_str();
   cmd->add_option("--html", args->html, "also a page with the measurements and the silhouette (and NAME_silhouette.png)");
+  cmd->add_option("--bodies", args->bodies, "an Azure Kinect / Femto .mkv: the Body Tracking SDK's JSON (default: found beside it)");
   cmd->add_option("--sex", args->sex, "sex of the template: f or m (default: estimated from the silhouette)");
   cmd->add_option("--clothing", args->clothing, "what the user wears: tight, normal or loose (taken off the silhouette's widths)")
       ->capture_default_str();

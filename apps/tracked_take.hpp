@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "anatomirror/io/frame_source.hpp"
+#include "anatomirror/io/mkv.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/synth/scripted_motion.hpp"
@@ -23,7 +24,10 @@ namespace anatomirror::apps {
 
 /// Opens any input as a FrameSource: a recording folder, a skeleton file, "builtin[:…]" (the
 /// virtual Kinect, kinect/session.hpp) or "scripted" (the GL-free scripted skeleton motion).
-inline Result<std::unique_ptr<io::FrameSource>> open_input(const std::string& input) {
+/// `bodies`: a body-tracking JSON for an Azure Kinect / Femto .mkv (io/mkv.hpp); empty: found
+/// beside it, or none.
+inline Result<std::unique_ptr<io::FrameSource>> open_input(const std::string& input, const std::string& bodies = {}) {
+  if (!bodies.empty()) return io::open_source(input, bodies);
   if (input == "scripted") {
     auto s = synth::scripted_motion();
     if (!s) return s.error();

@@ -60,6 +60,7 @@ struct ViewArgs {
   std::string user;         ///< the user's model (.glb from `calibrate`) for a recording; empty: fitted generic
   int warmup_frames = track::TrackerOptions{}.online_warmup_frames;  ///< the mirror's skeleton warm-up
   bool calibrate = false;   ///< calibrate the user in the session (the pose guide), then show their anatomy
+  std::string bodies;       ///< an .mkv's body-tracking JSON
   bool after_calibration = false;  ///< --frames counts from the end of the session's calibration
 };
 
@@ -369,10 +370,11 @@ int run_view(const ViewArgs& a) {
       if (!m) return fail(m.error().message);
       user = std::move(*m);
     }
-    auto source = open_input(a.input);
+    auto source = open_input(a.input, a.bodies);
     if (!source) return fail(source.error().message);
     const io::SourceInfo& info = (*source)->info();
-    if ((info.has_colour || info.has_depth) && !a.model_view) {
+    // A live skeleton stream without images (osc://) is the mirror too: the anatomy on its own.
+    if ((info.has_colour || info.has_depth || info.live) && !a.model_view) {
       mirror_source = std::move(*source);
     } else {
       auto t = track_take(std::move(*source), track::TrackerOptions{}, 0, true, user ? &user->skeleton : nullptr);
@@ -681,6 +683,7 @@ void register_view(CLI::App& app, int* exit_code) {
   cmd->add_option("--warmup-frames", args->warmup_frames,
                   "the mirror without --user: each body's skeleton is measured from its first this many frames")
       ->capture_default_str();
+  cmd->add_option("--bodies", args->bodies, "an Azure Kinect / Femto .mkv: the Body Tracking SDK's JSON (default: found beside it)");
   cmd->add_flag("--calibrate", args->calibrate,
                 "the mirror: guide the user through the calibration poses (paper 2), calibrate, then show the user's "
                 "anatomy without a restart");

@@ -76,6 +76,7 @@ class OscSourceImpl final : public OscSource {
     info_.source = endpoint(options_.host, port_) + " (OSC, schema " + std::string(osc_schema_name(options_.schema)) + ")";
     info_.nominal_fps = options_.nominal_fps;
     info_.frame_count = -1;
+    info_.live = true;  // a sender in real time: played as it comes, frames dropped when the mirror falls behind
     t0_ = Clock::now();
     last_frame_ = t0_;
     thread_ = std::thread([this] { receive_loop(); });
