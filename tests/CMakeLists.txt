@@ -33,7 +33,7 @@ anatomirror_module_tests(metrics anatomirror_metrics anatomirror_synth anatomirr
 anatomirror_module_tests(anatomy anatomirror_anatomy anatomirror_synth anatomirror_io)
 anatomirror_module_tests(render anatomirror_render anatomirror_anatomy)
 anatomirror_module_tests(kinect anatomirror_kinect nlohmann_json::nlohmann_json)
-anatomirror_module_tests(correct anatomirror_correct opencv::core)
+anatomirror_module_tests(correct anatomirror_correct anatomirror_synth opencv::core)
 anatomirror_module_tests(calibrate anatomirror_calibrate)
 anatomirror_module_tests(pipeline anatomirror_pipeline anatomirror_synth anatomirror_io)
 anatomirror_module_tests(apps anatomirror_core nlohmann_json::nlohmann_json opencv::core opencv::videoio)
