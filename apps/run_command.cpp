@@ -84,6 +84,7 @@ struct RunArgs {
   int warmup_frames = track::TrackerOptions{}.online_warmup_frames;
   bool calibrate = false;  // calibrate the user in the session (paper §2) and switch to their anatomy
   std::string bodies;      // an .mkv's body-tracking JSON
+  std::string colour;      // an NTU file's RGB video
   std::string user_out;    // with --calibrate: write the user's anatomy (.glb) here
   bool quiet = false;
   bool no_per_frame = false;  // a long session: keep no per-frame records
@@ -440,7 +441,7 @@ int run_pipeline(const RunArgs& a) {
   }
 
   // ---- input, and its truth for the observer beside the pipeline ----
-  auto source_r = open_input(a.input, a.bodies);
+  auto source_r = open_input(a.input, a.bodies, a.colour);
   if (!source_r) return fail(source_r.error().message);
   io::FrameSource& source = **source_r;
   const io::SourceInfo info = source.info();
@@ -937,6 +938,7 @@ void register_run(CLI::App& app, int* exit_code) {
                   "without --user: each body's skeleton is measured from its first this many frames, which show no "
                   "anatomy (the pipeline is causal: nothing reads ahead)")
       ->capture_default_str();
+  cmd->add_option("--colour", args->colour, "an NTU .skeleton: its RGB video (default: <name>_rgb.avi beside it)");
   cmd->add_option("--bodies", args->bodies, "an Azure Kinect / Femto .mkv: the Body Tracking SDK's JSON (default: found beside it)");
   cmd->add_flag("--calibrate", args->calibrate,
                 "calibrate the user inside the session (paper 2): once the T-pose, the elbow flexion and each knee "

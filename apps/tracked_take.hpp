@@ -14,6 +14,7 @@
 
 #include "anatomirror/io/frame_source.hpp"
 #include "anatomirror/io/mkv.hpp"
+#include "anatomirror/io/ntu.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "anatomirror/kinect/session.hpp"
 #include "anatomirror/synth/scripted_motion.hpp"
@@ -25,8 +26,16 @@ namespace anatomirror::apps {
 /// Opens any input as a FrameSource: a recording folder, a skeleton file, "builtin[:…]" (the
 /// virtual Kinect, kinect/session.hpp) or "scripted" (the GL-free scripted skeleton motion).
 /// `bodies`: a body-tracking JSON for an Azure Kinect / Femto .mkv (io/mkv.hpp); empty: found
+/// beside it, or none. `colour`: an NTU file's RGB video (io/ntu.hpp); empty: `<name>_rgb.avi`
 /// beside it, or none.
-inline Result<std::unique_ptr<io::FrameSource>> open_input(const std::string& input, const std::string& bodies = {}) {
+inline Result<std::unique_ptr<io::FrameSource>> open_input(const std::string& input, const std::string& bodies = {},
+                                                           const std::string& colour = {}) {
+  if (!colour.empty()) {
+    if (std::filesystem::path(input).extension() != ".skeleton") {
+      return make_error("--colour ", colour, ": a colour video goes with an NTU .skeleton file, not ", input);
+    }
+    return io::open_ntu_with_video(input, colour);
+  }
   if (!bodies.empty()) return io::open_source(input, bodies);
   if (input == "scripted") {
     auto s = synth::scripted_motion();

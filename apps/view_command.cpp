@@ -61,6 +61,7 @@ struct ViewArgs {
   int warmup_frames = track::TrackerOptions{}.online_warmup_frames;  ///< the mirror's skeleton warm-up
   bool calibrate = false;   ///< calibrate the user in the session (the pose guide), then show their anatomy
   std::string bodies;       ///< an .mkv's body-tracking JSON
+  std::string colour;       ///< an NTU file's RGB video
   bool after_calibration = false;  ///< --frames counts from the end of the session's calibration
 };
 
@@ -370,7 +371,7 @@ int run_view(const ViewArgs& a) {
       if (!m) return fail(m.error().message);
       user = std::move(*m);
     }
-    auto source = open_input(a.input, a.bodies);
+    auto source = open_input(a.input, a.bodies, a.colour);
     if (!source) return fail(source.error().message);
     const io::SourceInfo& info = (*source)->info();
     // A live skeleton stream without images (osc://) is the mirror too: the anatomy on its own.
@@ -683,6 +684,7 @@ void register_view(CLI::App& app, int* exit_code) {
   cmd->add_option("--warmup-frames", args->warmup_frames,
                   "the mirror without --user: each body's skeleton is measured from its first this many frames")
       ->capture_default_str();
+  cmd->add_option("--colour", args->colour, "an NTU .skeleton: its RGB video (default: <name>_rgb.avi beside it)");
   cmd->add_option("--bodies", args->bodies, "an Azure Kinect / Femto .mkv: the Body Tracking SDK's JSON (default: found beside it)");
   cmd->add_flag("--calibrate", args->calibrate,
                 "the mirror: guide the user through the calibration poses (paper 2), calibrate, then show the user's "

@@ -864,8 +864,10 @@ TEST(BvhMotion, WalkIsRetargetedOnTheSubjectsBonesInsideTheLimitsOnTheFloor) {
   EXPECT_NEAR(0.5 * (sub_lo + sub_hi), o.distance_m, 0.02);
 }
 
-TEST(BvhMotion, ConstrainedRetargetKeepsClipsThatLeaveTheLimitsInsideThem) {
-  // Why constrain = true: unconstrained, the CMU kick leaves the limits in some frames.
+TEST(BvhMotion, ConstrainedRetargetKeepsClipsInsideTheLimits) {
+  // The joint limits contain real people (issue 23: every shared clip's truth is inside them,
+  // track/joint_limits.cpp), so the CMU kick is inside them as recorded; retargeted to another
+  // body with constrain = true it stays inside, frame by frame.
   const fs::path clip_file = bvh_dir() / "10_01.bvh";
   ANATOMIRROR_REQUIRE_DATA(clip_file);
   auto clip = io::read_bvh(clip_file);
@@ -880,7 +882,7 @@ TEST(BvhMotion, ConstrainedRetargetKeepsClipsThatLeaveTheLimitsInsideThem) {
       ++outside;
     }
   }
-  EXPECT_GT(outside, 0);
+  EXPECT_EQ(outside, 0);
   const PoseTrack t = session("bvh:" + clip_file.string());
   const auto p = positions(t, subject());
   for (std::size_t k = 0; k < t.poses.size(); ++k) {
