@@ -579,9 +579,11 @@ int run_view(const ViewArgs& a) {
       const correct::CorrectionResult& cr = mirror_player->result();
       const pipeline::StageMs st = mirror_player->frame_result() ? mirror_player->frame_result()->ms : pipeline::StageMs{};
       if (mirror_player->body_shown()) {
-        ImGui::Text("eta %.4f -> %.4f   coverage %.3f -> %.3f", cr.eta_before.eta_all, cr.eta_after.eta_all,
-                    cr.eta_before.coverage, cr.eta_after.coverage);
-        if (ImGui::BeginTable("regions", 4, ImGuiTableFlags_SizingFixedFit)) {
+        if (mirror_player->can_correct()) {
+          ImGui::Text("eta %.4f -> %.4f   coverage %.3f -> %.3f", cr.eta_before.eta_all, cr.eta_after.eta_all,
+                      cr.eta_before.coverage, cr.eta_after.coverage);
+        }
+        if (mirror_player->can_correct() && ImGui::BeginTable("regions", 4, ImGuiTableFlags_SizingFixedFit)) {
           for (const char* h : {"region", "eta before", "eta after", "status"}) ImGui::TableSetupColumn(h);
           ImGui::TableHeadersRow();
           for (int r = 0; r < anatomy::kRegionCount; ++r) {
