@@ -12,7 +12,9 @@
 ///      anatomy 2D skeleton, intersected with the region's anatomy contour (the anatomy
 ///      features S), and the same normals of the Kinect 2D skeleton intersected with the
 ///      region's depth contour (the depth features D), paired one-to-one by (link,
-///      sub-landmark, side); the depth features Kalman-filtered;
+///      sub-landmark, side); the depth features Kalman-filtered (a scalar random-walk filter per
+///      feature, restarted by its gate or a gap: track's joint filters, 3D and constant-velocity,
+///      are not the same model and would change every frame's result);
 ///   3. landmark correction: per region, a regularised thin-plate spline (correct/tps.hpp) from
 ///      S and the anatomy landmarks to the targets and the Kinect landmarks (soft constraints);
 ///      the anatomy landmarks mapped through it give the updated 2D skeleton, shared landmarks
@@ -32,6 +34,9 @@
 /// centred on the silhouette; only where it is wider than the user's silhouette itself is it
 /// narrowed, to that width: aligned, never inflated, shrunk only where it cannot fit (so that
 /// coverage of the user is kept; run.json reports it beside η).
+///
+/// The implementation runs these as typed stages, one function or small class each
+/// (src/correct/corrector_stages.hpp); every tuning constant is a CorrectionOptions field.
 ///
 /// Everything is on the depth grid in px (u right, v down, pixel centres at integers). Frames
 /// that cannot be corrected (no body, no depth, no user pixels, tracking lost, too few
