@@ -34,6 +34,7 @@ struct SynthArgs {
   double speed = 1.0;
   std::string detail = "standard";
   std::string colour = "mp4";
+  std::string format = "native";
   bool no_silhouettes = false;
   bool no_anatomy = false;
   bool skeleton_only = false;
@@ -91,6 +92,11 @@ int run_synth(const SynthArgs& a) {
   o.speed = a.speed;
   if (Status s = o.validate(); !s) return fail(s.error().message);
   kinect::WriteOptions w;
+  if (a.format == "k4a") w.format = kinect::RecordingFormat::K4a;
+  else if (a.format != "native") return fail("--format '" + a.format + "': expected native or k4a");
+  if (w.format == kinect::RecordingFormat::K4a && a.skeleton_only) {
+    return fail("--format k4a writes images: it cannot be combined with --skeleton-only");
+  }
   if (a.colour == "jpeg") w.recording.colour = io::ColourEncoding::Jpeg;
   else if (a.colour != "mp4") return fail("--colour '" + a.colour + "': expected mp4 or jpeg");
   w.write_silhouettes = !a.no_silhouettes;
@@ -135,7 +141,8 @@ int run_synth(const SynthArgs& a) {
   std::printf("subject: %s, %.3f m, %.1f kg, %s clothing; %zu frames (%.1f s) of %s\n",
               std::string(anatomy::name(subject.body.sex)).c_str(), subject.stature_m(), subject.mass_kg,
               std::string(kinect::name(subject.clothing)).c_str(), n, static_cast<double>(n) / 30.0, a.motion.c_str());
-  std::printf("wrote %s (recording + ground_truth.json)\n", fs::absolute(a.out).string().c_str());
+  std::printf("wrote %s (%s + ground_truth.json)\n", fs::absolute(a.out).string().c_str(),
+              w.format == kinect::RecordingFormat::K4a ? "recording.mkv, body_tracking.json" : "recording");
   return interrupted() ? kInterruptedExitCode : 0;
 }
 
@@ -160,6 +167,10 @@ void register_synth(CLI::App& app, int* exit_code) {
   cmd->add_option("--speed", args->speed, "motion speed factor (0.25 to 4)")->capture_default_str();
   cmd->add_option("--detail", args->detail, "subject mesh detail: standard or light")->capture_default_str();
   cmd->add_option("--colour", args->colour, "colour stream: mp4 (one video) or jpeg (one file per frame)")
+      ->capture_default_str();
+  cmd->add_option("--format", args->format,
+                  "native (the recording folder) or k4a (DIR/recording.mkv as the Azure Kinect recorder writes it, "
+                  "DIR/body_tracking.json as its offline body tracker; docs/formats.md)")
       ->capture_default_str();
   cmd->add_flag("--no-silhouettes", args->no_silhouettes, "do not write the true silhouettes (truth/silhouette/)");
   cmd->add_flag("--no-anatomy", args->no_anatomy, "do not write the subject's true anatomy (truth/subject.glb)");

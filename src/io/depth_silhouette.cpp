@@ -420,6 +420,54 @@ Status DepthSilhouette::segment(const core::DepthImage16& depth, const core::Bod
   return {};
 }
 
+namespace {
+
+class DepthSilhouetteSource final : public FrameSource {
+ public:
+  DepthSilhouetteSource(std::unique_ptr<FrameSource> inner, DepthSilhouette segmenter)
+      : inner_(std::move(inner)), segmenter_(std::move(segmenter)), info_(inner_->info()) {
+    info_.has_body_index = true;
+    info_.body_index_from_depth = true;
+  }
+  const SourceInfo& info() const override { return info_; }
+  std::optional<core::BodyStream> body_stream() const override { return inner_->body_stream(); }
+  Status rewind() override {
+    segmenter_.reset();
+    return inner_->rewind();
+  }
+  Result<bool> next(core::SensorFrame& frame) override {
+    Result<bool> more = inner_->next(frame);
+    if (!more || !*more) return more;
+    if (frame.depth.empty()) {  // a capture without depth: no body index either
+      frame.body_index.width = frame.body_index.height = 0;
+      frame.body_index.index.clear();
+      frame.body_slot.clear();
+      return true;
+    }
+    if (Status s = segmenter_.segment(frame.depth, frame.bodies, frame.body_index, frame.body_slot); !s) {
+      return make_error(info_.source, ": frame ", frame.index, ": ", s.error().message);
+    }
+    return true;
+  }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+  DepthSilhouette segmenter_;
+  SourceInfo info_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<FrameSource>> with_body_index_from_depth(std::unique_ptr<FrameSource> source,
+                                                                const DepthSilhouetteOptions& options) {
+  if (!source) return make_error("with_body_index_from_depth: no source");
+  const SourceInfo& info = source->info();
+  if (!info.has_depth || info.has_body_index) return source;
+  Result<DepthSilhouette> seg = DepthSilhouette::create(info.depth_camera, options);
+  if (!seg) return make_error(info.source, ": ", seg.error().message);
+  return std::unique_ptr<FrameSource>(std::make_unique<DepthSilhouetteSource>(std::move(source), std::move(*seg)));
+}
+
 Result<SilhouetteAgreement> compare_silhouettes(const core::BodyIndexImage& estimated, const core::BodyIndexImage& truth) {
   if (estimated.width != truth.width || estimated.height != truth.height) {
     return make_error("silhouette comparison: estimated body index is ", estimated.width, " x ", estimated.height,

@@ -41,6 +41,7 @@ extern "C" {
 #include <libavutil/log.h>
 }
 
+#include "anatomirror/io/depth_silhouette.hpp"
 #include "anatomirror/io/mkv.hpp"
 #include "anatomirror/io/readers.hpp"
 #include "io/text.hpp"
@@ -748,7 +749,9 @@ Result<std::unique_ptr<FrameSource>> open_mkv_source(const fs::path& mkv, const 
     info.source = bodies.source;
   }
   bodies.nominal_fps = info.nominal_fps;
-  return std::unique_ptr<FrameSource>(std::make_unique<MkvSource>(std::move(*reader), std::move(bodies), std::move(info)));
+  // No body index in the file: estimated from depth and the skeleton (io/depth_silhouette.hpp).
+  return with_body_index_from_depth(
+      std::make_unique<MkvSource>(std::move(*reader), std::move(bodies), std::move(info)));
 }
 
 Result<std::unique_ptr<FrameSource>> open_source(const fs::path& input, const fs::path& bodies_json) {

@@ -18,6 +18,7 @@
 
 #include "anatomirror/anatomy/gltf.hpp"
 #include "anatomirror/io/json_limits.hpp"
+#include "anatomirror/io/mkv_writer.hpp"
 #include "anatomirror/render/gl_context.hpp"
 #include "kinect/random.hpp"
 
@@ -377,15 +378,170 @@ Result<GroundTruth> read_ground_truth(const fs::path& file) {
   }
 }
 
+namespace {
+
+// Where write_session's frames go: a recording folder, or an Azure Kinect recording.
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  virtual Status write(const core::SensorFrame& frame) = 0;
+  virtual const fs::path& partial_folder() const = 0;
+  virtual Status finish() = 0;
+  /// The true silhouette as it goes beside the recording (on the recording's depth grid).
+  virtual const core::BodyIndexImage& silhouette(const core::BodyIndexImage& s) { return s; }
+};
+
+class NativeSink final : public FrameSink {
+ public:
+  explicit NativeSink(io::RecordingWriter writer) : writer_(std::move(writer)) {}
+  Status write(const core::SensorFrame& frame) override { return writer_.write(frame); }
+  const fs::path& partial_folder() const override { return writer_.partial_folder(); }
+  Status finish() override { return writer_.finish(); }
+
+ private:
+  io::RecordingWriter writer_;
+};
+
+// DIR.partial/recording.mkv and body_tracking.json, renamed to DIR by finish().
+class K4aSink final : public FrameSink {
+ public:
+  static Result<std::unique_ptr<K4aSink>> open(const fs::path& folder, const Session& session, int jpeg_quality) {
+    const core::CameraModel& depth = session.options.sensor.depth_camera;
+    const core::CameraModel& colour = session.options.sensor.colour_camera;
+    const auto padding = io::k4a_depth_padding(depth.width, depth.height);
+    if (!padding) {
+      return make_error(folder.string(), ": the depth camera's ", depth.width, " x ", depth.height,
+                        " px fit no Azure Kinect depth mode (at most 1024 x 1024)");
+    }
+    const auto resolution = io::k4a_colour_resolution_of(colour.width, colour.height);
+    if (!resolution) {
+      return make_error(folder.string(), ": the colour camera's ", colour.width, " x ", colour.height,
+                        " px are no Azure Kinect colour resolution");
+    }
+    Result<std::string> calibration =
+        io::k4a_calibration_json(io::padded_camera(depth, *padding), padding->mode, colour, *resolution);
+    if (!calibration) return make_error(folder.string(), ": ", calibration.error().message);
+    auto sink = std::unique_ptr<K4aSink>(new K4aSink());
+    sink->folder_ = folder;
+    sink->partial_ = folder.string() + ".partial";
+    sink->padding_ = *padding;
+    std::error_code ec;
+    fs::remove_all(sink->partial_, ec);
+    fs::create_directories(sink->partial_, ec);
+    if (ec) return make_error(sink->partial_.string(), ": cannot create: ", ec.message());
+    io::MkvWriterOptions mo;
+    mo.depth_mode = padding->mode;
+    mo.colour = *resolution;
+    mo.jpeg_quality = jpeg_quality;
+    mo.fps = session.truth.nominal_fps;
+    mo.calibration_json = std::move(*calibration);
+    Result<io::MkvWriter> mkv = io::MkvWriter::open(sink->partial_ / "recording.mkv", mo);
+    if (!mkv) return mkv.error();
+    sink->mkv_.emplace(std::move(*mkv));
+    sink->bodies_.source = session.truth.source + " (Azure Kinect body tracking, written by anatomirror synth)";
+    sink->bodies_.nominal_fps = session.truth.nominal_fps;
+    return sink;
+  }
+  ~K4aSink() override {
+    if (!finished_) {
+      mkv_.reset();
+      std::error_code ec;
+      fs::remove_all(partial_, ec);
+    }
+  }
+
+  Status write(const core::SensorFrame& frame) override {
+    capture_.timestamp_us = frame.bodies.timestamp_us;
+    pad(frame.depth, capture_.depth);
+    // The virtual Kinect renders no IR: the track holds the active illumination's fall-off
+    // with distance, 1000 / z² (z in m), 0 where depth has no reading.
+    capture_.ir.resize(capture_.depth.width, capture_.depth.height);
+    for (std::size_t i = 0; i < capture_.depth.mm.size(); ++i) {
+      const double z = capture_.depth.mm[i] * 1e-3;
+      capture_.ir.mm[i] = z > 0 ? static_cast<std::uint16_t>(std::min(65535.0, std::round(1000.0 / (z * z)))) : 0;
+    }
+    capture_.colour = frame.colour;
+    if (Status s = mkv_->write(capture_); !s) return s;
+    bodies_.frames.push_back(frame.bodies);
+    return {};
+  }
+  const fs::path& partial_folder() const override { return partial_; }
+  const core::BodyIndexImage& silhouette(const core::BodyIndexImage& s) override {
+    core::CameraModel grid;
+    grid.width = s.width;
+    grid.height = s.height;
+    const core::CameraModel padded = io::padded_camera(grid, padding_);
+    const int w = padded.width, h = padded.height;
+    padded_silhouette_.resize(w, h);
+    std::fill(padded_silhouette_.index.begin(), padded_silhouette_.index.end(), core::BodyIndexImage::kNoBody);
+    for (int v = 0; v < s.height; ++v) {
+      std::copy_n(s.index.begin() + static_cast<std::ptrdiff_t>(v) * s.width, s.width,
+                  padded_silhouette_.index.begin() + static_cast<std::ptrdiff_t>(v + padding_.top) * w + padding_.left);
+    }
+    return padded_silhouette_;
+  }
+  Status finish() override {
+    if (Status s = mkv_->finish(); !s) return s;
+    const fs::path json = partial_ / "body_tracking.json";
+    std::FILE* f = std::fopen(json.string().c_str(), "wb");
+    if (!f) return make_error(json.string(), ": cannot write");
+    const std::string text = io::k4abt_json(bodies_);
+    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    if (std::fclose(f) != 0 || !ok) return make_error(json.string(), ": write failed (disk full?)");
+    std::error_code ec;
+    fs::remove_all(folder_, ec);
+    fs::rename(partial_, folder_, ec);
+    if (ec) return make_error(folder_.string(), ": cannot rename ", partial_.string(), " into place: ", ec.message());
+    finished_ = true;
+    return {};
+  }
+
+ private:
+  K4aSink() = default;
+  void pad(const core::DepthImage16& in, core::DepthImage16& out) const {
+    core::CameraModel grid;
+    grid.width = in.width;
+    grid.height = in.height;
+    const core::CameraModel c = io::padded_camera(grid, padding_);
+    out.resize(c.width, c.height);
+    std::fill(out.mm.begin(), out.mm.end(), std::uint16_t{0});
+    for (int v = 0; v < in.height; ++v) {
+      std::copy_n(in.mm.begin() + static_cast<std::ptrdiff_t>(v) * in.width, in.width,
+                  out.mm.begin() + static_cast<std::ptrdiff_t>(v + padding_.top) * c.width + padding_.left);
+    }
+  }
+  fs::path folder_, partial_;
+  io::K4aDepthPadding padding_;
+  std::optional<io::MkvWriter> mkv_;
+  io::MkvCapture capture_;
+  core::BodyStream bodies_;
+  core::BodyIndexImage padded_silhouette_;
+  bool finished_ = false;
+};
+
+}  // namespace
+
 Status write_session(const Session& session, const fs::path& folder, const WriteOptions& options,
                      const Progress& progress) {
-  io::RecordingWriterOptions ro = options.recording;
-  ro.source = session.truth.source;
-  ro.nominal_fps = session.truth.nominal_fps;
-  ro.depth_camera = session.options.sensor.depth_camera;
-  ro.colour_camera = session.options.sensor.colour_camera;
-  auto writer = io::RecordingWriter::open(folder, ro);
-  if (!writer) return writer.error();
+  std::unique_ptr<FrameSink> sink;
+  if (options.format == RecordingFormat::K4a) {
+    if (options.skeleton_only) {
+      return make_error(folder.string(), ": a skeleton-only session has no images for an Azure Kinect recording "
+                                         "(expected the native format with skeleton_only)");
+    }
+    auto k4a = K4aSink::open(folder, session, options.recording.jpeg_quality);
+    if (!k4a) return k4a.error();
+    sink = std::move(*k4a);
+  } else {
+    io::RecordingWriterOptions ro = options.recording;
+    ro.source = session.truth.source;
+    ro.nominal_fps = session.truth.nominal_fps;
+    ro.depth_camera = session.options.sensor.depth_camera;
+    ro.colour_camera = session.options.sensor.colour_camera;
+    auto writer = io::RecordingWriter::open(folder, ro);
+    if (!writer) return writer.error();
+    sink = std::make_unique<NativeSink>(std::move(*writer));
+  }
   SensorOptions sensor_options = session.options.sensor;
   if (options.skeleton_only) sensor_options.depth = sensor_options.colour = false;
   auto sensor = VirtualKinect::create(session.subject, sensor_options);
@@ -394,7 +550,7 @@ Status write_session(const Session& session, const fs::path& folder, const Write
     if (Status s = sensor.value().enable_true_anatomy_eta(session.subject.anatomy); !s) return s;
   }
   std::vector<TrueAnatomyEta> true_anatomy_eta(static_cast<std::size_t>(session.poses.poses.size()));
-  const fs::path partial = writer.value().partial_folder();
+  const fs::path partial = sink->partial_folder();
   std::error_code ec;
   if (options.write_silhouettes) {
     fs::create_directories(partial / "truth" / "silhouette", ec);
@@ -424,11 +580,10 @@ Status write_session(const Session& session, const fs::path& folder, const Write
         changed.wait(lock, [&] { return slot.full || failed; });
         if (failed) return;
       }
-      Status st = writer.value().write(slot.frame);
+      Status st = sink->write(slot.frame);
       if (st && options.write_silhouettes) {
-        const FrameTruth& t = slot.truth;
-        const cv::Mat m(t.silhouette.height, t.silhouette.width, CV_8UC1,
-                        const_cast<std::uint8_t*>(t.silhouette.index.data()));
+        const core::BodyIndexImage& sil = sink->silhouette(slot.truth.silhouette);
+        const cv::Mat m(sil.height, sil.width, CV_8UC1, const_cast<std::uint8_t*>(sil.index.data()));
         const std::string file = (partial / frame_file("truth/silhouette", k, "png")).string();
         if (!cv::imwrite(file, m, png)) st = make_error(file, ": cannot write the true silhouette");
       }
@@ -489,7 +644,7 @@ Status write_session(const Session& session, const fs::path& folder, const Write
       return s;
     }
   }
-  return writer.value().finish();
+  return sink->finish();
 }
 
 namespace {

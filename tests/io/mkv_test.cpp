@@ -337,7 +337,9 @@ TEST(MkvSource, TheRealRecordingIsAFrameSource) {
   const SourceInfo& info = (*s)->info();
   EXPECT_EQ(info.frame_count, 1);
   EXPECT_TRUE(info.has_depth && info.has_colour);
-  EXPECT_FALSE(info.has_body_index);
+  // No body index in the file: the source estimates it from depth (io/depth_silhouette.hpp).
+  EXPECT_TRUE(info.has_body_index);
+  EXPECT_TRUE(info.body_index_from_depth);
   EXPECT_EQ(info.depth_camera.width, 640);
   EXPECT_EQ(info.colour_camera.width, 1280);
   EXPECT_FALSE(info.colour_camera.distortion.is_identity());
@@ -346,7 +348,11 @@ TEST(MkvSource, TheRealRecordingIsAFrameSource) {
   ASSERT_TRUE(got.ok() && *got);
   EXPECT_EQ(f.depth.width, 640);
   EXPECT_EQ(f.colour.width, 1280);
-  EXPECT_TRUE(f.body_index.empty());
+  // Nobody in the real file: an image of no body.
+  ASSERT_EQ(f.body_index.width, 640);
+  EXPECT_EQ(std::count(f.body_index.index.begin(), f.body_index.index.end(), core::BodyIndexImage::kNoBody),
+            640 * 576);
+  EXPECT_TRUE(f.body_slot.empty());
   EXPECT_TRUE(f.bodies.bodies.empty());
   EXPECT_EQ(f.bodies.timestamp_us, 800222);
   got = (*s)->next(f);

@@ -37,6 +37,7 @@
 #include "anatomirror/core/camera.hpp"
 #include "anatomirror/core/result.hpp"
 #include "anatomirror/core/sensor_frame.hpp"
+#include "anatomirror/io/frame_source.hpp"
 
 namespace anatomirror::io {
 
@@ -107,6 +108,13 @@ class DepthSilhouette {
 /// 0.20, head and neck 0.13, upper arm 0.08, forearm 0.06, hand 0.06, thigh 0.11, shank 0.08,
 /// foot 0.07), by the bone's child joint.
 double bone_capsule_radius_m(core::JointId child);
+
+/// `source` with its body index estimated from depth (DepthSilhouette over its depth camera):
+/// when it has depth and no body index, a source that fills SensorFrame::body_index and
+/// body_slot each frame, with info().has_body_index and body_index_from_depth true; any other
+/// source is returned as it is. A frame whose depth does not match the camera fails naming it.
+Result<std::unique_ptr<FrameSource>> with_body_index_from_depth(std::unique_ptr<FrameSource> source,
+                                                                const DepthSilhouetteOptions& options = {});
 
 /// Agreement of an estimated body index with a true one (same size): any slot counts as body.
 struct SilhouetteAgreement {

@@ -30,6 +30,10 @@ struct SourceInfo {
   bool has_depth = false;
   bool has_colour = false;
   bool has_body_index = false;
+  /// The body index is estimated by the source from depth and the skeleton
+  /// (io/depth_silhouette.hpp: sources with depth and bodies but no sensor body index, e.g.
+  /// Azure Kinect recordings), not the sensor's own; has_body_index is then true too.
+  bool body_index_from_depth = false;
   core::CameraModel depth_camera = core::kinect_v2_depth();
   core::CameraModel colour_camera = core::kinect_v2_color();
   /// Where the cameras were fitted to the source's own pixels (NTU files, io/ntu.hpp): how

@@ -164,8 +164,9 @@ bool is_mkv_path(const std::filesystem::path& input);
 /// `<stem>_body_tracking.json`, then `body_tracking.json` in the same folder; empty if none.
 std::filesystem::path find_bodies_beside(const std::filesystem::path& mkv);
 
-/// A FrameSource over a recording: colour (RGB8), depth (mm), no body index
-/// (has_body_index false), cameras from the calibration, bodies from `bodies_json` (or the
+/// A FrameSource over a recording: colour (RGB8), depth (mm), the body index estimated from
+/// depth and the bodies (io/depth_silhouette.hpp; has_body_index and body_index_from_depth
+/// true when the file has depth), cameras from the calibration, bodies from `bodies_json` (or the
 /// JSON found beside the MKV when `bodies_json` is empty; none when there is neither). Every
 /// body frame must fall on a capture's depth timestamp (± 1 ms): a JSON not made from this
 /// recording is an error naming its frame. Captures without a body frame have no bodies.

@@ -80,7 +80,19 @@ Result<Session> plan_session(const SessionOptions& options);
 /// write (e.g. on Ctrl-C): write_session then fails with "interrupted" and leaves nothing behind.
 using Progress = std::function<bool(std::int64_t, std::int64_t)>;
 
+/// The layout `write_session` writes.
+enum class RecordingFormat {
+  Native,  ///< the recording folder (docs/formats.md, "Recording folder")
+  /// An Azure Kinect recording: DIR/recording.mkv (io/mkv_writer.hpp; depth padded to the
+  /// smallest Azure depth mode, WFOV 2×2 binned 512 × 512 for the virtual Kinect's 512 × 424,
+  /// calibration.json of the virtual Kinect's cameras attached) and DIR/body_tracking.json (the
+  /// offline processor's layout), with ground_truth.json and truth/ beside (the silhouettes on
+  /// the recording's padded depth grid).
+  K4a,
+};
+
 struct WriteOptions {
+  RecordingFormat format = RecordingFormat::Native;
   io::RecordingWriterOptions recording;
   bool write_silhouettes = true;  ///< truth/silhouette/%06d.png (the noiseless body index)
   bool write_anatomy = true;      ///< truth/subject.glb: the subject's true anatomy
