@@ -92,6 +92,72 @@ TEST(CorrectorStages, WorkBoxHoldsUserAndAnatomyGrownAndClipped) {
       << bad.error().message;
 }
 
+// ---- contours and labels ----
+
+TEST(CorrectorStages, ContourPointsAndUserPixelsGoToTheNearestRegion) {
+  const core::CameraModel camera = core::kinect_v2_depth();
+  const int W = camera.width, H = camera.height;
+  detail::Landmarks2d lm;
+  core::JointPositions joints{};
+  for (int j = 0; j < core::kJointCount; ++j) lm.anatomy[j] = Vec2(400, 50);
+  const std::pair<JointId, Vec2> at[] = {
+      {JointId::SpineBase, {200, 300}},    {JointId::SpineMid, {200, 200}},  {JointId::SpineShoulder, {200, 100}},
+      {JointId::ShoulderLeft, {150, 100}}, {JointId::ElbowLeft, {100, 150}}, {JointId::WristLeft, {100, 250}},
+      {JointId::HandLeft, {100, 270}},     {JointId::HandTipLeft, {100, 280}}};
+  for (auto [j, p] : at) lm.anatomy[core::index(j)] = p;
+  for (int j = 0; j < core::kJointCount; ++j) {
+    lm.kinect[j] = lm.anatomy[j];
+    lm.anatomy_ok[j] = true;
+    joints[j] = camera.unproject(lm.anatomy[j], 2.5);
+  }
+  const std::array<double, anatomy::kRegionCount> radii{0.15, 0.05, 0.05, 0.07, 0.07};
+  const auto links = detail::label_links(lm, joints, camera, radii);
+  const int arm = static_cast<int>(anatomy::Region::LeftArm);
+  EXPECT_EQ(detail::region_at(links, {103, 200}), arm);
+  EXPECT_EQ(detail::region_at(links, {197, 180}), 0);
+  EXPECT_EQ(detail::region_at({}, {197, 180}), -1);
+  // The user: one block over the arm and the trunk, at one depth.
+  core::BodyIndexImage bi;
+  bi.resize(W, H);
+  core::DepthImage16 depth;
+  depth.resize(W, H);
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const bool user = u >= 80 && u <= 230 && v >= 90 && v <= 300;
+      bi.index[static_cast<std::size_t>(v) * W + u] = user ? 0 : core::BodyIndexImage::kNoBody;
+      depth.mm[static_cast<std::size_t>(v) * W + u] = user ? 2500 : 0;
+    }
+  }
+  const PixelBox box{60, 70, 250, 320};
+  detail::UserLabels labels;
+  labels.label(bi, 0, W, box, links);
+  auto pixel = [W](int u, int v) { return static_cast<std::size_t>(v) * W + u; };
+  // 4 px from the forearm (its radius ~7 px): the arm's alone; 30 px from the spine (1.4 of its
+  // radius ~22 px) and 70 from the forearm: the trunk's, as the nearest in radii.
+  EXPECT_TRUE(labels.owns(pixel(104, 200), arm));
+  EXPECT_FALSE(labels.owns(pixel(104, 200), 0));
+  EXPECT_TRUE(labels.owns(pixel(170, 200), 0));
+  EXPECT_FALSE(labels.owns(pixel(170, 200), arm));
+  EXPECT_FALSE(labels.owns(pixel(70, 200), arm));  // off the user
+  // The block's outline: the left edge (20 px from the forearm, 120 from the spine) is the arm's.
+  CorrectionInput in;
+  in.body_index = &bi;
+  in.depth = &depth;
+  detail::DepthContours contours;
+  std::array<std::vector<Eigen::Vector2i>, anatomy::kRegionCount> found;
+  contours.find(in, W, H, box, 2500.0, links, CorrectionOptions{}, found);
+  ASSERT_FALSE(found[arm].empty());
+  ASSERT_FALSE(found[0].empty());
+  long left_edge = 0;
+  for (const Eigen::Vector2i& p : found[arm]) {
+    EXPECT_LT(p.x(), 160) << p.transpose();
+    left_edge += std::abs(p.x() - 80) <= 2 && p.y() > 160 && p.y() < 280;
+    EXPECT_EQ(contours.edge_region()[pixel(p.x(), p.y())], arm + 1);
+  }
+  EXPECT_GT(left_edge, 50);
+  for (const Eigen::Vector2i& p : found[0]) EXPECT_GT(p.x(), 120) << p.transpose();
+}
+
 // ---- the depth-feature filter ----
 
 TEST(CorrectorStages, FeatureFilterFollowsItsClosedForm) {
