@@ -3,6 +3,9 @@
 
 #include "anatomirror/render/warp_compositor.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include "gl_util.hpp"
@@ -29,7 +32,27 @@ struct WarpCompositor::Impl {
         u_focal = -1, u_far = -1;
   std::vector<float> vertices;        // (dst.x, dst.y, src.x, src.y) per vertex, reused
   std::vector<std::uint32_t> indices; // reused
+  DrawnBox last_box;
 };
+
+DrawnBox drawn_box(const std::vector<float>& vertices, int width, int height) {
+  // A pixel u is covered only where a triangle contains its centre, so only pixels within the
+  // vertices' bounds [min, max] (px, centres at integers) can be; one pixel more either side.
+  float x0 = std::numeric_limits<float>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (std::size_t i = 0; i + 3 < vertices.size(); i += 4) {
+    const float x = vertices[i], y = vertices[i + 1];
+    if (!std::isfinite(x) || !std::isfinite(y)) return {0, 0, width, height};
+    x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+  }
+  if (!(x1 >= x0) || !(y1 >= y0)) return {};
+  auto clamp = [](float v, int hi) { return static_cast<int>(std::clamp(v, 0.0f, static_cast<float>(hi))); };
+  DrawnBox b{clamp(std::floor(x0) - 1.0f, width), clamp(std::floor(y0) - 1.0f, height),
+             clamp(std::ceil(x1) + 2.0f, width), clamp(std::ceil(y1) + 2.0f, height)};
+  if (b.empty()) return {};
+  return b;
+}
+
+DrawnBox WarpCompositor::last_box() const { return impl_ ? impl_->last_box : DrawnBox{}; }
 
 WarpCompositor::WarpCompositor(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 WarpCompositor::WarpCompositor(WarpCompositor&&) noexcept = default;
@@ -157,8 +180,19 @@ Status WarpCompositor::compose(const AnatomyRenderer& renderer,
     range[r].second = c.indices.size() - range[r].first;
   }
 
+  const DrawnBox box = drawn_box(c.vertices, c.width, c.height);
+  c.last_box = box;
+  out.resize(c.width, c.height);
+  if (box.empty()) {  // nothing to draw: the composite is empty
+    std::fill(out.rgba.begin(), out.rgba.end(), std::uint8_t{0});
+    return {};
+  }
+  // Everything outside the box stays empty: the clear, the draw and the readback are limited
+  // to it (the user covers a fraction of a 1080p frame).
   glBindFramebuffer(GL_FRAMEBUFFER, c.fbo.get());
   glViewport(0, 0, c.width, c.height);
+  glEnable(GL_SCISSOR_TEST);
+  glScissor(box.x0, box.y0, box.x1 - box.x0, box.y1 - box.y0);
   const float clear_colour[4] = {0, 0, 0, 0};
   const float clear_depth = 1.0f;
   glClearBufferfv(GL_COLOR, 0, clear_colour);
@@ -212,11 +246,27 @@ Status WarpCompositor::compose(const AnatomyRenderer& renderer,
   glBindSampler(0, 0);
   glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
   glDisable(GL_DEPTH_TEST);
+  glDisable(GL_SCISSOR_TEST);
 
+  // The box read straight into its place in `out` (image row v is GL row v); the rest zeroed.
   glBindFramebuffer(GL_READ_FRAMEBUFFER, c.fbo.get());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  out.resize(c.width, c.height);
-  glReadPixels(0, 0, c.width, c.height, GL_RGBA, GL_UNSIGNED_BYTE, out.rgba.data());
+  glPixelStorei(GL_PACK_ROW_LENGTH, c.width);
+  glPixelStorei(GL_PACK_SKIP_PIXELS, box.x0);
+  glPixelStorei(GL_PACK_SKIP_ROWS, box.y0);
+  glReadPixels(box.x0, box.y0, box.x1 - box.x0, box.y1 - box.y0, GL_RGBA, GL_UNSIGNED_BYTE, out.rgba.data());
+  glPixelStorei(GL_PACK_ROW_LENGTH, 0);
+  glPixelStorei(GL_PACK_SKIP_PIXELS, 0);
+  glPixelStorei(GL_PACK_SKIP_ROWS, 0);
+  const std::size_t row = static_cast<std::size_t>(c.width) * 4;
+  std::uint8_t* data = out.rgba.data();
+  std::fill(data, data + box.y0 * row, std::uint8_t{0});
+  std::fill(data + box.y1 * row, data + c.height * row, std::uint8_t{0});
+  for (int v = box.y0; v < box.y1; ++v) {
+    std::uint8_t* line = data + v * row;
+    std::fill(line, line + box.x0 * 4, std::uint8_t{0});
+    std::fill(line + box.x1 * 4, line + row, std::uint8_t{0});
+  }
   glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   if (const std::string e = detail::gl_errors(); !e.empty()) return make_error("WarpCompositor::compose: ", e);

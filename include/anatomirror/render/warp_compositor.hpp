@@ -46,6 +46,19 @@ enum class Occlusion : std::uint8_t {
   Cylinders = 1,
 };
 
+/// A window rectangle, px: columns [x0, x1), rows [y0, y1) (image row v is window row v).
+struct DrawnBox {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  bool empty() const { return x1 <= x0 || y1 <= y0; }
+};
+
+/// The pixels a set of warp triangles can cover in a `width` × `height` image: the bounds of
+/// their target vertices (`vertices`: (dst.x, dst.y, src.x, src.y) per vertex, px, pixel
+/// centres at integers) grown by one pixel and clipped to the image; empty for no vertices,
+/// the whole image when a vertex is not finite. WarpCompositor::compose clears, draws and
+/// reads back only this box.
+DrawnBox drawn_box(const std::vector<float>& vertices, int width, int height);
+
 class WarpCompositor {
  public:
   /// `width` × `height`: the renderer's image size. Fails without a current context or when a
@@ -56,11 +69,16 @@ class WarpCompositor {
   ~WarpCompositor();
 
   /// Draws every region through its warp into the composite and reads it into `out` (resized,
-  /// storage reused). `focal_px`: the camera's fx at this size. Fails when the renderer's size
-  /// differs, it drew no layers, a region has more than 8 links or a triangle indexes past its
-  /// vertices, or on a GL error.
+  /// storage reused; every pixel written). Only the box the warped triangles can reach
+  /// (drawn_box) is cleared, drawn and read back; the rest of `out` is zeroed on the CPU.
+  /// `focal_px`: the camera's fx at this size. Fails when the renderer's size differs, it drew
+  /// no layers, a region has more than 8 links or a triangle indexes past its vertices, or on
+  /// a GL error.
   Status compose(const AnatomyRenderer& renderer, const std::array<RegionWarp, anatomy::kRegionCount>& regions,
                  float focal_px, ImageRGBA8& out, Occlusion occlusion = Occlusion::LayerDepth);
+  /// The box the last compose() cleared, drew and read back (everything outside it is zero in
+  /// `out`); empty before any compose() or when nothing was drawn.
+  DrawnBox last_box() const;
 
   struct Impl;
 
