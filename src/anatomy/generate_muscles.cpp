@@ -46,7 +46,7 @@ struct Context {
 constexpr std::size_t kLimbVertices = 230, kSheetVertices = 360, kDiaphragmVertices = 600;
 /// Vertex budgets of the muscles built from their attachments, by belly half thickness
 /// (< 4.5 mm, < 7.5 mm, larger): the small muscles of hand, foot, neck and face need few.
-constexpr std::size_t kSmallVertices = 60, kMidVertices = 90, kAttachedVertices = 120;
+constexpr std::size_t kSmallVertices = 40, kMidVertices = 60, kAttachedVertices = 90;
 /// Finest voxel for a muscle, m (reference man): the surface is simplified afterwards anyway.
 constexpr double kMaxVoxel = 0.006;
 
@@ -366,12 +366,16 @@ void add_attached_muscles(Context& c, const muscles::BoneIndex& bones) {
       // A bone the table names is missing only if the bone generator changed: an internal
       // invariant (tests/anatomy/muscle_test.cpp builds every muscle), so the muscle is skipped.
       if (!muscles::muscle_shape(m, side, bones, c.scale, c.bulk, shape, half, error)) continue;
-      // Voxels: half the belly's half thickness (the tendons may thin out below it).
-      const double h = std::min(0.5 * half, kMaxVoxel * c.scale);
+      // Voxels: half the belly's half thickness, and fine enough for the tendons (two voxels
+      // across their thickness).
+      const double h = std::min({0.5 * half, muscles::tendon_half_thickness(half, c.scale), kMaxVoxel * c.scale});
       const std::size_t budget = half < 0.0045 * c.scale ? kSmallVertices : half < 0.0075 * c.scale ? kMidVertices
                                                                                                    : kAttachedVertices;
-      soft::add_simplified(c.b, sided_name(side, m.name), System::Muscle, side, Builder::sided(m.segment_right, side),
-                           shape, h, budget, side == Side::Left ? m.fma_left : m.fma_right);
+      if (soft::add_simplified(c.b, sided_name(side, m.name), System::Muscle, side,
+                               Builder::sided(m.segment_right, side), shape, h, budget,
+                               side == Side::Left ? m.fma_left : m.fma_right)) {
+        muscles::keep_largest_piece(c.b.structures().back().mesh);
+      }
     }
   }
 }

@@ -1,6 +1,8 @@
 #include "muscle_attach.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -70,6 +72,46 @@ bool BoneIndex::nearest(const Vec3& p, double radius, Vec3& q, Vec3& bone_centre
   return found;
 }
 
+std::size_t keep_largest_piece(Mesh& mesh) {
+  const std::size_t n = mesh.positions.size();
+  std::vector<std::uint32_t> parent(n);
+  for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
+  auto root = [&parent](std::uint32_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (const auto& t : mesh.triangles) {
+    const std::uint32_t a = root(t[0]);
+    for (int k = 1; k < 3; ++k) {
+      const std::uint32_t b = root(t[k]);
+      if (a != b) parent[b] = a;
+    }
+  }
+  std::vector<std::size_t> count(n, 0);
+  for (const auto& t : mesh.triangles) ++count[root(t[0])];
+  const std::size_t best = static_cast<std::size_t>(std::max_element(count.begin(), count.end()) - count.begin());
+  if (count.empty() || count[best] == mesh.triangles.size()) return 0;
+  std::vector<std::int64_t> remap(n, -1);
+  Mesh out;
+  for (const auto& t : mesh.triangles) {
+    if (root(t[0]) != best) continue;
+    std::array<std::uint32_t, 3> u{};
+    for (int k = 0; k < 3; ++k) {
+      if (remap[t[k]] < 0) {
+        remap[t[k]] = static_cast<std::int64_t>(out.positions.size());
+        out.positions.push_back(mesh.positions[t[k]]);
+        if (t[k] < mesh.normals.size()) out.normals.push_back(mesh.normals[t[k]]);
+      }
+      u[k] = static_cast<std::uint32_t>(remap[t[k]]);
+    }
+    out.triangles.push_back(u);
+  }
+  if (out.normals.size() != out.positions.size()) out.normals.clear();
+  const std::size_t removed = mesh.triangles.size() - out.triangles.size();
+  mesh = std::move(out);
+  return removed;
+}
+
 namespace {
 
 /// Point at arc-length fraction t of a polyline.
@@ -99,7 +141,7 @@ double belly_profile(const MuscleSpec& m, double t) {
 bool muscle_shape(const MuscleSpec& m, Side side, const BoneIndex& bones, double scale, double bulk, Shape& shape,
                   double& belly_half_thickness, std::string& error) {
   const double hb = m.half_thickness * scale * bulk;
-  const double ht = std::max(0.0015 * scale, 0.22 * hb);  // tendon half thickness
+  const double ht = tendon_half_thickness(hb, scale);
   const double flat_tendon = m.architecture == Architecture::Fusiform ? 1.3 : 2.0;  // aponeuroses are broad
   belly_half_thickness = hb;
   Vec3 insertion;
@@ -134,7 +176,7 @@ bool muscle_shape(const MuscleSpec& m, Side side, const BoneIndex& bones, double
     }
     // Stations: evenly spaced, plus the via points, plus the belly's ends.
     std::vector<double> ts;
-    constexpr int kStations = 12;
+    constexpr int kStations = 8;
     for (int k = 0; k <= kStations; ++k) ts.push_back(static_cast<double>(k) / kStations);
     for (std::size_t i = 1; i + 1 < path.size(); ++i) ts.push_back(cumulative[i] / cumulative.back());
     for (double t : {m.tendon_origin, 1.0 - m.tendon_insertion}) {
@@ -185,7 +227,11 @@ bool muscle_shape(const MuscleSpec& m, Side side, const BoneIndex& bones, double
       if (u.norm() < 1e-6) u = dir.unitOrthogonal();
       sections.push_back({centre[k], half_a[k], half_b[k], u.normalized()});
     }
-    heads.push_back(soft::loft(sections, 0.003 * scale));
+    // One two-section loft per piece, united: the union culls pieces by their boxes, so a
+    // long diagonal muscle costs about one piece per grid point rather than all of them.
+    std::vector<Shape> pieces;
+    for (std::size_t k = 0; k + 1 < sections.size(); ++k) pieces.push_back(soft::loft({sections[k], sections[k + 1]}));
+    heads.push_back(soft::merge(std::move(pieces), 0.003 * scale));
   }
   shape = soft::merge(std::move(heads), 0.4 * hb);
   return true;

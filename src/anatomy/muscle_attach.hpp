@@ -11,6 +11,7 @@
 /// elliptic sections pushed clear of the bones it passes, with the architecture's section
 /// shape and the tendon lengths at either end from the table (muscle_table.cpp).
 
+#include <algorithm>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -84,6 +85,14 @@ class BoneIndex {
   const Bone* find(const std::string& bone, Side side) const;
   std::vector<Bone> bones_;
 };
+
+/// Keeps the connected piece of `mesh` with the most triangles (a tendon thinner than the
+/// voxels breaks into floating fragments, at light detail mostly); returns the triangles removed.
+std::size_t keep_largest_piece(Mesh& mesh);
+
+/// Half thickness of a muscle's tendons, m, for a belly of half thickness `belly_half` (m, as
+/// built): a fifth of the belly's, at least 1.5 mm for a man of 1.75 m (`scale` = H / 1.75).
+inline double tendon_half_thickness(double belly_half, double scale) { return std::max(0.0015 * scale, 0.22 * belly_half); }
 
 /// The implicit shape of `spec` on `side` (frame A, m) with the belly's half thickness at the
 /// fullest section, m; false with `error` naming the muscle and landmark when a bone is missing.

@@ -25,11 +25,11 @@ using detail::muscles::BoneIndex;
 using detail::muscles::Landmark;
 using detail::muscles::MuscleSpec;
 
-/// Bones and muscles of the standard 1.75 m man, rigged (shared by the tests: generating it
-/// takes a few seconds).
-const AnatomyModel& standard_muscles() {
+/// Bones and muscles of the 1.75 m man at light detail, rigged.
+const AnatomyModel& light_muscles() {
   static const AnatomyModel m = [] {
     GenerateOptions o;
+    o.detail = Detail::Light;
     o.systems = {false, true, true, false};
     auto r = generate_anatomy(BodyParameters{}, o);
     EXPECT_TRUE(static_cast<bool>(r));
@@ -84,7 +84,7 @@ TEST(MuscleTable, EveryEntryIsComplete) {
 }
 
 TEST(MuscleTable, EveryLandmarkIsOnAGeneratedBoneOnBothSides) {
-  const BoneIndex bones(standard_muscles().structures);
+  const BoneIndex bones(light_muscles().structures);
   for (const MuscleSpec& m : detail::muscles::attachment_table()) {
     std::vector<Landmark> all = m.origins;
     all.insert(all.end(), m.via.begin(), m.via.end());
@@ -195,8 +195,9 @@ TEST(MuscleShape, ABellyRunsFromOriginToInsertionOnTheBonesNotThroughThem) {
 
 // ---- the generated musculature ----------------------------------------------------------------
 
-TEST(GeneratedMuscles, AtLeast150NamedMusclesWithFmaIds) {
-  const auto muscles = muscles_of(standard_muscles());
+/// `model info`'s count at standard detail: at least 150 named muscles, each with an FMA id.
+void check_count_and_fma_ids(const AnatomyModel& m) {
+  const auto muscles = muscles_of(m);
   EXPECT_GE(muscles.size(), 150u);
   std::set<std::string> names;
   std::set<std::pair<Side, std::string>> ids;
@@ -227,9 +228,9 @@ TEST(GeneratedMuscles, BuiltFromTheirBonesWhenTheBonesAreNotSelected) {
   EXPECT_GE(only->find("left temporalis"), 0);
 }
 
-TEST(GeneratedMuscles, EachEndSitsOnItsBone) {
-  // The insertion end of a few long muscles lies within a couple of centimetres of its bone.
-  const AnatomyModel& m = standard_muscles();
+/// The insertion end of every attached muscle lies within 2 cm of its landmark (the thin
+/// tendons need standard detail: light's voxels are too coarse for them).
+void check_ends_on_bones(const AnatomyModel& m) {
   const BoneIndex bones(m.structures);
   for (const MuscleSpec& spec : detail::muscles::attachment_table()) {
     const int i = m.find(std::string("right ") + spec.name);
@@ -282,14 +283,9 @@ MuscleFigures muscle_figures(const Comparison& c) {
   return f;
 }
 
-TEST(GeneratedMusclesOnRealData, AgainstBodyParts3D) {
-  const auto dir = test::shared_data() / "bodyparts3d";
-  ANATOMIRROR_REQUIRE_DATA(dir / "parts.csv");
-  GenerateOptions o;
-  o.systems = {false, true, true, false};
-  o.rig = false;
-  auto gen = generate_anatomy(BodyParameters{}, o);
-  ASSERT_TRUE(static_cast<bool>(gen)) << gen.error().message;
+/// The muscle rows against BodyParts3D imported onto `gen` (as `model compare` does).
+void check_against_bodyparts3d(const AnatomyModel& gen_model, const std::filesystem::path& dir) {
+  const AnatomyModel* gen = &gen_model;
   Bp3dImportOptions io;
   io.fill_missing = false;
   io.rig = false;
@@ -437,8 +433,8 @@ struct FlexCase {
   bool flexor;  ///< shortens when the joint flexes
 };
 
-TEST(MuscleDeformation, ElbowAndKneeFlexionKeepVolumeSectionAndFrame) {
-  const AnatomyModel& m = standard_muscles();
+/// Flexors crossing the elbow and knee at 90° and 120° on the DQS-skinned mesh.
+void check_flexion(const AnatomyModel& m) {
   const FlexCase cases[] = {
       {"right biceps brachii", JointId::ElbowRight, JointId::WristRight, true, true},
       {"right brachialis", JointId::ElbowRight, JointId::WristRight, true, true},
@@ -454,7 +450,7 @@ TEST(MuscleDeformation, ElbowAndKneeFlexionKeepVolumeSectionAndFrame) {
   for (const FlexCase& fc : cases) {
     const int i = m.find(fc.muscle);
     ASSERT_GE(i, 0) << fc.muscle;
-    const Structure& s = m.structures[i];
+    const Structure& s = m.structures[static_cast<std::size_t>(i)];
     ASSERT_FALSE(s.weights.empty()) << fc.muscle << " is not rigged";
     for (double deg : {90.0, 120.0}) {
       const Deformation d = deform(m, s, fc.joint, fc.distal, deg, fc.forward);
@@ -469,9 +465,37 @@ TEST(MuscleDeformation, ElbowAndKneeFlexionKeepVolumeSectionAndFrame) {
       EXPECT_LT(d.volume_ratio, 1.15);
       EXPECT_GT(d.section_ratio, 0.5) << "collapsed at the joint";
       EXPECT_LT(d.twist_deg, 10.0) << "candy-wrapper twist";
-      if (fc.flexor) EXPECT_LT(d.length_ratio, 0.97) << "a flexor shortens";
+      if (fc.flexor) {
+        EXPECT_LT(d.length_ratio, 0.97) << "a flexor shortens";
+      }
     }
   }
+}
+
+/// One test on the standard model (generating and rigging it takes about 10 s, so its checks
+/// share it): the count and FMA ids, the ends on their bones, flexion, and, with the real data,
+/// the comparison with BodyParts3D.
+TEST(GeneratedMuscles, StandardModelCountEndsFlexionAndBodyParts3D) {
+  GenerateOptions o;
+  o.systems = {false, true, true, false};
+  const auto m = generate_anatomy(BodyParameters{}, o);
+  ASSERT_TRUE(static_cast<bool>(m)) << m.error().message;
+  {
+    SCOPED_TRACE("count and FMA ids");
+    check_count_and_fma_ids(*m);
+  }
+  {
+    SCOPED_TRACE("ends on their bones");
+    check_ends_on_bones(*m);
+  }
+  {
+    SCOPED_TRACE("flexion");
+    check_flexion(*m);
+  }
+  const auto dir = test::shared_data() / "bodyparts3d";
+  if (!std::filesystem::exists(dir / "parts.csv")) GTEST_SKIP() << (dir / "parts.csv") << " absent: comparison skipped";
+  SCOPED_TRACE("against BodyParts3D");
+  check_against_bodyparts3d(*m, dir);
 }
 
 }  // namespace
