@@ -9,6 +9,9 @@
 // Attachments and outlines follow Standring (ed.), Gray's Anatomy, 41st ed., 2016, and the
 // BodyParts3D models (Mitsuhashi et al. 2009); heights are those of a reference man of 1.75 m
 // scaled by stature; cross-sections scale with sqrt(BodyParameters::muscle_bulk).
+// The other muscles (forearm one by one, hand, hip rotators, leg, foot, neck, deep back,
+// mastication) are built from their origin and insertion on the generated bones:
+// muscle_table.cpp lists them, muscle_attach.* places and shapes them.
 #include <cmath>
 #include <string>
 

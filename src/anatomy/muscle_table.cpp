@@ -9,11 +9,10 @@
 //    Where the generated skeleton lacks the bone (phalanges, navicular), the insertion is the
 //    nearest generated bone on the tendon's course (the metacarpal or metatarsal head, the
 //    medial cuneiform), as the column says.
-//  - belly half thickness: from the physiological cross-sections of the full-body model of
-//    Rajagopal et al. 2016 (IEEE TBME 63(10), 2068–2079) and the upper-limb model of Holzbaur et
-//    al. 2005 (Ann Biomed Eng 33(6), 829–840) for the muscles they have, as the radius of that
-//    cross-section split between thickness and width; the small muscles of hand, foot, neck
-//    and face from Gray's descriptions of their size. Reference man of 1.75 m.
+//  - belly half thickness and breadth: this project's estimates for a reference man of 1.75 m
+//    from Gray's descriptions of each muscle's size and shape (not measured cross-sections; the
+//    physiological cross-sections of open models such as Rajagopal et al. 2016, IEEE TBME
+//    63(10), would be the next source to check them against).
 //  - FMA ids: the BodyParts3D 4.0 IS-A element table (../shared/data/bodyparts3d/
 //    isa_element_parts.txt, DBCLS) for the sided concepts ("right flexor carpi radialis");
 //    where it has none, the unsided FMA concept (FMA 3.x, as Uberon cross-references it:
