@@ -25,11 +25,12 @@ using detail::muscles::BoneIndex;
 using detail::muscles::Landmark;
 using detail::muscles::MuscleSpec;
 
-/// Bones and muscles of the 1.75 m man at light detail, rigged.
+/// Bones and muscles of the 1.75 m man at light detail (not rigged).
 const AnatomyModel& light_muscles() {
   static const AnatomyModel m = [] {
     GenerateOptions o;
     o.detail = Detail::Light;
+    o.rig = false;
     o.systems = {false, true, true, false};
     auto r = generate_anatomy(BodyParameters{}, o);
     EXPECT_TRUE(static_cast<bool>(r));
