@@ -63,7 +63,9 @@ TEST(K4aCli, TheAzureFormatTracksAsTheNativeRecordingAndTheMirrorCorrects) {
     EXPECT_TRUE(fs::exists(dir / "k4a" / f)) << f;
   }
   EXPECT_FALSE(fs::exists(dir / "k4a.partial"));
-  r = run(synth + (dir / "native").string() + " --colour jpeg --no-silhouettes");
+  // The native skeleton of the same seed: images are not needed to compare skeletons (the
+  // hidden joints come from the depth rendered while planning either way).
+  r = run(synth + (dir / "native").string() + " --skeleton-only --no-silhouettes");
   ASSERT_EQ(r.exit_code, 0) << r.output;
 
   // The same skeleton through both formats (the JSON has no tracking states: every joint reads
