@@ -55,6 +55,8 @@ struct RenderArgs {
   bool skeleton = false;
   std::string eta;  // η report (JSON); empty: none
   int max_frames = 0;
+  int warmup_frames = track::TrackerOptions{}.online_warmup_frames;
+  bool offline = false;  // skeletons estimated from the whole take first (not causal)
   bool quiet = false;
 };
 
@@ -109,7 +111,9 @@ int run_render(const RenderArgs& a) {
   auto kind = track::filter_from_name(a.filter);
   if (!kind) return fail(kind.error().message);
   options.filter.kind = *kind;
-  auto take = track_take(a.input, options, a.max_frames, a.quiet);
+  if (a.warmup_frames < 1) return fail("--warmup-frames must be at least 1");
+  options.online_warmup_frames = a.warmup_frames;
+  auto take = track_take(a.input, options, a.max_frames, a.quiet, nullptr, a.offline);
   if (!take) return fail(take.error().message);
   const core::BodyStream& input = take->input;
   const std::vector<track::TrackedFrame>& tracked = take->frames;
@@ -357,6 +361,12 @@ void register_render(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-skeleton", args->no_skeleton, "do not draw the tracked skeleton (input without colour)");
   cmd->add_flag("--skeleton", args->skeleton, "draw the tracked skeleton over colour frames too");
   cmd->add_option("--max-frames", args->max_frames, "render at most this many frames (0: all)");
+  cmd->add_option("--warmup-frames", args->warmup_frames,
+                  "each body's skeleton is measured from its first this many frames, which show no anatomy (causal)")
+      ->capture_default_str();
+  cmd->add_flag("--offline", args->offline,
+                "measure each body's skeleton from the whole take first: every frame shows the anatomy, but a frame's "
+                "output then depends on later frames");
   cmd->add_option("--eta", args->eta, "also measure eta (paper 5) per region against the input's body index: JSON");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress display");
   cmd->callback([args, exit_code] { *exit_code = run_render(*args); });

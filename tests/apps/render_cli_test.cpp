@@ -29,11 +29,12 @@ bool starts_with_bytes(const fs::path& p, std::size_t offset, const std::string&
 
 TEST(RenderCli, BuiltinWritesVideoAndContactSheet) {
   const fs::path dir = scratch_dir("render_builtin");
-  const CommandResult r = run("render builtin:detail=light --max-frames 12 --scale 0.25 --detail light -q --out " +
+  const CommandResult r = run("render builtin:detail=light --max-frames 12 --warmup-frames 5 --scale 0.25 --detail light -q --out " +
                               (dir / "overlay.mp4").string());
   if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << "no GL here: " << r.output;
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("12 frames (10 with the tracked body)"), std::string::npos) << r.output;
+  // Frames 0 and 1 have nobody in view; the skeleton is measured from frames 2..6 (causal).
+  EXPECT_NE(r.output.find("12 frames (6 with the tracked body)"), std::string::npos) << r.output;
   ASSERT_TRUE(fs::exists(dir / "overlay.mp4"));
   EXPECT_GT(fs::file_size(dir / "overlay.mp4"), 1000u);
   EXPECT_TRUE(starts_with_bytes(dir / "overlay.mp4", 4, "ftyp")) << "not an MP4";
@@ -58,7 +59,7 @@ TEST(RenderCli, NtuAndBvhRender) {
   ASSERT_FALSE(bvh_file.empty());
   const fs::path dir = scratch_dir("render_real");
   for (const auto& [in, name] : {std::pair{ntu_file, "ntu.mp4"}, std::pair{bvh_file, "bvh.mp4"}}) {
-    const CommandResult r = run("render " + in.string() + " --max-frames 8 --scale 0.25 --detail light -q --out " +
+    const CommandResult r = run("render " + in.string() + " --max-frames 8 --warmup-frames 4 --scale 0.25 --detail light -q --out " +
                                 (dir / name).string());
     if (r.output.find("EGL") != std::string::npos && r.exit_code != 0) GTEST_SKIP() << r.output;
     ASSERT_EQ(r.exit_code, 0) << in << ": " << r.output;

@@ -204,6 +204,9 @@ TEST(AnatomyTransfer, AWiderTrunkMovesTheOrgansAndMusclesOutwardByAFraction) {
   for (std::size_t i = 0; i < before.structures.size(); ++i) {
     const auto& s = before.structures[i];
     if (s.system != System::Organ && s.system != System::Muscle) continue;
+    // The trunk's muscles: the arms' (forearm and hand muscles hang beside the trunk in the
+    // bind pose) are not in the widened trunk.
+    if (s.region != anatomy::Region::HeadTorso) continue;
     const Vector3d c0 = centroid(s.mesh), c1 = centroid(after.structures[i].mesh);
     const double t = (c0.y() - y0) / (y1 - y0);
     if (t < 0.3 || t > 0.7 || radial(c0, axis) < 0.03) continue;  // well inside the widened band
