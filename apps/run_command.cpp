@@ -464,7 +464,10 @@ int run_pipeline(const RunArgs& a) {
   // ---- the pipeline ----
   auto context = render::GlContext::create_headless();
   if (!context) return fail(context.error().message);
-  auto pipeline_r = pipeline::MirrorPipeline::create(options, info, std::move(user), context->get());
+  // Played in real time, the frames go on while the generic anatomy is generated.
+  pipeline::PipelineOptions live_options = options;
+  live_options.async_anatomy = feed_options.realtime || info.live;
+  auto pipeline_r = pipeline::MirrorPipeline::create(live_options, info, std::move(user), context->get());
   if (!pipeline_r) return fail(pipeline_r.error().message);
   pipeline::MirrorPipeline& mirror = **pipeline_r;
   const int width = mirror.width(), height = mirror.height();
@@ -496,6 +499,7 @@ int run_pipeline(const RunArgs& a) {
   stats.plot = !a.html.empty();
   stats.keep_per_frame = !a.no_per_frame;
   TrackedWriter tracked;
+  std::vector<double> drawn_latency_ms;  // the frames with the anatomy drawn
   // The calibration inside the session (paper §2, as the paper's mirror did it): the frames
   // are watched as they come; once every pose has been held, the user is calibrated and the
   // mirror switches to their anatomy.
@@ -539,6 +543,7 @@ int run_pipeline(const RunArgs& a) {
     }
     feed.done();  // the composited image exists: the frame's latency ends here
     const pipeline::FrameResult& r = **result_r;
+    if (r.drawn()) drawn_latency_ms.push_back(feed.latencies_ms().back());
     if (!t0_us) t0_us = r.timestamp_us;
     t_s = static_cast<double>(r.timestamp_us - *t0_us) * 1e-6;
     stats.t_track.add(r.ms.track);
@@ -571,7 +576,9 @@ int run_pipeline(const RunArgs& a) {
       }
     } else {
       fr["reason"] = std::string(pipeline::describe(r.why));
-      ++stats.reasons[r.why == pipeline::NoAnatomy::WarmingUp ? "warming_up" : "no_body"];
+      ++stats.reasons[r.why == pipeline::NoAnatomy::WarmingUp          ? "warming_up"
+                      : r.why == pipeline::NoAnatomy::PreparingAnatomy ? "preparing_anatomy"
+                                                                         : "no_body"];
     }
     if (session_calibrator && session_calibration.empty()) {
       const calibrate::PoseGuide& g = session_calibrator->add(frame, r.user);
@@ -654,6 +661,10 @@ int run_pipeline(const RunArgs& a) {
   rep["latency_ms"] = {{"what", "from a frame's arrival (its timestamp, played in real time; offline: when it was read) "
                                 "to its composited image"},
                        {"p50", latency.p50_ms}, {"p95", latency.p95_ms}, {"max", latency.max_ms}, {"frames", latency.frames}};
+  const pipeline::LatencySummary drawn_latency = pipeline::summarise_latency(drawn_latency_ms);
+  rep["latency_ms_with_anatomy"] = {{"what", "latency_ms over the frames with the anatomy drawn only"},
+                                    {"p50", drawn_latency.p50_ms}, {"p95", drawn_latency.p95_ms},
+                                    {"max", drawn_latency.max_ms}, {"frames", drawn_latency.frames}};
   if (model != nullptr) {
     rep["model"] = {{"source", model->source}, {"structures", model->structures.size()}, {"vertices", model->vertex_count()},
                     {"triangles", model->triangle_count()}};
@@ -794,8 +805,9 @@ int run_pipeline(const RunArgs& a) {
               "frame %.1f ms (%.1f fps); input %.1f, video %.1f\n",
               stats.t_track.mean(), stats.t_skin.mean(), stats.t_correct.mean(), stats.t_composite.mean(), pipeline_ms,
               1000.0 / pipeline_ms, stats.t_read.mean(), stats.t_write.mean());
-  std::printf("latency %.1f ms p50, %.1f ms p95, %.1f ms max; %lld frames dropped%s\n", latency.p50_ms, latency.p95_ms,
-              latency.max_ms, static_cast<long long>(feed.frames_dropped()), feed.realtime() ? " (real time)" : "");
+  std::printf("latency %.1f ms p50, %.1f ms p95, %.1f ms max (with the anatomy drawn: %.1f, %.1f, %.1f); %lld frames "
+              "dropped%s\n", latency.p50_ms, latency.p95_ms, latency.max_ms, drawn_latency.p50_ms, drawn_latency.p95_ms,
+              drawn_latency.max_ms, static_cast<long long>(feed.frames_dropped()), feed.realtime() ? " (real time)" : "");
   if (!a.no_video) std::printf("wrote %s\n", fs::absolute(out_path).string().c_str());
   std::printf("wrote %s\n", fs::absolute(report_path).string().c_str());
   if (!a.tracked.empty()) std::printf("wrote %s\n", fs::absolute(tracked_path).string().c_str());

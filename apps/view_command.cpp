@@ -410,6 +410,7 @@ int run_view(const ViewArgs& a) {
     po.opacity = 1.0;
     po.correct = !a.no_correct;
     po.tracker.online_warmup_frames = a.warmup_frames;
+    po.async_anatomy = info.live;  // a live stream goes on while the anatomy is generated
     po.scale = std::clamp(std::min(static_cast<double>(fb_w) / cc.width, static_cast<double>(fb_h) / cc.height), 0.1, 1.0);
     auto p = MirrorPlayer::create(std::move(mirror_source), std::move(user), po, **context);
     if (!p) return fail(p.error().message);

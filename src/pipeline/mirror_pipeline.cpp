@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -60,6 +61,7 @@ std::string_view describe(NoAnatomy why) {
     case NoAnatomy::WarmingUp: return "warming up";
     case NoAnatomy::UserNotTracked: return "user not tracked";
     case NoAnatomy::NotRendering: return "not rendering";
+    case NoAnatomy::PreparingAnatomy: return "preparing the anatomy";
   }
   return "";
 }
@@ -96,6 +98,7 @@ struct MirrorPipeline::Impl {
   render::ImageRGBA8 layer;
   correct::StageTimes times;
   FrameResult result;
+  std::future<Result<anatomy::AnatomyModel>> generating;  // async_anatomy
 
   explicit Impl(const PipelineOptions& o) : options(o), tracker(o.tracker) {}
 
@@ -107,15 +110,24 @@ struct MirrorPipeline::Impl {
     return {};
   }
 
-  /// The generic anatomy fitted to the first user's skeleton (once).
-  Status make_generic(std::uint64_t user) {
-    const track::SkeletonModel* skeleton = tracker.model(user);
-    if (skeleton == nullptr) return make_error("no skeleton for body ", user);
-    anatomy::GenerateOptions go = options.generate;
-    auto m = anatomy::generate_anatomy(options.body, go, *skeleton);
+  /// The generic anatomy fitted to the first user's skeleton (once). With async_anatomy it is
+  /// generated on a second thread: false until it is there (then uploaded here, on the GL
+  /// thread); otherwise at once.
+  Result<bool> make_generic(std::uint64_t user) {
+    if (!generating.valid()) {
+      const track::SkeletonModel* skeleton = tracker.model(user);
+      if (skeleton == nullptr) return make_error("no skeleton for body ", user);
+      generating = std::async(options.async_anatomy ? std::launch::async : std::launch::deferred,
+                              [body = options.body, go = options.generate, sk = *skeleton] {
+                                return anatomy::generate_anatomy(body, go, sk);
+                              });
+    }
+    if (options.async_anatomy && generating.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+    auto m = generating.get();
     if (!m) return make_error("generating the anatomy: ", m.error().message);
     model = std::move(*m);
-    return make_overlay();
+    if (Status s = make_overlay(); !s) return s.error();
+    return true;
   }
 
   void background_of(core::SensorFrame& frame) {
@@ -128,7 +140,9 @@ struct MirrorPipeline::Impl {
 };
 
 MirrorPipeline::MirrorPipeline(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
-MirrorPipeline::~MirrorPipeline() = default;
+MirrorPipeline::~MirrorPipeline() {
+  if (impl_->generating.valid() && impl_->options.async_anatomy) impl_->generating.wait();
+}
 
 Result<std::unique_ptr<MirrorPipeline>> MirrorPipeline::create(const PipelineOptions& options,
                                                                const io::SourceInfo& info,
@@ -204,8 +218,10 @@ Result<const FrameResult*> MirrorPipeline::process(core::SensorFrame& frame) {
   }
   if (r.drawn() && !m.model) {
     t0 = Clock::now();
-    if (Status s = m.make_generic(*r.user); !s) return make_error(m.info.source, ": frame ", frame.index, ": ", s.error().message);
-    r.ms.anatomy = ms_since(t0);
+    auto made = m.make_generic(*r.user);
+    if (!made) return make_error(m.info.source, ": frame ", frame.index, ": ", made.error().message);
+    if (*made) r.ms.anatomy = ms_since(t0);
+    else r.why = NoAnatomy::PreparingAnatomy;
   }
 
   // ---- skin, render, correct (§4, §5), composite ----

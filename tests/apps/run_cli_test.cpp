@@ -212,6 +212,12 @@ TEST(RunCli, RealTimeReportsLatencyAndDroppedFrames) {
   EXPECT_LE(l["p95"].get<double>(), l["max"].get<double>());
   EXPECT_GT(l["p50"].get<double>(), 0.0);
   EXPECT_NE(r.output.find("dropped (real time)"), std::string::npos) << r.output;
+  // In real time the frames go on while the generic anatomy is generated (it takes longer than
+  // a frame): some frames say so instead of waiting for it.
+  int preparing = 0;
+  for (const json& f : j["per_frame"]) preparing += f.value("reason", "") == "preparing the anatomy";
+  EXPECT_GT(preparing, 0);
+  EXPECT_TRUE(j["latency_ms_with_anatomy"]["frames"].is_number());
 }
 
 TEST(RunCli, NoCorrectMeasuresEtaAndWarpsNothing) {
@@ -242,6 +248,7 @@ TEST(RunCli, SameInputSameReport) {
     j.erase("wall_s");
     j.erase("memory");
     j.erase("latency_ms");
+    j.erase("latency_ms_with_anatomy");
     j.erase("anatomy_ms");
     for (auto& f : j["per_frame"]) f.erase("ms");
     eta[k] = j.dump();

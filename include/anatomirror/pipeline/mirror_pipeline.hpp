@@ -58,6 +58,10 @@ struct PipelineOptions {
   double scale = 1.0;      ///< (0.1, 1]
   /// False: track only (no anatomy, no GL, no image); for `track --online`-style use.
   bool render = true;
+  /// The generic anatomy is generated on a second thread while the frames go on (they show
+  /// NoAnatomy::PreparingAnatomy meanwhile): for live sources, which cannot wait seconds.
+  /// Off (offline), the frame that first needs it waits, so the output does not depend on timing.
+  bool async_anatomy = false;
   Status validate() const;
 };
 
@@ -78,9 +82,10 @@ enum class NoAnatomy : std::uint8_t {
   NoBody,          ///< nobody in view
   WarmingUp,       ///< bodies in view, their skeletons still being estimated
   UserNotTracked,  ///< bodies in view, none of them tracked in this frame
+  PreparingAnatomy,  ///< the user is tracked; the generic anatomy is being generated (async_anatomy)
   NotRendering,    ///< the user is tracked, but PipelineOptions::render is off
 };
-/// "", "no body in view", "warming up", "user not tracked", "not rendering".
+/// "", "no body in view", "warming up", "user not tracked", "not rendering", "preparing the anatomy".
 std::string_view describe(NoAnatomy why);
 
 /// One frame's result. References stay valid until the next process().
