@@ -57,18 +57,23 @@ Status decode_message(const std::uint8_t* data, std::size_t size, std::size_t of
   for (int k = 0; k < argc && k < static_cast<int>(msg.types.size()); ++k) {
     OscArg a;
     a.type = msg.types[static_cast<std::size_t>(k)];
-    const lo_arg* v = argv[k];
+    // OSC aligns arguments to 4 bytes only: read them by copy, never through lo_arg's 8-byte
+    // members (a misaligned load, UBSan's "member access within misaligned address").
+    const auto* v = reinterpret_cast<const unsigned char*>(argv[k]);
+    auto load = [v](auto& x, std::size_t at = 0) { std::memcpy(&x, v + at, sizeof x); };
     switch (a.type) {
-      case LO_INT32: a.i = v->i; break;
-      case LO_INT64: a.i = v->h; break;
-      case LO_FLOAT: a.f = v->f; break;
-      case LO_DOUBLE: a.f = v->d; break;
+      case LO_INT32: { std::int32_t x; load(x); a.i = x; break; }
+      case LO_INT64: { std::int64_t x; load(x); a.i = x; break; }
+      case LO_FLOAT: { float x; load(x); a.f = x; break; }
+      case LO_DOUBLE: { double x; load(x); a.f = x; break; }
       case LO_STRING:
-      case LO_SYMBOL: a.s = &v->s; break;
-      case LO_CHAR: a.i = v->c; break;
+      case LO_SYMBOL: a.s = reinterpret_cast<const char*>(v); break;
+      case LO_CHAR: { unsigned char x; load(x); a.i = x; break; }
       case LO_BLOB: {
-        const auto n = static_cast<std::size_t>(std::max<std::int32_t>(v->blob.size, 0));
-        a.s.assign(&v->blob.data, n);
+        std::int32_t size32 = 0;
+        load(size32);
+        const auto n = static_cast<std::size_t>(std::max<std::int32_t>(size32, 0));
+        a.s.assign(reinterpret_cast<const char*>(v + sizeof(std::int32_t)), n);
         break;
       }
       default: break;  // T F N I carry no value; t and m are kept as their tag only
