@@ -27,7 +27,7 @@
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
-#include "frame_parts.hpp"
+#include "anatomirror/pipeline/mirror_pipeline.hpp"
 #include "eta_meter.hpp"
 #include "interrupt.hpp"
 #include "progress.hpp"
@@ -213,7 +213,7 @@ int run_render(const RenderArgs& a) {
       if (!*got) return fail(source.info().source + ": ended after " + std::to_string(i) + " colour frames");
       if (auto s = (*context)->make_current(); !s) return fail(s.error().message);  // the source may render too
       if (has_colour) {  // else the neutral background made before the loop stays
-        if (!take_colour(sensor_frame.colour, width, height, background)) neutral_background(background, width, height);
+        if (!pipeline::take_colour(sensor_frame.colour, width, height, background)) neutral_background(background, width, height);
         if (a.no_mirror) render::flip_horizontal(background);
       }
     }

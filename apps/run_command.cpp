@@ -37,7 +37,6 @@
 #include "batch_inputs.hpp"
 #include "commands.hpp"
 #include "write_file.hpp"
-#include "frame_parts.hpp"
 #include "interrupt.hpp"
 #include "progress.hpp"
 #include "report_html.hpp"

@@ -40,7 +40,6 @@
 #include "anatomirror/render/gl_context.hpp"
 #include "anatomirror/track/tracker.hpp"
 #include "commands.hpp"
-#include "frame_parts.hpp"
 #include "tracked_take.hpp"
 
 namespace anatomirror::apps {

@@ -18,9 +18,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-/// The frame's colour image as the background at width × height px (storage reused): its
-/// buffer is taken over when the sizes match (the source refills `colour` on its next frame),
-/// else it is resized (INTER_AREA). False, `background` untouched, when there is no colour.
+/// The user's raw skeleton in the frame and its body-index slot.
+std::pair<const core::Body*, std::uint8_t> raw_body(const core::SensorFrame& frame, std::uint64_t id) {
+  for (std::size_t b = 0; b < frame.bodies.bodies.size(); ++b) {
+    if (frame.bodies.bodies[b].id != id) continue;
+    const std::uint8_t slot = b < frame.body_slot.size() ? frame.body_slot[b] : core::BodyIndexImage::kNoBody;
+    return {&frame.bodies.bodies[b], slot};
+  }
+  return {nullptr, core::BodyIndexImage::kNoBody};
+}
+
+}  // namespace
+
 bool take_colour(core::ColourImage& colour, int width, int height, render::ImageRGB8& background) {
   if (colour.empty()) return false;
   background.resize(width, height);
@@ -33,18 +42,6 @@ bool take_colour(core::ColourImage& colour, int width, int height, render::Image
   }
   return true;
 }
-
-/// The user's raw skeleton in the frame and its body-index slot.
-std::pair<const core::Body*, std::uint8_t> raw_body(const core::SensorFrame& frame, std::uint64_t id) {
-  for (std::size_t b = 0; b < frame.bodies.bodies.size(); ++b) {
-    if (frame.bodies.bodies[b].id != id) continue;
-    const std::uint8_t slot = b < frame.body_slot.size() ? frame.body_slot[b] : core::BodyIndexImage::kNoBody;
-    return {&frame.bodies.bodies[b], slot};
-  }
-  return {nullptr, core::BodyIndexImage::kNoBody};
-}
-
-}  // namespace
 
 Status PipelineOptions::validate() const {
   if (Status s = tracker.validate(); !s) return s;

@@ -152,6 +152,12 @@ class MirrorPipeline {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The frame's colour image as the background at width × height px (storage reused): its
+/// buffer is taken over when the sizes match (`colour` keeps the old background's buffer; a
+/// source refills it on its next frame), else it is resized (INTER_AREA). False, `background`
+/// untouched, when the frame has no colour.
+bool take_colour(core::ColourImage& colour, int width, int height, render::ImageRGB8& background);
+
 /// The main user, chosen causally (see the file comment).
 class UserSelector {
  public:
